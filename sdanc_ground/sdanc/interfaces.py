@@ -1,0 +1,60 @@
+"""What the onboard SDANC consumes and produces each control cycle.
+
+Only what the telemetry carries goes in: the spacecraft clock, the two wrapping accelerometer
+accumulators with their health bits, and the sun pulses completed since the previous cycle. The
+simulator adapts sensor outputs to ``CycleInput``; the ground replay adapts decoded frames to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class SunPulseEdge:
+    """One acquisition-sun-sensor pulse: leading edge on the spacecraft clock and width, in us."""
+
+    edge_us: int
+    width_us: int
+
+
+@dataclass(frozen=True, slots=True)
+class CycleInput:
+    """Inputs of one control cycle.
+
+    sclk_ms: spacecraft clock at this cycle boundary, ms ticks.
+    acc_raw: the two accumulators as wrapping raw counts (0 .. 2**bits - 1).
+    acc_healthy: the accelerometers' own health bits (False = the sensor flags itself failed).
+    sun_pulses: pulses whose trailing edge fell in the previous cycle, oldest first.
+    """
+
+    sclk_ms: int
+    acc_raw: tuple[int, int]
+    acc_healthy: tuple[bool, bool]
+    sun_pulses: tuple[SunPulseEdge, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class CycleOutput:
+    """Commands and housekeeping of one control cycle.
+
+    axial_thruster: +1 (torque about +y), -1 (about -y) or 0 (none this cycle).
+    axial_on_ms: on-time of that thruster from this cycle boundary, ms (0, or >= the minimum).
+    spin_thrusters_on: the spin-down thrusters' commanded state until the next cycle.
+    The rest is housekeeping, SI: estimated omega_x, omega_y and spin rate (rad/s), spin
+    acceleration (rad/s^2), accelerometer misalignment (rad), nutation deadband (rad), mode code,
+    and the counters of detected zero crossings and of accepted sun pulses.
+    """
+
+    axial_thruster: int
+    axial_on_ms: int
+    spin_thrusters_on: bool
+    omega_x_hat: float
+    omega_y_hat: float
+    spin_rate_hat: float
+    alpha_z_hat: float
+    misalignment_hat: float
+    deadband_rad: float
+    mode: int
+    zcd_count: int
+    sun_count: int
