@@ -1,0 +1,80 @@
+"""The DecodeReport: every frame a decoder could not keep, and every irregularity it saw.
+
+A decoder never drops damage silently (DESIGN.md principle 4): each problem becomes one
+``DecodeIssue`` that says what (``kind``), where (record number, byte offset, line number or
+chunk), why (``detail``) and how many frames were lost with it.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+ISSUE_KINDS = (
+    "sequence_gap",  # the wrapping sequence counter skipped values: frames missing upstream
+    "sequence_wrap",  # the counter wrapped (informational; counted, not an error)
+    "duplicate",  # the same frame twice
+    "out_of_order",  # a frame older than one already seen
+    "clock_jump",  # the spacecraft clock stepped by other than one control cycle
+    "unknown_id",  # a CAN identifier / MCAP channel the contract does not define
+    "wrong_length",  # a payload of the wrong size for its identifier
+    "bad_crc",  # a chunk or record whose checksum failed
+    "truncated",  # the file ends early
+    "garbage",  # bytes or lines that are not a record at all
+)
+
+
+@dataclass(frozen=True)
+class DecodeIssue:
+    """One problem: its kind, where it is, why, and the frames lost with it."""
+
+    kind: str
+    where: str
+    detail: str
+    frames_lost: int = 0
+    sclk_ms: int | None = None
+
+
+@dataclass
+class DecodeReport:
+    """What a decoder read and what it could not. ``frames_by_kind`` counts the frames kept."""
+
+    source: str
+    format: str
+    schema_version: str | None = None
+    frames_by_kind: dict[str, int] = field(default_factory=dict)
+    issues: list[DecodeIssue] = field(default_factory=list)
+
+    def add(
+        self, kind: str, where: str, detail: str, frames_lost: int = 0, sclk_ms: int | None = None
+    ) -> None:
+        """Record one problem. ``kind`` must be one of ``ISSUE_KINDS``."""
+        if kind not in ISSUE_KINDS:
+            raise ValueError(f"unknown decode issue kind {kind!r}")
+        self.issues.append(DecodeIssue(kind, where, detail, frames_lost, sclk_ms))
+
+    @property
+    def frames_kept(self) -> int:
+        return sum(self.frames_by_kind.values())
+
+    @property
+    def frames_lost(self) -> int:
+        return sum(issue.frames_lost for issue in self.issues)
+
+    def counts(self) -> dict[str, int]:
+        """Number of issues of each kind that occurred."""
+        return dict(Counter(issue.kind for issue in self.issues))
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (the ``decode`` member of anomalies.json)."""
+        return {
+            "source": self.source,
+            "format": self.format,
+            "schema_version": self.schema_version,
+            "frames_kept": self.frames_kept,
+            "frames_lost": self.frames_lost,
+            "frames_by_kind": dict(sorted(self.frames_by_kind.items())),
+            "issue_counts": dict(sorted(self.counts().items())),
+            "issues": [asdict(issue) for issue in self.issues],
+        }
