@@ -39,7 +39,7 @@ from .params import (
 
 @dataclass(frozen=True)
 class Key:
-    """One scenario key: its default, type and inclusive range (applied to each element of lists)."""
+    """One scenario key: its default, type and inclusive range (each element of a list)."""
 
     default: Any
     kind: type | tuple[type, ...]
@@ -155,6 +155,54 @@ BUILTINS: dict[str, dict[str, Any]] = {
         "duration_s": 120.0,
         "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
         "actuators": {"thrusters_enabled": False},
+    },
+    "nominal": {
+        "description": "spin-down 70 -> 1 rpm from 3.5 deg; sun sensor out of eclipse at 240 s",
+        "duration_s": 900.0,
+        "initial": {"spin_rpm": 70.0, "nutation_deg": 3.5, "nutation_phase_deg": 30.0},
+        "sun": {"elevation_deg": 20.0, "azimuth_deg": 40.0, "eclipse_exit_s": 240.0},
+    },
+    "paper-fig4-5": {
+        "description": "Figs. 4-5: actual 40 rpm, onboard estimate 50 rpm, 30 deg nutation",
+        "duration_s": 60.0,
+        "initial": {"spin_rpm": 40.0, "nutation_deg": 30.0},
+        "controller": {"initial_spin_rpm": 50.0},
+        "sun": {"eclipse_exit_s": 1e5},
+    },
+    "paper-fig6-7": {
+        "description": "Figs. 6-7: low spin rates, 10 -> 1 rpm with the sun sensor, 3 deg nutation",
+        "duration_s": 400.0,
+        "initial": {"spin_rpm": 10.0, "nutation_deg": 3.0},
+        "sun": {"elevation_deg": 10.0, "eclipse_exit_s": 0.0},
+    },
+    "paper-fig8-9": {
+        "description": "Figs. 8-9: 60 rpm, 3 deg, 2.5 W at 3 deg (stable), no spin-down",
+        "duration_s": 120.0,
+        "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
+        "dissipation": {"power_w": 2.5, "reference_nutation_deg": 3.0},
+        "controller": {"spin_down": False},
+        "sun": {"eclipse_exit_s": 1e5},
+    },
+    "paper-fig10": {
+        "description": "Fig. 10: as Figs. 8-9 at 2.8 W (unstable: not enough control torque)",
+        "duration_s": 120.0,
+        "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
+        "dissipation": {"power_w": 2.8, "reference_nutation_deg": 3.0},
+        "controller": {"spin_down": False},
+        "sun": {"eclipse_exit_s": 1e5},
+    },
+    "acc-failure": {
+        "description": "nominal spin-down; accelerometer 2 dies (count frozen, unflagged) at 300 s",
+        "duration_s": 900.0,
+        "initial": {"spin_rpm": 70.0, "nutation_deg": 3.5, "nutation_phase_deg": 30.0},
+        "sun": {"elevation_deg": 20.0, "azimuth_deg": 40.0, "eclipse_exit_s": 240.0},
+        "faults": [{"kind": "acc_dead", "accelerometer": 2, "t_s": 300.0}],
+    },
+    "fixture": {
+        "description": "20 s at 60 rpm with sun pulses from 5 s: the golden telemetry fixtures",
+        "duration_s": 20.0,
+        "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
+        "sun": {"elevation_deg": 10.0, "eclipse_exit_s": 5.0},
     },
 }
 
@@ -398,7 +446,7 @@ def _apply_dispersion(data: dict[str, Any]) -> dict[str, Any]:
 def load_scenario(
     source: str | Path, overrides: Sequence[str] = (), seed: int | None = None
 ) -> Scenario:
-    """A built-in name or a TOML file, then ``--set`` overrides, then ``--seed``, then dispersions."""
+    """A built-in name or a TOML file, then ``--set`` overrides, ``--seed`` and dispersions."""
     text_source = str(source)
     if text_source in BUILTINS:
         data: dict[str, Any] = copy.deepcopy(BUILTINS[text_source])

@@ -58,3 +58,12 @@ class CycleOutput:
     mode: int
     zcd_count: int
     sun_count: int
+
+
+def pulse_due(pulse: SunPulseEdge, sclk_ms: int) -> bool:
+    """True when a sun pulse belongs to the cycle at ``sclk_ms``: its trailing edge has passed.
+
+    The rule uses only the telemetered integers, so the simulator and the ground replay hand each
+    pulse to the same cycle: the first whose clock is at or after the trailing edge.
+    """
+    return pulse.edge_us + pulse.width_us <= sclk_ms * 1000

@@ -1,0 +1,160 @@
+"""The closed loop: plant, sensors and the onboard SDANC at the fixed control cycle.
+
+Each cycle the plant is sampled at the cycle boundary (truth, accelerometer counts, completed sun
+pulses), the SDANC sees only the sensor outputs, and its commands drive the plant over the next
+cycle. The telemetry frames the spacecraft would send are collected on the way; truth is kept
+beside them for tests and validation only (DESIGN.md principle 3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+import pandas as pd
+
+from . import __version__
+from .params import RPM
+from .plant import plant_from_scenario
+from .scenario import Scenario
+from .sdanc.controller import Sdanc
+from .sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
+from .telemetry.frames import (
+    AccSample,
+    AxialCommand,
+    ClockCorrelation,
+    Frame,
+    Housekeeping,
+    SpinThrusterState,
+    SunPulse,
+)
+from .telemetry.grid import on_grid
+from .telemetry.stream import write_stream
+
+TRUTH_COLUMNS = (
+    "t", "omega_x", "omega_y", "omega_z", "q0", "q1", "q2", "q3", "nutation_deg", "spin_rpm",
+    "energy_j", "momentum_nms", "dissipation_w",
+)
+ONBOARD_COLUMNS = (
+    "t", "omega_x_hat", "omega_y_hat", "spin_rpm_hat", "alpha_z_hat", "misalignment_hat",
+    "deadband_mrad", "mode", "axial_on_ms", "spin_thrusters_on",
+)
+CLOCK_CORRELATION_PERIOD_S = 60.0
+"""How often the spacecraft sends a clock-correlation frame, s."""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One closed-loop run: truth and onboard tables (one row per control cycle) and the frames."""
+
+    scenario: Scenario
+    truth: pd.DataFrame
+    onboard: pd.DataFrame
+    frames: list[Frame]
+
+
+def utc_epoch_ns(text: str) -> int:
+    """ISO 8601 UTC (``1989-10-18T18:00:00Z``) to ns since the Unix epoch."""
+    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    return int(round(stamp.timestamp())) * 1_000_000_000 + stamp.microsecond * 1000
+
+
+def simulate(
+    scenario: Scenario, progress: Callable[[float], None] | None = None
+) -> SimulationResult:
+    """Run ``scenario`` in closed loop. ``progress`` (if given) is called with the fraction done."""
+    plant = plant_from_scenario(scenario)
+    cp = scenario.controller_params()
+    controller = Sdanc(cp)
+    cycle_ms = int(round(cp.cycle_s * 1000.0))
+    cycle_s = cycle_ms / 1000.0
+    n_cycles = int(round(scenario.duration_s / cycle_s))
+    tel = scenario.section("telemetry")
+    epoch_ms = tel["sclk_epoch_ms"]
+    utc0 = utc_epoch_ns(tel["utc_epoch"])
+    corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
+    progress_every = max(1, n_cycles // 100)
+
+    frames: list[Frame] = []
+    truth_rows: list[tuple] = []
+    onboard_rows: list[tuple] = []
+    pending: list[SunPulseEdge] = []
+    spin_state: bool | None = None
+    for k in range(n_cycles + 1):
+        sclk = epoch_ms + k * cycle_ms
+        t = k * cycle_s
+        if k % corr_every == 0:
+            frames.append(ClockCorrelation(sclk, utc0 + (sclk - epoch_ms) * 1_000_000))
+        for edge_s, width_s in plant.pop_sun_pulses():
+            pending.append(
+                SunPulseEdge(epoch_ms * 1000 + int(round(edge_s * 1e6)), int(round(width_s * 1e6)))
+            )
+        due = tuple(p for p in pending if pulse_due(p, sclk))
+        pending = [p for p in pending if not pulse_due(p, sclk)]
+        raw, healthy = plant.accelerometer_counts()
+        out = controller.step(CycleInput(sclk, raw, healthy, due))
+
+        frames.append(AccSample(k % 256, sclk, raw[0], raw[1], healthy[0], healthy[1]))
+        frames.extend(SunPulse(p.edge_us, p.width_us) for p in due)
+        if out.axial_on_ms > 0:
+            frames.append(AxialCommand(sclk, out.axial_thruster, out.axial_on_ms))
+        if out.spin_thrusters_on != spin_state:
+            spin_state = out.spin_thrusters_on
+            frames.append(SpinThrusterState(sclk, spin_state))
+        frames.append(on_grid(Housekeeping(
+            sclk, out.spin_rate_hat, out.alpha_z_hat, out.omega_x_hat, out.omega_y_hat,
+            out.misalignment_hat, out.deadband_rad * 1000.0, out.mode, out.zcd_count,
+            out.sun_count,
+        )))
+
+        truth = plant.truth()
+        wx, wy, wz = truth.omega
+        truth_rows.append((
+            t, wx, wy, wz, *truth.q, math.degrees(truth.nutation_rad), wz / RPM,
+            truth.energy_j, truth.momentum_nms, truth.dissipation_w,
+        ))
+        onboard_rows.append((
+            t, out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat / RPM, out.alpha_z_hat,
+            out.misalignment_hat, out.deadband_rad * 1000.0, out.mode, out.axial_on_ms,
+            out.spin_thrusters_on,
+        ))
+        if progress is not None and k % progress_every == 0:
+            progress(k / n_cycles if n_cycles else 1.0)
+        if k == n_cycles:
+            break
+        plant.advance(
+            cycle_s,
+            axial_thruster=out.axial_thruster,
+            axial_on_s=out.axial_on_ms / 1000.0,
+            spin_on=out.spin_thrusters_on,
+        )
+    return SimulationResult(
+        scenario,
+        pd.DataFrame(truth_rows, columns=list(TRUTH_COLUMNS)),
+        pd.DataFrame(onboard_rows, columns=list(ONBOARD_COLUMNS)),
+        frames,
+    )
+
+
+def save_run(
+    result: SimulationResult, out_dir: Path, formats: tuple[str, ...] = ("mcap",)
+) -> list[Path]:
+    """Write truth.csv, onboard.csv, scenario.toml and the telemetry files; returns their paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = [out_dir / "truth.csv", out_dir / "onboard.csv", out_dir / "scenario.toml"]
+    result.truth.to_csv(paths[0], index=False)
+    result.onboard.to_csv(paths[1], index=False)
+    paths[2].write_text(result.scenario.to_toml(), encoding="utf-8")
+    metadata = {
+        "scenario_name": result.scenario.name,
+        "scenario": result.scenario.to_toml(),
+        "software_version": __version__,
+    }
+    for fmt in dict.fromkeys(("mcap", *formats)):
+        path = out_dir / f"telemetry.{fmt}"
+        write_stream(result.frames, path, fmt, metadata)
+        paths.append(path)
+    return paths
