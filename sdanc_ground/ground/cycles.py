@@ -1,0 +1,189 @@
+"""Decoded frames to control cycles: the adapter between telemetry and the SDANC rerun.
+
+The onboard SDANC ran once per accelerometer sample. ``assemble`` rebuilds that cycle grid from
+the decoded frames: one row per control cycle with the accelerometer counts, the sun pulses that
+cycle consumed (the same integer rule as onboard, ``pulse_due``), the telemetered housekeeping and
+the onboard commands. Cycles missing from the recording (a telemetry gap) are filled so that the
+rerun can keep stepping: their counts are interpolated between the neighbouring samples and the
+row is flagged ``filled``; everything computed on a filled cycle is treated as unverified.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputUnreadableError
+from ..sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
+from ..telemetry.frames import (
+    AccSample,
+    AxialCommand,
+    ClockCorrelation,
+    Frame,
+    Housekeeping,
+    SpinThrusterState,
+    SunPulse,
+)
+
+HK_FIELDS = (
+    "spin_rate_hat", "alpha_z_hat", "omega_x_hat", "omega_y_hat", "misalignment_hat",
+    "deadband_mrad", "mode", "zcd_count", "sun_count",
+)
+
+
+@dataclass(frozen=True)
+class PassCycles:
+    """A pass on its control-cycle grid (n cycles).
+
+    sclk_ms: (n,) int64 cycle clocks; t: (n,) s since the first cycle; cycle_ms: the cycle.
+    acc_raw: (n, 2) int64 wrapping counts; healthy: (n, 2) bool; filled: (n,) bool, True where
+    the cycle was missing from the recording and its counts were interpolated.
+    pulses: (n,) tuples of the SunPulseEdge each cycle consumed; sun_edges_us: every pulse.
+    onboard: housekeeping per cycle (NaN where absent), columns HK_FIELDS.
+    axial_thruster / axial_on_ms: (n,) onboard axial commands (0 where none).
+    spin_on: (n,) onboard spin-thruster state; utc0_ns: UTC of the first cycle or None.
+    """
+
+    sclk_ms: np.ndarray
+    t: np.ndarray
+    cycle_ms: int
+    acc_raw: np.ndarray
+    healthy: np.ndarray
+    filled: np.ndarray
+    pulses: tuple[tuple[SunPulseEdge, ...], ...]
+    sun_edges_us: np.ndarray
+    sun_widths_us: np.ndarray
+    onboard: pd.DataFrame
+    axial_thruster: np.ndarray
+    axial_on_ms: np.ndarray
+    spin_on: np.ndarray
+    utc0_ns: int | None
+
+    @property
+    def n(self) -> int:
+        return len(self.sclk_ms)
+
+    def inputs(self) -> list[CycleInput]:
+        """The CycleInput of every cycle, as the onboard SDANC saw them."""
+        raw = self.acc_raw.tolist()
+        ok = self.healthy.tolist()
+        return [
+            CycleInput(int(s), (r[0], r[1]), (h[0], h[1]), p)
+            for s, r, h, p in zip(self.sclk_ms.tolist(), raw, ok, self.pulses, strict=True)
+        ]
+
+
+def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
+    """Unwrap a wrapping counter (int array) into a continuous count."""
+    period = 1 << bits
+    d = np.diff(raw.astype(np.int64))
+    d = (d + period // 2) % period - period // 2
+    return np.concatenate(([int(raw[0])], int(raw[0]) + np.cumsum(d)))
+
+
+def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> PassCycles:
+    """Rebuild the control-cycle grid from decoded frames (duplicates dropped, order by clock)."""
+    acc: dict[int, AccSample] = {}
+    hk: dict[int, Housekeeping] = {}
+    axial: dict[int, AxialCommand] = {}
+    spin_changes: dict[int, bool] = {}
+    pulses: dict[int, SunPulse] = {}
+    corr: list[ClockCorrelation] = []
+    for f in frames:
+        if isinstance(f, AccSample):
+            acc.setdefault(f.sclk_ms, f)
+        elif isinstance(f, Housekeeping):
+            hk.setdefault(f.sclk_ms, f)
+        elif isinstance(f, SunPulse):
+            pulses.setdefault(f.edge_us, f)
+        elif isinstance(f, AxialCommand):
+            axial.setdefault(f.sclk_ms, f)
+        elif isinstance(f, SpinThrusterState):
+            spin_changes.setdefault(f.sclk_ms, f.on)
+        elif isinstance(f, ClockCorrelation):
+            corr.append(f)
+    if len(acc) < 2:
+        raise InputUnreadableError(
+            f"{source}: fewer than two accelerometer samples decoded; nothing to replay"
+        )
+    clocks = np.array(sorted(acc), dtype=np.int64)
+    steps = np.diff(clocks)
+    cycle_ms = int(np.bincount(steps).argmax()) if steps.size else 50
+    grid = np.arange(clocks[0], clocks[-1] + 1, cycle_ms, dtype=np.int64)
+    # samples off the grid (clock jumps) are snapped to the nearest cycle
+    idx = np.clip(np.rint((clocks - clocks[0]) / cycle_ms).astype(np.int64), 0, len(grid) - 1)
+    present = np.zeros(len(grid), dtype=bool)
+    present[idx] = True
+    raw = np.zeros((len(grid), 2), dtype=np.int64)
+    healthy = np.ones((len(grid), 2), dtype=bool)
+    samples = [acc[int(c)] for c in clocks]
+    period = 1 << counter_bits
+    for col, name in enumerate(("acc1", "acc2")):
+        values = np.array([getattr(s, name) for s in samples], dtype=np.int64)
+        cont = _unwrap(values, counter_bits)
+        filled_cont = np.interp(np.arange(len(grid)), idx, cont)
+        raw[:, col] = np.rint(filled_cont).astype(np.int64) % period
+        raw[idx, col] = values
+    healthy[idx, 0] = [s.healthy1 for s in samples]
+    healthy[idx, 1] = [s.healthy2 for s in samples]
+    for j in np.flatnonzero(~present):  # a filled cycle keeps the last known health
+        healthy[j] = healthy[j - 1]
+
+    pulse_list = sorted(pulses.values(), key=lambda p: p.edge_us)
+    edges = [SunPulseEdge(p.edge_us, p.width_us) for p in pulse_list]
+    due: list[tuple[SunPulseEdge, ...]] = []
+    start = 0
+    for s in grid.tolist():
+        stop = start
+        while stop < len(edges) and pulse_due(edges[stop], s):
+            stop += 1
+        due.append(tuple(edges[start:stop]))
+        start = stop
+
+    onboard = pd.DataFrame(np.nan, index=np.arange(len(grid)), columns=list(HK_FIELDS))
+    if hk:
+        hk_clock = np.array(sorted(hk), dtype=np.int64)
+        rows = np.searchsorted(grid, hk_clock)
+        ok = (rows < len(grid)) & (grid[np.minimum(rows, len(grid) - 1)] == hk_clock)
+        values = [[getattr(hk[int(c)], f) for f in HK_FIELDS] for c in hk_clock[ok]]
+        onboard.iloc[rows[ok]] = np.array(values, dtype=float)
+
+    thruster = np.zeros(len(grid), dtype=np.int64)
+    on_ms = np.zeros(len(grid), dtype=np.int64)
+    for c, cmd in axial.items():
+        j = int(np.searchsorted(grid, c))
+        if j < len(grid) and grid[j] == c:
+            thruster[j] = cmd.thruster
+            on_ms[j] = cmd.on_ms
+    spin_on = np.zeros(len(grid), dtype=bool)
+    state = False
+    changes = sorted(spin_changes.items())
+    ci = 0
+    for j, s in enumerate(grid.tolist()):
+        while ci < len(changes) and changes[ci][0] <= s:
+            state = changes[ci][1]
+            ci += 1
+        spin_on[j] = state
+
+    utc0 = None
+    if corr:
+        c0 = corr[0]
+        utc0 = c0.utc_ns + (int(grid[0]) - c0.sclk_ms) * 1_000_000
+    return PassCycles(
+        sclk_ms=grid,
+        t=(grid - grid[0]) / 1000.0,
+        cycle_ms=cycle_ms,
+        acc_raw=raw,
+        healthy=healthy,
+        filled=~present,
+        pulses=tuple(due),
+        sun_edges_us=np.array([p.edge_us for p in pulse_list], dtype=np.int64),
+        sun_widths_us=np.array([p.width_us for p in pulse_list], dtype=np.int64),
+        onboard=onboard,
+        axial_thruster=thruster,
+        axial_on_ms=on_ms,
+        spin_on=spin_on,
+        utc0_ns=utc0,
+    )

@@ -1,0 +1,114 @@
+"""The one anomaly record shape, and events raised from per-sample state with explicit persistence.
+
+Every detector computes a per-sample boolean state (the limit state of Yamcs / COSMOS) and turns
+it into ``Anomaly`` events with ``events_from_state``: a run of True samples becomes an event only
+once it has lasted ``persistence_s``; runs separated by less than ``merge_gap_s`` are one event.
+Reports and scoring read only ``Anomaly`` records (the ESA-ADB / TimeEval model).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+SEVERITIES = ("info", "warning", "critical")
+
+KINDS = (
+    "missed_zero_crossing",
+    "dissipation_over_limit",
+    "acc_failure",
+    "sun_sensor_dropout",
+    "spurious_sun_pulse",
+    "telemetry_gap",
+    "sequence_jump",
+    "clock_jump",
+    "thruster_min_on_time",
+    "thruster_anomaly",
+    "spin_down_termination",
+    "nutation_not_converging",
+    "estimator_divergence",
+    "onboard_ground_mismatch",
+)
+
+
+def severity_rank(severity: str) -> int:
+    """0 for info, 1 for warning, 2 for critical."""
+    return SEVERITIES.index(severity)
+
+
+@dataclass(frozen=True)
+class Anomaly:
+    """One anomaly: kind, severity, time span (s from the start of the pass), summary, evidence."""
+
+    kind: str
+    severity: str
+    t_start: float
+    t_end: float
+    summary: str
+    evidence: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown anomaly kind {self.kind!r}")
+        if self.severity not in SEVERITIES:
+            raise ValueError(f"unknown severity {self.severity!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "severity": self.severity,
+            "t_start": float(self.t_start),
+            "t_end": float(self.t_end),
+            "summary": self.summary,
+            "evidence": self.evidence,
+        }
+
+
+def runs(state: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges [start, stop) of the runs of True in a boolean array."""
+    s = np.asarray(state, dtype=bool)
+    if s.size == 0:
+        return []
+    edges = np.diff(np.concatenate(([0], s.view(np.int8), [0])))
+    starts = np.flatnonzero(edges == 1)
+    stops = np.flatnonzero(edges == -1)
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
+
+
+def events_from_state(
+    t: np.ndarray,
+    state: np.ndarray,
+    *,
+    kind: str,
+    severity: str,
+    persistence_s: float,
+    summary: Callable[[int, int], str],
+    evidence: Callable[[int, int], dict[str, Any]],
+    merge_gap_s: float = 0.0,
+) -> list[Anomaly]:
+    """Events from a per-sample state: runs that last at least ``persistence_s``.
+
+    ``summary(i, j)`` and ``evidence(i, j)`` describe the run of samples [i, j).
+    """
+    spans = runs(state)
+    merged: list[list[int]] = []
+    for i, j in spans:
+        if merged and t[i] - t[merged[-1][1] - 1] <= merge_gap_s:
+            merged[-1][1] = j
+        else:
+            merged.append([i, j])
+    out = []
+    for i, j in merged:
+        if t[j - 1] - t[i] + _dt(t) < persistence_s:
+            continue
+        out.append(Anomaly(kind, severity, float(t[i]), float(t[j - 1]), summary(i, j),
+                           evidence(i, j)))
+    return out
+
+
+def _dt(t: np.ndarray) -> float:
+    """One sample period (the duration a single sample stands for), s."""
+    return float(t[1] - t[0]) if len(t) > 1 else 0.0

@@ -1,0 +1,160 @@
+"""The ground best estimate: a fixed-interval smoother over the TRE model.
+
+The model is the onboard one (eqs. 12-16): state x = (omega_x, omega_y, beta/k_m, -m r_y/k_m),
+measurement y = V/k_m = x1 + x3, input alpha_y from the axial commands, with the spin rate Omega
+taken from the ground's spin fit instead of the onboard estimate. The ground sees the whole pass,
+so it runs a Kalman filter forward and a Rauch-Tung-Striebel pass backward.
+
+Speed: the gains are the steady-state ones for the local Omega (tabulated on a log-spaced Omega
+grid from ``scipy.linalg.solve_discrete_are`` and interpolated), so the two passes only move four
+states per cycle. Omega changes slowly against the filter's time constants (less than 1 deg/s^2
+against seconds), which is what makes the steady-state gains the right ones. The per-cycle passes
+are hand-written scalar loops: a numpy call per cycle would cost more than the arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
+
+from ..params import Inertia
+
+
+@dataclass(frozen=True)
+class SmootherModel:
+    """Noise model of the smoother, in the TRE's units.
+
+    rate_psd: process noise on omega_x, omega_y per unit spin rate, (rad/s)^2/s per (rad/s):
+    unmodelled torques and inertia error grow with the spin rate.
+    bias_psd: process noise on beta/k_m, (rad/s)^2/s; misalign_psd on x4, (1/s)^2/s.
+    quantum: the measurement quantum in y units, rad/s (resolution / k_m of the half-difference).
+    """
+
+    rate_psd: float
+    bias_psd: float
+    misalign_psd: float
+    quantum: float
+
+
+def transition(a: float, b: float, omega: float, h: float) -> tuple[float, ...]:
+    """Entries (p11, p12, p21, p22, p34) of exp(F h) for F of eq. 14; the rest is identity."""
+    lam = omega * math.sqrt(-a * b)
+    if lam * h < 1e-9:
+        return 1.0, a * omega * h, b * omega * h, 1.0, omega * omega * h
+    c, s = math.cos(lam * h), math.sin(lam * h)
+    return c, a * omega * s / lam, b * omega * s / lam, c, omega * omega * h
+
+
+def _phi(a: float, b: float, omega: float, h: float) -> np.ndarray:
+    p11, p12, p21, p22, p34 = transition(a, b, omega, h)
+    return np.array([[p11, p12, 0, 0], [p21, p22, 0, 0], [0, 0, 1, p34], [0, 0, 0, 1.0]])
+
+
+@dataclass(frozen=True)
+class GainTable:
+    """Steady-state filter gain K, smoother gain C and smoothed covariance on an Omega grid."""
+
+    log_omega: np.ndarray
+    k: np.ndarray  # (m, 4)
+    c: np.ndarray  # (m, 4, 4)
+    p_smooth_diag: np.ndarray  # (m, 4)
+
+    @classmethod
+    def build(cls, inertia: Inertia, model: SmootherModel, h: float, omega_min: float,
+              omega_max: float, points: int = 48) -> GainTable:
+        a, b = inertia.a, inertia.b
+        grid = np.geomspace(max(omega_min, 1e-3), max(omega_max, omega_min * 1.01), points)
+        hm = np.array([[1.0, 0.0, 1.0, 0.0]])
+        r = np.array([[model.quantum**2 / 6.0]])
+        ks, cs, ps = [], [], []
+        for om in grid:
+            phi = _phi(a, b, float(om), h)
+            q = np.diag([model.rate_psd * om * h, model.rate_psd * om * h, model.bias_psd * h,
+                         model.misalign_psd * h])
+            p_prior = solve_discrete_are(phi.T, hm.T, q, r)
+            s = float(hm @ p_prior @ hm.T) + float(r[0, 0])
+            k = (p_prior @ hm.T)[:, 0] / s
+            p_post = p_prior - np.outer(k, k) * s
+            p_next = phi @ p_post @ phi.T + q
+            c = p_post @ phi.T @ np.linalg.inv(p_next)
+            p_s = solve_discrete_lyapunov(c, p_post - c @ p_next @ c.T)
+            ks.append(k)
+            cs.append(c)
+            ps.append(np.clip(np.diag(p_s), 0.0, None))
+        return cls(np.log(grid), np.array(ks), np.array(cs), np.array(ps))
+
+    def at(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """K (n, 4), C (n, 16) and smoothed variances (n, 4) interpolated at each Omega."""
+        x = np.log(np.clip(np.abs(omega), 1e-3, None))
+        k = np.column_stack([np.interp(x, self.log_omega, self.k[:, i]) for i in range(4)])
+        flat = self.c.reshape(len(self.log_omega), 16)
+        c = np.column_stack([np.interp(x, self.log_omega, flat[:, i]) for i in range(16)])
+        p = np.column_stack([np.interp(x, self.log_omega, self.p_smooth_diag[:, i])
+                             for i in range(4)])
+        return k, c, p
+
+
+@dataclass(frozen=True)
+class Smoothed:
+    """Smoothed TRE states per cycle (n, 4) and their one-sigma (n, 4); innovations (n,)."""
+
+    x: np.ndarray
+    sigma: np.ndarray
+    innovation: np.ndarray
+
+
+def smooth(
+    y: np.ndarray,
+    u: np.ndarray,
+    omega: np.ndarray,
+    inertia: Inertia,
+    h: float,
+    model: SmootherModel,
+    x0: tuple[float, float, float, float],
+) -> Smoothed:
+    """Forward steady-state Kalman filter and backward RTS pass.
+
+    y: measurements V/k_m per cycle (rad/s); u: alpha_y impulse over the cycle that starts at
+    each sample (rad/s, i.e. the change of omega_y the axial firing makes); omega: spin rate per
+    cycle (rad/s); h: cycle (s); x0: prior state at the first sample.
+    """
+    n = len(y)
+    a, b = inertia.a, inertia.b
+    table = GainTable.build(inertia, model, h, float(np.min(np.abs(omega))),
+                            float(np.max(np.abs(omega))))
+    k_all, c_all, p_all = table.at(omega)
+    ys, us, om = y.tolist(), u.tolist(), omega.tolist()
+    ks, cs = k_all.tolist(), c_all.tolist()
+    prior: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
+    post: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
+    innov = [0.0] * n
+    x1, x2, x3, x4 = x0
+    for i in range(n):
+        if i:
+            p11, p12, p21, p22, p34 = transition(a, b, om[i - 1], h)
+            x1, x2, x3 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2 + us[i - 1], x3 + p34 * x4
+        prior[i] = (x1, x2, x3, x4)
+        nu = ys[i] - x1 - x3
+        k = ks[i]
+        x1 += k[0] * nu
+        x2 += k[1] * nu
+        x3 += k[2] * nu
+        x4 += k[3] * nu
+        post[i] = (x1, x2, x3, x4)
+        innov[i] = nu
+    out = [post[-1]] * n
+    s1, s2, s3, s4 = post[-1]
+    for i in range(n - 2, -1, -1):
+        c = cs[i]
+        q1, q2, q3, q4 = prior[i + 1]
+        d1, d2, d3, d4 = s1 - q1, s2 - q2, s3 - q3, s4 - q4
+        f1, f2, f3, f4 = post[i]
+        s1 = f1 + c[0] * d1 + c[1] * d2 + c[2] * d3 + c[3] * d4
+        s2 = f2 + c[4] * d1 + c[5] * d2 + c[6] * d3 + c[7] * d4
+        s3 = f3 + c[8] * d1 + c[9] * d2 + c[10] * d3 + c[11] * d4
+        s4 = f4 + c[12] * d1 + c[13] * d2 + c[14] * d3 + c[15] * d4
+        out[i] = (s1, s2, s3, s4)
+    return Smoothed(np.array(out), np.sqrt(p_all), np.array(innov))
