@@ -91,3 +91,12 @@ Frame = AccSample | SunPulse | AxialCommand | SpinThrusterState | Housekeeping |
 FRAME_TYPES: tuple[type, ...] = (
     AccSample, SunPulse, AxialCommand, SpinThrusterState, Housekeeping, ClockCorrelation,
 )
+FRAME_BY_KIND: dict[str, type] = {cls.KIND: cls for cls in FRAME_TYPES}
+"""Frame class of each frame kind name."""
+
+
+def frame_sclk_ms(frame: Frame) -> int:
+    """The spacecraft-clock ms a frame belongs to (a sun pulse's leading edge, floored to ms)."""
+    if isinstance(frame, SunPulse):
+        return frame.edge_us // 1000
+    return frame.sclk_ms

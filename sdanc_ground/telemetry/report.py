@@ -3,6 +3,11 @@
 A decoder never drops damage silently (DESIGN.md principle 4): each problem becomes one
 ``DecodeIssue`` that says what (``kind``), where (record number, byte offset, line number or
 chunk), why (``detail``) and how many frames were lost with it.
+
+``frames_lost`` counts records that could not become a kept frame: for CAN logs these are CAN
+frames (one frame kind such as housekeeping travels in several CAN messages, and each damaged or
+orphaned message counts once), for MCAP the messages; for ``sequence_gap`` the frames missing
+upstream as told by the wrapping sequence counter.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ ISSUE_KINDS = (
     "bad_crc",  # a chunk or record whose checksum failed
     "truncated",  # the file ends early
     "garbage",  # bytes or lines that are not a record at all
+    "incomplete",  # a frame sent as several records (CAN messages) missing one of them
 )
 
 
@@ -65,6 +71,17 @@ class DecodeReport:
     def counts(self) -> dict[str, int]:
         """Number of issues of each kind that occurred."""
         return dict(Counter(issue.kind for issue in self.issues))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DecodeReport:
+        """Inverse of ``to_dict`` (derived members are recomputed, not read)."""
+        return cls(
+            source=data["source"],
+            format=data["format"],
+            schema_version=data.get("schema_version"),
+            frames_by_kind=dict(data.get("frames_by_kind", {})),
+            issues=[DecodeIssue(**issue) for issue in data.get("issues", [])],
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (the ``decode`` member of anomalies.json)."""

@@ -1,0 +1,396 @@
+"""Frames <-> CAN messages, driven by ``telemetry_schemas/sdanc.dbc`` (DESIGN.md principle 2).
+
+One encoder and one decoder per frame kind, both built from the DBC at run time:
+
+* encoding goes through cantools (``Message.encode``, strict range checks);
+* decoding uses, per CAN identifier, a small function generated from the DBC's signal layout
+  (start bit, length, signedness, scale, offset: the same ``raw * scale + offset`` cantools
+  computes), because decoding long recordings is the hot path. Tests check it against
+  ``cantools`` on every message.
+
+A frame kind may travel in several messages (``FramePart`` / ``FrameParts`` attributes). The
+``CanFrameAssembler`` pairs them using the ``<field>__key`` signals and reports every message it
+could not use.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import telemetry_schemas as ts
+
+from ..errors import SdancError
+from .frames import FRAME_BY_KIND, Frame
+from .report import DecodeReport
+
+VERSION_KIND = "schema_version"
+
+
+class EncodeError(SdancError):
+    """A frame whose values do not fit the wire contract."""
+
+
+@dataclass(frozen=True)
+class SignalSpec:
+    """One DBC signal as the codec uses it."""
+
+    name: str
+    field: str
+    role: str  # "value", "part" or "key"
+    start: int
+    length: int
+    signed: bool
+    scale: float | int
+    offset: float | int
+    minimum: float | int | None
+    maximum: float | int | None
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """One DBC message: identifier, length, frame kind, part number and signals."""
+
+    frame_id: int
+    name: str
+    length: int
+    kind: str
+    part: int
+    parts: int
+    signals: tuple[SignalSpec, ...]
+    cantools_message: Any = dataclasses.field(compare=False, repr=False)
+
+
+def _field_types(cls: type) -> dict[str, str]:
+    return {f.name: str(f.type) for f in dataclasses.fields(cls)}
+
+
+def _signal_expr(sig: SignalSpec) -> str:
+    mask = (1 << sig.length) - 1
+    expr = f"((r >> {sig.start}) & {mask})" if sig.start else f"(r & {mask})"
+    if sig.signed:
+        half = 1 << (sig.length - 1)
+        expr = f"(({expr} ^ {half}) - {half})"
+    if not (sig.scale == 1 and sig.offset == 0):
+        expr = f"({expr} * {sig.scale!r} + {sig.offset!r})"
+    return expr
+
+
+class CanCodec:
+    """Encoder and decoder of every frame kind, derived from one cantools database."""
+
+    def __init__(self, db=None) -> None:
+        self.db = db if db is not None else ts.load_dbc()
+        self.schema_version = str(self.db.dbc.attributes["SchemaVersion"].value)
+        self.by_id: dict[int, MessageSpec] = {}
+        self.by_kind: dict[str, list[MessageSpec]] = {}
+        for message in self.db.messages:
+            if message.is_extended_frame or message.is_fd or message.length > 8:
+                raise ValueError(f"{message.name}: the contract is classic CAN, 11-bit ids")
+            part, parts = ts.message_part(message)
+            signals = []
+            for s in message.signals:
+                if s.byte_order != "little_endian" or s.is_float:
+                    raise ValueError(f"{message.name}.{s.name}: only little-endian integers")
+                field, role = ts.signal_field(s.name)
+                signals.append(SignalSpec(
+                    s.name, field, role, s.start, s.length, s.is_signed,
+                    s.scale, s.offset, s.minimum, s.maximum,
+                ))
+            spec = MessageSpec(
+                message.frame_id, message.name, message.length, ts.message_kind(message),
+                part, parts, tuple(signals), message,
+            )
+            self.by_id[spec.frame_id] = spec
+            self.by_kind.setdefault(spec.kind, []).append(spec)
+        for specs in self.by_kind.values():
+            specs.sort(key=lambda m: m.part)
+        self.version_id = self.by_kind[VERSION_KIND][0].frame_id
+        self._raw_decoders = {fid: self._compile_raw(spec) for fid, spec in self.by_id.items()}
+        self._single = {
+            spec.frame_id: self._compile_single(spec)
+            for spec in self.by_id.values()
+            if spec.parts == 1 and spec.kind in FRAME_BY_KIND
+        }
+        self._check_kinds()
+
+    # -- layout checks ---------------------------------------------------------------------
+
+    def _check_kinds(self) -> None:
+        for kind, cls in FRAME_BY_KIND.items():
+            fields = {f.name for f in dataclasses.fields(cls)}
+            specs = self.by_kind.get(kind)
+            if not specs:
+                raise ValueError(f"the DBC has no message for frame kind {kind!r}")
+            carried = {s.field for m in specs for s in m.signals if s.role != "key"}
+            if carried != fields:
+                raise ValueError(f"{kind}: DBC signals carry {sorted(carried)}, "
+                                 f"frame has {sorted(fields)}")
+
+    # -- encoding --------------------------------------------------------------------------
+
+    def encode_version(self) -> tuple[int, bytes]:
+        """The schema-version message that starts every CAN log."""
+        major, minor, patch = (int(x) for x in self.schema_version.split("."))
+        spec = self.by_kind[VERSION_KIND][0]
+        data = spec.cantools_message.encode(
+            {"schema_major": major, "schema_minor": minor, "schema_patch": patch}
+        )
+        return spec.frame_id, bytes(data)
+
+    def signal_values(self, frame: Frame, spec: MessageSpec) -> dict[str, int | float]:
+        """Physical signal values of one message of ``frame`` (parts split, keys derived)."""
+        values: dict[str, int | float] = {}
+        parts: dict[str, list[SignalSpec]] = {}
+        for sig in spec.signals:
+            raw = getattr(frame, sig.field)
+            if isinstance(raw, bool):
+                raw = int(raw)
+            if sig.role == "value":
+                values[sig.name] = raw
+            elif sig.role == "key":
+                values[sig.name] = int(raw) % (1 << sig.length)
+            else:
+                parts.setdefault(sig.field, []).append(sig)
+        for field in parts:
+            # parts of a field are spread over the field's messages: split by descending scale
+            all_parts = sorted(
+                (s for m in self.by_kind[spec.kind] for s in m.signals
+                 if s.field == field and s.role == "part"),
+                key=lambda s: -s.scale,
+            )
+            remaining = int(getattr(frame, field))
+            for i, sig in enumerate(all_parts):
+                last = i == len(all_parts) - 1
+                share = remaining if last else (remaining // sig.scale) * sig.scale
+                remaining -= share
+                if sig in spec.signals:
+                    values[sig.name] = share
+        return values
+
+    def encode(self, frame: Frame) -> list[tuple[int, bytes]]:
+        """The CAN messages (identifier, data) that carry ``frame``, in sending order."""
+        out = []
+        for spec in self.by_kind[frame.KIND]:
+            values = self.signal_values(frame, spec)
+            try:
+                data = spec.cantools_message.encode(values, scaling=True, strict=True)
+            except Exception as exc:  # cantools raises EncodeError, ValueError, KeyError
+                raise EncodeError(f"{frame!r} does not fit {spec.name}: {exc}") from None
+            out.append((spec.frame_id, bytes(data)))
+        return out
+
+    # -- decoding --------------------------------------------------------------------------
+
+    def _compile_raw(self, spec: MessageSpec) -> Callable[[bytes], tuple]:
+        exprs = ", ".join(_signal_expr(s) for s in spec.signals)
+        src = f"def _dec(data):\n    r = _from(data, 'little')\n    return ({exprs},)\n"
+        env: dict[str, Any] = {"_from": int.from_bytes}
+        exec(compile(src, f"<dbc {spec.name}>", "exec"), env)  # noqa: S102 - generated from DBC
+        return env["_dec"]
+
+    def _compile_single(self, spec: MessageSpec) -> Callable[[bytes], Frame]:
+        """Decoder straight to the frame for a one-message kind (parts summed, as ``assemble``)."""
+        cls = FRAME_BY_KIND[spec.kind]
+        types = _field_types(cls)
+        by_field: dict[str, list[SignalSpec]] = {}
+        for sig in spec.signals:
+            by_field.setdefault(sig.field, []).append(sig)
+        args = []
+        for f in dataclasses.fields(cls):
+            sigs = by_field[f.name]
+            expr = " + ".join(_signal_expr(sig) for sig in sigs)
+            if types[f.name] == "bool":
+                expr = f"({expr}) != 0"
+            elif types[f.name] == "float":
+                expr = f"float({expr})"
+            args.append(expr)
+        src = (f"def _dec(data):\n    r = _from(data, 'little')\n"
+               f"    return _cls({', '.join(args)})\n")
+        env: dict[str, Any] = {"_from": int.from_bytes, "_cls": cls}
+        exec(compile(src, f"<dbc {spec.name} frame>", "exec"), env)  # noqa: S102
+        return env["_dec"]
+
+    def decode_signals(self, frame_id: int, data: bytes) -> dict[str, int | float]:
+        """Physical values of every signal of one message (same result as cantools)."""
+        spec = self.by_id[frame_id]
+        return dict(zip((s.name for s in spec.signals), self._raw_decoders[frame_id](data),
+                        strict=True))
+
+    def assemble(self, kind: str, signals: dict[str, int | float]) -> Frame:
+        """A frame from the physical values of all its messages' signals (parts summed)."""
+        cls = FRAME_BY_KIND[kind]
+        types = _field_types(cls)
+        values: dict[str, Any] = {}
+        for spec in self.by_kind[kind]:
+            for sig in spec.signals:
+                if sig.role == "value":
+                    values[sig.field] = signals[sig.name]
+                elif sig.role == "part":
+                    values[sig.field] = values.get(sig.field, 0) + signals[sig.name]
+        for name, typ in types.items():
+            if typ == "bool":
+                values[name] = bool(values[name])
+            elif typ == "float":
+                values[name] = float(values[name])
+            else:
+                values[name] = int(values[name])
+        return cls(**values)
+
+    def decode_frames(self, messages: list[tuple[int, bytes]]) -> list[Frame]:
+        """Decode intact, complete messages (test helper; use ``CanFrameAssembler`` for logs)."""
+        report = DecodeReport("<memory>", "can")
+        asm = CanFrameAssembler(self, report)
+        for i, (fid, data) in enumerate(messages):
+            asm.feed(fid, data, i, f"message {i}", None)
+        asm.finish()
+        return asm.frames
+
+    def on_grid(self, frame: Frame) -> Frame:
+        """``frame`` with every value as the wire carries it: cantools encode then decode.
+
+        Scaled floats are rounded to the DBC grid and saturated to the signal's range, wrapping
+        counters (integer fields of housekeeping such as zcd_count) are taken modulo their
+        width. ``decode(encode(on_grid(f))) == on_grid(f)`` exactly.
+        """
+        changes: dict[str, Any] = {}
+        for spec in self.by_kind[frame.KIND]:
+            for sig in spec.signals:
+                if sig.role != "value":
+                    continue
+                value = getattr(frame, sig.field)
+                if isinstance(value, bool):
+                    continue
+                if isinstance(value, int) and sig.scale == 1 and sig.offset == 0 \
+                        and not sig.signed and frame.KIND == "housekeeping":
+                    value %= 1 << sig.length
+                lo = sig.minimum if sig.minimum is not None else value
+                hi = sig.maximum if sig.maximum is not None else value
+                changes[sig.field] = min(max(value, lo), hi)
+        frame = dataclasses.replace(frame, **changes)
+        signals: dict[str, int | float] = {}
+        for fid, data in self.encode(frame):
+            signals.update(self.decode_signals(fid, data))
+        return self.assemble(frame.KIND, signals)
+
+
+@lru_cache(maxsize=1)
+def default_codec() -> CanCodec:
+    """The codec of the shipped DBC, built once per process."""
+    return CanCodec()
+
+
+def on_grid(frame: Frame) -> Frame:
+    """``frame`` as the shipped DBC carries it (see ``CanCodec.on_grid``)."""
+    return default_codec().on_grid(frame)
+
+
+class CanFrameAssembler:
+    """Turns a stream of CAN messages into frames, reporting every message it cannot use.
+
+    ``feed`` one message at a time (identifier, data, a stream position and a human readable
+    location, the ground receive time in ns or None); ``finish`` at the end. Kept frames are in
+    ``frames`` (stream order: a multi-message frame is placed where its last message arrived)
+    with their receive times in ``log_times_ns`` (that of their first message).
+    """
+
+    def __init__(self, codec: CanCodec, report: DecodeReport) -> None:
+        self.codec = codec
+        self.report = report
+        self.frames: list[Frame] = []
+        self.log_times_ns: list[int | None] = []
+        self._pending: dict[str, tuple[list[dict], str, int | None]] = {}
+        self._single = codec._single
+        self._raw = codec._raw_decoders
+        self._specs = codec.by_id
+        self.messages_seen = 0
+        self.version_seen = False
+
+    def feed(self, frame_id: int, data: bytes, index: int, where: str,
+             log_time_ns: int | None, *, extended: bool = False, remote: bool = False,
+             error: bool = False) -> None:
+        self.messages_seen += 1
+        if error or remote or extended:
+            what = "error frame" if error else "remote frame" if remote else "29-bit identifier"
+            self.report.add("garbage", where, f"{what} (id 0x{frame_id:X}): not in the contract",
+                            1)
+            return
+        single = self._single.get(frame_id)
+        spec = self._specs.get(frame_id)
+        if spec is None:
+            self.report.add("unknown_id", where, f"CAN id 0x{frame_id:03X} is not in the DBC", 1)
+            return
+        if len(data) != spec.length:
+            self.report.add("wrong_length", where,
+                            f"{spec.name} (0x{frame_id:03X}) has {len(data)} data bytes, "
+                            f"the DBC says {spec.length}", 1)
+            return
+        if single is not None:
+            self.frames.append(single(data))
+            self.log_times_ns.append(log_time_ns)
+            return
+        if spec.kind == VERSION_KIND:
+            self._version(data, where)
+            return
+        values = dict(zip((s.name for s in spec.signals), self._raw[frame_id](data),
+                          strict=True))
+        self._part(spec, values, where, log_time_ns)
+
+    def _version(self, data: bytes, where: str) -> None:
+        major, minor, patch = self._raw[self.codec.version_id](data)
+        version = f"{major}.{minor}.{patch}"
+        self.version_seen = True
+        if self.report.schema_version is None:
+            self.report.schema_version = version
+        elif self.report.schema_version != version:
+            self.report.add("garbage", where,
+                            f"second schema version {version} after "
+                            f"{self.report.schema_version}")
+
+    def _part(self, spec: MessageSpec, values: dict, where: str, t_ns: int | None) -> None:
+        kind = spec.kind
+        pending = self._pending.get(kind)
+        if spec.part == 0:
+            if pending is not None:
+                self._drop(kind, f"next {kind} started at {where}")
+            self._pending[kind] = ([values], where, t_ns)
+        elif pending is None or len(pending[0]) != spec.part or not self._keys_match(
+            spec, values, pending[0][0]
+        ):
+            if pending is not None:
+                self._drop(kind, f"{spec.name} at {where} does not continue it")
+            self.report.add("incomplete", where,
+                            f"{spec.name} without the earlier parts of its {kind} frame", 1)
+            return
+        else:
+            pending[0].append(values)
+        parts, first_where, first_t = self._pending[kind]
+        if len(parts) == spec.parts:
+            del self._pending[kind]
+            merged: dict = {}
+            for p in parts:
+                merged.update(p)
+            self.frames.append(self.codec.assemble(kind, merged))
+            self.log_times_ns.append(first_t)
+
+    def _keys_match(self, spec: MessageSpec, values: dict, first: dict) -> bool:
+        for sig in spec.signals:
+            if sig.role == "key":
+                full = first.get(sig.field)
+                if full is None or full % (1 << sig.length) != values[sig.name]:
+                    return False
+        return True
+
+    def _drop(self, kind: str, why: str) -> None:
+        parts, where, _ = self._pending.pop(kind)
+        self.report.add("incomplete", where,
+                        f"{kind} frame with {len(parts)} of "
+                        f"{self.codec.by_kind[kind][0].parts} messages: {why}", len(parts))
+
+    def finish(self, *, truncated: bool = False) -> None:
+        """Report frames still waiting for parts (the stream ended inside them)."""
+        for kind in list(self._pending):
+            self._drop(kind, "the recording ends" + (" (truncated)" if truncated else ""))
