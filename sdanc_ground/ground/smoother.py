@@ -75,7 +75,7 @@ class GainTable:
             q = np.diag([model.rate_psd * om * h, model.rate_psd * om * h, model.bias_psd * h,
                          model.misalign_psd * h])
             p_prior = solve_discrete_are(phi.T, hm.T, q, r)
-            s = float(hm @ p_prior @ hm.T) + float(r[0, 0])
+            s = float((hm @ p_prior @ hm.T)[0, 0] + r[0, 0])
             k = (p_prior @ hm.T)[:, 0] / s
             p_post = p_prior - np.outer(k, k) * s
             p_next = phi @ p_post @ phi.T + q
