@@ -111,7 +111,7 @@ class _Decoder:
         self.data_end_seen = False
         self.messages_seen = 0
         self.pending: _Issue | None = None
-        self.last_good: dict[int, tuple[int, int, int]] = {}
+        self.last_good: dict[int, int] = {}  # channel -> messages in the chunk just decoded
         self.crc = 0
         self.size = 0
 
@@ -339,7 +339,9 @@ class _Decoder:
         detail = f"{why}: bytes {pos}..{stop} ({stop - pos} bytes) skipped" + (
             " to the next record" if nxt is not None else " to the end"
         )
-        self.pending = self._issue("garbage", where, detail, counted=False)
+        issue = self._issue("garbage", where, detail, counted=False)
+        if self.pending is None or self.pending.counted:
+            self.pending = issue  # else message indexes after it still belong to the lost chunk
         return nxt
 
     def _resync(self, f, start: int, end: int) -> int | None:
@@ -502,7 +504,6 @@ class _Decoder:
         """Decode the records of an uncompressed chunk; return the number of frames kept."""
         groups: dict[int, tuple[list[int], list[bytes]]] = {}
         log_times: list[int] = []
-        firsts: dict[int, tuple[int, int]] = {}
         n = len(buf)
         p = 0
         hdr = _HDR.unpack_from
@@ -520,7 +521,6 @@ class _Decoder:
                 group = groups.get(channel)
                 if group is None:
                     group = groups[channel] = ([], [])
-                    firsts[channel] = (log_time, p)
                 group[0].append(len(log_times))
                 group[1].append(buf[p + 31 : q])
                 append_time(log_time)
@@ -552,7 +552,7 @@ class _Decoder:
                 out[i] = frame
         self.messages_seen += len(log_times)
         if not partial:
-            self.last_good = {ch: (t, off, len(groups[ch][0])) for ch, (t, off) in firsts.items()}
+            self.last_good = {ch: len(group[0]) for ch, group in groups.items()}
         kept = 0
         if None in out:
             for frame, log_time in zip(out, log_times, strict=True):
@@ -575,8 +575,8 @@ class _Decoder:
         count = records_length // 16
         if count == 0:
             return
-        first_time, first_offset = struct.unpack_from("<QQ", body, 6)
-        if self.last_good.get(channel) == (first_time, first_offset, count):
+        if self.last_good.get(channel) == count:
+            del self.last_good[channel]
             return  # the index of the chunk just decoded
         if self.pending is None:
             self.pending = self._issue(
