@@ -400,10 +400,11 @@ def parse_set(assignments: Sequence[str]) -> dict[str, Any]:
     return out
 
 
-def _deep_update(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+def deep_update(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """Overlay ``over`` onto ``base`` table by table (``base`` is updated and returned)."""
     for k, v in over.items():
         if isinstance(v, Mapping) and isinstance(base.get(k), Mapping):
-            base[k] = _deep_update(dict(base[k]), v)
+            base[k] = deep_update(dict(base[k]), v)
         else:
             base[k] = v
     return base
@@ -462,7 +463,7 @@ def load_scenario(
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"{path}: not a valid TOML scenario: {exc}") from None
         data.setdefault("name", path.stem)
-    data = _deep_update(data, parse_set(overrides))
+    data = deep_update(data, parse_set(overrides))
     if seed is not None:
         data["seed"] = seed
     return Scenario.from_dict(_apply_dispersion(data))

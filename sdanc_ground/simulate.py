@@ -22,6 +22,7 @@ from .plant import plant_from_scenario
 from .scenario import Scenario
 from .sdanc.controller import Sdanc
 from .sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
+from .telemetry.can_codec import on_grid
 from .telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -31,7 +32,6 @@ from .telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from .telemetry.grid import on_grid
 from .telemetry.stream import write_stream
 
 TRUTH_COLUMNS = (

@@ -1,0 +1,615 @@
+"""The anomaly detectors. Each computes a per-sample state and raises ``Anomaly`` events from it.
+
+All detectors read one ``PassView`` (the decoded cycles, the rerun, the ground best estimate and
+the decode report) and return ``Anomaly`` records of the one shape in ``events.py``. Thresholds
+live in ``DetectorConfig``; every event carries the numbers it was raised on in ``evidence``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..params import RPM, ControllerParams
+from ..telemetry.report import DecodeReport
+from .cycles import PassCycles
+from .events import Anomaly, events_from_state, runs
+from .smoother import transition
+
+
+@dataclass(frozen=True)
+class DetectorConfig:
+    """Thresholds of the detectors (SI unless the name says otherwise).
+
+    dissipation_limit_w: the stability limit on the dissipated power at the reference nutation.
+    dissipation_reference_deg: the nutation at which the limit is stated (the paper: 3 deg).
+    termination_tolerance: allowed relative error of the final spin rate.
+    nutation_grace_s: how long the nutation may stay above the deadband before it is an anomaly
+    (the controller removes about 1 mrad/s of nutation at 60 rpm; 2 deg take about 40 s).
+    zcd_late_factor: a zero crossing is missed when none came within this many expected
+    half-periods.
+    innovation_factor: TRE innovations whose windowed RMS exceeds this many times the expected
+    spread are an estimator divergence; innovation_window_s the window.
+    """
+
+    dissipation_limit_w: float = 2.5
+    dissipation_reference_deg: float = 3.0
+    termination_tolerance: float = 0.02
+    nutation_grace_s: float = 120.0
+    zcd_late_factor: float = 1.6
+    innovation_factor: float = 5.0
+    innovation_window_s: float = 10.0
+    coast_window_s: float = 20.0
+    min_coast_s: float = 6.0
+    thruster_window_s: float = 30.0
+
+
+@dataclass(frozen=True)
+class PassView:
+    """Everything the detectors read. ``best`` holds the ground best estimate per cycle (SI):
+    omega_x, omega_y, spin_rate, nutation_rad, sigma_omega_x, sigma_omega_y, sigma_spin_rate;
+    ``y`` the TRE measurement V/k_m (rad/s); ``common_mode`` (V1 + V2)/2 (m/s)."""
+
+    cycles: PassCycles
+    rerun: pd.DataFrame
+    best: pd.DataFrame
+    params: ControllerParams
+    decode: DecodeReport
+    y: np.ndarray
+    common_mode: np.ndarray
+    config: DetectorConfig
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.cycles.t
+
+
+Detector = Callable[[PassView], list[Anomaly]]
+
+
+def _counter_steps(counts: np.ndarray, bits: int = 8) -> np.ndarray:
+    """Increments of a wrapping counter (NaN-safe: NaN steps count 0)."""
+    c = np.nan_to_num(np.asarray(counts, dtype=float), nan=0.0)
+    period = float(1 << bits)
+    d = np.diff(c, prepend=c[:1])
+    return np.mod(d + period / 2, period) - period / 2
+
+
+# --- telemetry integrity ------------------------------------------------------------------------
+
+
+def detect_decode_damage(view: PassView) -> list[Anomaly]:
+    """telemetry_gap (missing cycles), sequence_jump and clock_jump, from the DecodeReport."""
+    t, cyc = view.t, view.cycles
+    out = []
+    for i, j in runs(cyc.filled):
+        out.append(Anomaly(
+            "telemetry_gap", "warning", float(t[max(i - 1, 0)]), float(t[min(j, len(t) - 1)]),
+            f"{j - i} control cycles missing from the recording ({(j - i) * cyc.cycle_ms} ms)",
+            {"cycles_missing": j - i, "sclk_ms_start": int(cyc.sclk_ms[i]),
+             "sclk_ms_end": int(cyc.sclk_ms[j - 1])},
+        ))
+    sclk0 = int(cyc.sclk_ms[0])
+    by_kind: dict[str, list] = {}
+    for issue in view.decode.issues:
+        by_kind.setdefault(issue.kind, []).append(issue)
+    for dkind, akind in (("sequence_gap", "sequence_jump"), ("out_of_order", "sequence_jump"),
+                         ("duplicate", "sequence_jump"), ("clock_jump", "clock_jump")):
+        for issue in by_kind.get(dkind, []):
+            at = (issue.sclk_ms - sclk0) / 1000.0 if issue.sclk_ms is not None else 0.0
+            out.append(Anomaly(
+                akind, "warning", at, at, f"{dkind.replace('_', ' ')} at {issue.where}: "
+                f"{issue.detail}", {"decode_kind": dkind, "where": issue.where,
+                                    "frames_lost": issue.frames_lost},
+            ))
+    lost = view.decode.frames_lost
+    if lost and not out:
+        out.append(Anomaly("telemetry_gap", "warning", 0.0, float(t[-1]),
+                           f"{lost} frames could not be decoded", {"frames_lost": lost}))
+    return out
+
+
+# --- zero crossings -----------------------------------------------------------------------------
+
+
+def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
+    """No crossing of omega_x where one was due, or the onboard counter not following the rerun."""
+    t, rr, p, cfg = view.t, view.rerun, view.params, view.config
+    ratio = p.inertia.nutation_ratio()
+    spin = np.abs(view.best["spin_rate"].to_numpy())
+    half_period = math.pi / np.maximum(spin * ratio, 1e-6)
+    crossed = _counter_steps(rr["zcd_count"].to_numpy(), 16) > 0
+    omega_t = np.hypot(rr["omega_x"].to_numpy(), rr["omega_y"].to_numpy())
+    gated = omega_t > p.zcd_threshold
+    last = -np.inf
+    late = np.zeros(len(t), dtype=bool)
+    tl, hl, gl, cl = t.tolist(), half_period.tolist(), gated.tolist(), crossed.tolist()
+    for i in range(len(tl)):  # sequential: the time since the last crossing
+        if cl[i] or not gl[i]:
+            last = tl[i]
+        elif tl[i] - last > cfg.zcd_late_factor * hl[i] and last > -np.inf:
+            late[i] = True
+    out = events_from_state(
+        t, late, kind="missed_zero_crossing", severity="warning", persistence_s=0.0,
+        summary=lambda i, j: "no zero crossing of omega_x for "
+        f"{t[j - 1] - t[i] + cfg.zcd_late_factor * half_period[i]:.1f} s while the transverse "
+        "rate was above the ZCD threshold",
+        evidence=lambda i, j: {"expected_half_period_s": round(float(half_period[i]), 3),
+                               "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
+        merge_gap_s=1.0,
+    )
+    onboard = view.cycles.onboard["zcd_count"].to_numpy()
+    have = np.isfinite(onboard) & ~view.cycles.filled
+    if have.sum() > 1:
+        ob_step = _counter_steps(onboard, 16) > 0
+        near = ob_step | np.roll(ob_step, 1) | np.roll(ob_step, -1)
+        silent = crossed & ~near & have
+        out += events_from_state(
+            t, silent, kind="missed_zero_crossing", severity="warning", persistence_s=0.0,
+            summary=lambda i, j: "the onboard ZCD counter did not advance where the rerun saw a "
+            "zero crossing",
+            evidence=lambda i, j: {"sclk_ms": int(view.cycles.sclk_ms[i]), "cycles": int(j - i)},
+        )
+    return out
+
+
+# --- dissipation --------------------------------------------------------------------------------
+
+
+def dissipation_windows(view: PassView) -> pd.DataFrame:
+    """Dissipated power from the growth of the transverse momentum while no axial thruster fires.
+
+    The energy sink keeps |H| and moves momentum from the spin axis to the transverse plane: for
+    a near-symmetric body d(H_t^2)/dt = 2 P It Iz / (It - Iz), whatever the spin-down torque about
+    z does. A straight-line fit of H_t^2 over each coast window gives P and its uncertainty;
+    P at the reference nutation scales with theta^2 (eq. 44).
+    """
+    cfg, p, t = view.config, view.params, view.t
+    inertia = p.inertia
+    it, iz = inertia.transverse, inertia.iz
+    gain = (it - iz) / (2.0 * it * iz)
+    hx = inertia.ix * view.best["omega_x"].to_numpy()
+    hy = inertia.iy * view.best["omega_y"].to_numpy()
+    ht2 = hx * hx + hy * hy
+    hz = iz * view.best["spin_rate"].to_numpy()
+    firing = view.cycles.axial_on_ms > 0
+    rows = []
+    ref = math.radians(cfg.dissipation_reference_deg)
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    for i, j in runs(~firing):
+        # skip the cycle after a firing ends: the impulse is still settling into the estimate
+        i = min(i + int(round(1.0 / dt)), j)
+        span = t[j - 1] - t[i] if j > i else 0.0
+        if span < cfg.min_coast_s:
+            continue
+        pieces = max(1, int(span // cfg.coast_window_s))
+        edges = np.linspace(i, j, pieces + 1).astype(int)
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            if t[b - 1] - t[a] < cfg.min_coast_s:
+                continue
+            tt = t[a:b] - t[a:b].mean()
+            yy = ht2[a:b]
+            slope, icpt = np.polyfit(tt, yy, 1)
+            resid = yy - (slope * tt + icpt)
+            # residuals are correlated (nutation ripple): inflate by the samples per second
+            dof = max(len(tt) - 2, 1)
+            s_slope = math.sqrt(float(resid @ resid) / dof / float(tt @ tt)) * math.sqrt(
+                max(1.0, 1.0 / dt))
+            theta = math.atan2(math.sqrt(max(icpt, 0.0)), float(np.mean(np.abs(hz[a:b]))))
+            power = gain * slope
+            scale = (ref / theta) ** 2 if theta > 1e-4 else float("nan")
+            rows.append((t[a], t[b - 1], power, gain * s_slope, math.degrees(theta),
+                         power * scale, gain * s_slope * scale))
+    return pd.DataFrame(rows, columns=["t_start", "t_end", "power_w", "sigma_w", "nutation_deg",
+                                       "power_at_reference_w", "sigma_at_reference_w"])
+
+
+def detect_dissipation(view: PassView) -> list[Anomaly]:
+    """dissipation_over_limit: the power at the reference nutation above the stability limit."""
+    cfg = view.config
+    win = dissipation_windows(view)
+    if win.empty:
+        return []
+    over = (win["power_at_reference_w"] - win["sigma_at_reference_w"]).to_numpy() > \
+        cfg.dissipation_limit_w
+    over &= win["nutation_deg"].to_numpy() > 0.2  # below that, H_t^2 is quantization noise
+    out = []
+    for i, j in runs(over):
+        sel = win.iloc[i:j]
+        w = 1.0 / np.maximum(sel["sigma_w"].to_numpy(), 1e-6) ** 2
+        pw = float(np.sum(w * sel["power_w"]) / np.sum(w))
+        spw = float(1.0 / math.sqrt(np.sum(w)))
+        wr = 1.0 / np.maximum(sel["sigma_at_reference_w"].to_numpy(), 1e-6) ** 2
+        pr = float(np.sum(wr * sel["power_at_reference_w"]) / np.sum(wr))
+        spr = float(1.0 / math.sqrt(np.sum(wr)))
+        out.append(Anomaly(
+            "dissipation_over_limit", "critical", float(sel["t_start"].iloc[0]),
+            float(sel["t_end"].iloc[-1]),
+            f"energy dissipation {pr:.2f} +- {spr:.2f} W at {cfg.dissipation_reference_deg:g} deg "
+            f"nutation, above the {cfg.dissipation_limit_w:g} W stability limit",
+            {"power_w": round(pw, 4), "power_sigma_w": round(spw, 4),
+             "power_at_reference_w": round(pr, 4), "power_at_reference_sigma_w": round(spr, 4),
+             "reference_nutation_deg": cfg.dissipation_reference_deg,
+             "limit_w": cfg.dissipation_limit_w, "windows": int(j - i)},
+        ))
+    return out
+
+
+# --- accelerometers -----------------------------------------------------------------------------
+
+
+def detect_acc_failure(view: PassView) -> list[Anomaly]:
+    """acc_failure: an accelerometer dead, stuck or biased.
+
+    Healthy, the two accelerometers' common mode (V1 + V2)/2 carries only the centre-of-mass
+    acceleration and slow centre-of-mass-offset terms; a frozen, stuck or biased accelerometer
+    pushes half of the other's signal (or its bias) into it. Per 1 s window the common-mode rate
+    is compared with a robust fit over the pass (a constant plus a term in spin rate squared);
+    a frozen counter and a flagged health bit are their own evidence.
+    """
+    t, cyc = view.t, view.cycles
+    dt = cyc.cycle_ms / 1000.0
+    q = view.params.acc_resolution_mps
+    bits = view.params.acc_counter_bits
+    period = 1 << bits
+    d = np.diff(cyc.acc_raw, axis=0, prepend=cyc.acc_raw[:1])
+    d = np.mod(d + period // 2, period) - period // 2
+    w = max(2, int(round(1.0 / dt)))
+    n = (len(t) // w) * w
+    out: list[Anomaly] = []
+    if n < 4 * w:
+        return out
+    moving = np.abs(d[:n]).reshape(-1, w, 2).sum(axis=1)  # counts moved per window
+    flagged = ~cyc.healthy
+    cm = np.diff(view.common_mode[:n].reshape(-1, w)[:, [0, -1]], axis=1)[:, 0] / (dt * (w - 1))
+    spin2 = view.best["spin_rate"].to_numpy()[:n].reshape(-1, w).mean(axis=1) ** 2
+    thrusting = (cyc.axial_on_ms[:n].reshape(-1, w) > 0).any(axis=1)
+    basis = np.column_stack([np.ones_like(spin2), spin2])
+    keep = ~thrusting
+    coef = np.zeros(2)
+    for _ in range(5):  # robust: iteratively drop outliers (the failed stretch itself)
+        if keep.sum() < 3:
+            break
+        coef, *_ = np.linalg.lstsq(basis[keep], cm[keep], rcond=None)
+        resid = cm - basis @ coef
+        mad = float(np.median(np.abs(resid[keep] - np.median(resid[keep])))) + 1e-12
+        keep = ~thrusting & (np.abs(resid) < max(6.0 * 1.4826 * mad, 2.0 * q))
+    resid = cm - basis @ coef
+    noise = max(2.0 * q / 1.0, 6.0 * 1.4826 * float(np.median(np.abs(resid[~thrusting]))))
+    bad_window = (np.abs(resid) > noise) & ~thrusting
+    tw = t[:n].reshape(-1, w)[:, 0]
+    for acc in (0, 1):
+        other = 1 - acc
+        frozen_w = (moving[:, acc] == 0) & (moving[:, other] >= 2)
+        state_w = frozen_w | bad_window | flagged[:n, acc].reshape(-1, w).any(axis=1)
+        # attribute a common-mode excursion to this accelerometer only if it is the frozen one,
+        # or flagged, or (for bias) its own increments disagree more with the mirror of the other
+        dis = np.abs(moving[:, acc] - moving[:, other])
+        own = frozen_w | flagged[:n, acc].reshape(-1, w).any(axis=1)
+        other_own = ((moving[:, other] == 0) & (moving[:, acc] >= 2)) | \
+            flagged[:n, other].reshape(-1, w).any(axis=1)
+        state_w &= own | (~other_own & (dis > 0) & (acc == 1))
+        events = events_from_state(
+            tw, state_w, kind="acc_failure", severity="critical", persistence_s=3.0,
+            summary=lambda i, j, a=acc, fz=frozen_w: (
+                f"accelerometer {a + 1} "
+                + ("frozen" if fz[i:j].mean() > 0.5 else "inconsistent with the other and the "
+                   "dynamics (bias or stuck bits)")),
+            evidence=lambda i, j, a=acc, fz=frozen_w: {
+                "accelerometer": a + 1,
+                "frozen_fraction": round(float(fz[i:j].mean()), 3),
+                "common_mode_residual_mps2": round(float(np.median(resid[i:j])), 6),
+                "noise_mps2": round(noise, 6),
+                "health_bit_flagged": bool(flagged[i * w:j * w, a].any()),
+            },
+            merge_gap_s=5.0,
+        )
+        out.extend(events)
+    return out
+
+
+# --- sun sensor ---------------------------------------------------------------------------------
+
+
+def detect_sun_pulses(view: PassView) -> list[Anomaly]:
+    """sun_sensor_dropout and spurious_sun_pulse: pulses against the best spin estimate."""
+    cyc, t = view.cycles, view.t
+    edges = (cyc.sun_edges_us - cyc.sclk_ms[0] * 1000) / 1e6
+    edges = edges[(edges >= t[0]) & (edges <= t[-1])]
+    out: list[Anomaly] = []
+    if len(edges) < 3:
+        return out
+    spin = np.abs(np.interp(edges, t, view.best["spin_rate"].to_numpy()))
+    phase_rate = np.interp(edges, t, np.cumsum(np.abs(view.best["spin_rate"].to_numpy())) *
+                           (t[1] - t[0]))
+    period = 2.0 * math.pi / np.maximum(spin, 1e-6)
+    # a pulse is spurious when its spin phase is off the others' by more than a fan width
+    turns = phase_rate / (2.0 * math.pi)
+    frac = np.angle(np.exp(2j * math.pi * turns))
+    ref = np.angle(np.median(np.exp(1j * frac[np.abs(frac - np.median(frac)) < 1.0]))
+                   if len(frac) else 0.0)
+    off = np.abs(np.angle(np.exp(1j * (frac - ref))))
+    spurious = off > math.radians(20.0)
+    for k in np.flatnonzero(spurious):
+        out.append(Anomaly(
+            "spurious_sun_pulse", "warning", float(edges[k]), float(edges[k]),
+            f"sun pulse {math.degrees(off[k]):.0f} deg of spin away from where the spin "
+            f"estimate puts the sun",
+            {"edge_s": round(float(edges[k]), 6), "phase_error_deg": round(math.degrees(off[k]), 2),
+             "expected_period_s": round(float(period[k]), 6)},
+        ))
+    good = edges[~spurious]
+    gperiod = period[~spurious]
+    for k in range(1, len(good)):
+        gap = good[k] - good[k - 1]
+        missing = int(round(gap / gperiod[k])) - 1
+        if missing >= 1:
+            out.append(Anomaly(
+                "sun_sensor_dropout", "warning", float(good[k - 1]), float(good[k]),
+                f"{missing} sun pulse(s) missing over {gap:.2f} s",
+                {"pulses_missing": missing, "expected_period_s": round(float(gperiod[k]), 6),
+                 "gap_s": round(float(gap), 6)},
+            ))
+    # merge consecutive dropouts into one event
+    merged: list[Anomaly] = []
+    for a in out:
+        if merged and a.kind == "sun_sensor_dropout" and merged[-1].kind == a.kind \
+                and a.t_start <= merged[-1].t_end + 1e-9:
+            prev = merged.pop()
+            n_missing = prev.evidence["pulses_missing"] + a.evidence["pulses_missing"]
+            merged.append(Anomaly(a.kind, a.severity, prev.t_start, a.t_end,
+                                  f"{n_missing} sun pulse(s) missing over "
+                                  f"{a.t_end - prev.t_start:.2f} s",
+                                  {**a.evidence, "pulses_missing": n_missing,
+                                   "gap_s": round(a.t_end - prev.t_start, 6)}))
+        else:
+            merged.append(a)
+    # pulses end at eclipse entry or at the end of the pass: a last gap is not a dropout
+    last = t[-1] - good[-1]
+    if last > 3.0 * gperiod[-1]:
+        merged.append(Anomaly(
+            "sun_sensor_dropout", "warning", float(good[-1]), float(t[-1]),
+            f"no sun pulse in the last {last:.1f} s of the pass",
+            {"pulses_missing": int(last // gperiod[-1]),
+             "expected_period_s": round(float(gperiod[-1]), 6)}))
+    return merged
+
+
+# --- thrusters ----------------------------------------------------------------------------------
+
+
+def detect_min_on_time(view: PassView) -> list[Anomaly]:
+    """thruster_min_on_time: an onboard axial command shorter than the minimum on-time."""
+    cyc, t = view.cycles, view.t
+    limit_ms = view.params.min_on_s * 1000.0
+    short = (cyc.axial_on_ms > 0) & (cyc.axial_on_ms < limit_ms - 1e-9)
+    return events_from_state(
+        t, short, kind="thruster_min_on_time", severity="warning", persistence_s=0.0,
+        summary=lambda i, j: f"{int(short[i:j].sum())} axial command(s) below the "
+        f"{limit_ms:g} ms minimum on-time",
+        evidence=lambda i, j: {"commands": int(short[i:j].sum()),
+                               "shortest_ms": int(cyc.axial_on_ms[i:j][short[i:j]].min()),
+                               "minimum_ms": limit_ms},
+        merge_gap_s=1.0,
+    )
+
+
+def thruster_effect(view: PassView) -> pd.DataFrame:
+    """Measured over commanded effect of the axial firings, per window of several firings.
+
+    The TRE model is linear, so the measurement is the free response (nutation oscillation, bias,
+    misalignment drift) plus g times the response to the commanded impulses. Per window a least
+    squares fit of y on the free-response terms and the commanded response gives g; 1 is nominal,
+    0 a thruster that does not fire, -1 one that pushes the wrong way.
+    """
+    cfg, p, cyc, t = view.config, view.params, view.cycles, view.t
+    a, b = p.inertia.a, p.inertia.b
+    h = cyc.cycle_ms / 1000.0
+    spin = view.best["spin_rate"].to_numpy()
+    du = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm / p.inertia.iy
+    # response of x1 (omega_x) to the commanded impulses alone, from zero
+    resp = np.zeros(len(t))
+    x1 = x2 = 0.0
+    lam_all = spin * math.sqrt(-a * b)
+    spin_l, du_l = spin.tolist(), du.tolist()
+    for i in range(1, len(t)):  # sequential propagation: plain scalars
+        p11, p12, p21, p22, _ = transition(a, b, spin_l[i - 1], h)
+        x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2 + du_l[i - 1]
+        resp[i] = x1
+    rows = []
+    win = max(int(cfg.thruster_window_s / h), 10)
+    phase = np.cumsum(lam_all) * h
+    for start in range(0, len(t) - win + 1, win):
+        sl = slice(start, start + win)
+        if (cyc.axial_on_ms[sl] > 0).sum() < 5:
+            continue
+        tt = t[sl] - t[sl].mean()
+        design = np.column_stack([np.cos(phase[sl]), np.sin(phase[sl]), np.ones(win), tt, tt * tt,
+                                  resp[sl] - resp[start]])
+        coef, *_ = np.linalg.lstsq(design, view.y[sl], rcond=None)
+        res = view.y[sl] - design @ coef
+        cov = np.linalg.pinv(design.T @ design) * float(res @ res) / max(win - 6, 1)
+        scale = float(np.std(resp[sl]))
+        rows.append((t[start], t[start + win - 1], float(coef[5]), math.sqrt(max(cov[5, 5], 0)),
+                     scale, int((cyc.axial_on_ms[sl] > 0).sum())))
+    return pd.DataFrame(rows, columns=["t_start", "t_end", "gain", "sigma", "response_scale",
+                                       "firings"])
+
+
+def detect_thruster_anomaly(view: PassView) -> list[Anomaly]:
+    """thruster_anomaly: commanded firings whose effect is missing or has the wrong sign."""
+    eff = thruster_effect(view)
+    if eff.empty:
+        return []
+    measurable = eff["response_scale"].to_numpy() > 0
+    bad = measurable & (eff["gain"].to_numpy() + 3 * eff["sigma"].to_numpy() < 0.5) & \
+        (eff["sigma"].to_numpy() < 0.25)
+    out = []
+    for i, j in runs(bad):
+        sel = eff.iloc[i:j]
+        g = float(sel["gain"].mean())
+        out.append(Anomaly(
+            "thruster_anomaly", "critical", float(sel["t_start"].iloc[0]),
+            float(sel["t_end"].iloc[-1]),
+            f"axial firings had {g:+.2f} times their commanded effect on the transverse rate "
+            + ("(wrong sign)" if g < -0.3 else "(missing)"),
+            {"effect_ratio": round(g, 3), "sigma": round(float(sel["sigma"].mean()), 3),
+             "firings": int(sel["firings"].sum())},
+        ))
+    return out
+
+
+# --- spin-down, nutation, estimator, onboard/ground ---------------------------------------------
+
+
+def detect_spin_down_termination(view: PassView) -> list[Anomaly]:
+    """spin_down_termination: the spin-down stopped off the target by more than the tolerance."""
+    cyc, t, p, cfg = view.cycles, view.t, view.params, view.config
+    on = cyc.spin_on
+    if not on.any() or on[-1]:
+        return []
+    stop = int(np.flatnonzero(on)[-1]) + 1
+    # the final rate: best estimate averaged over a few seconds after the thrusters stop
+    n = max(1, int(5.0 / (cyc.cycle_ms / 1000.0)))
+    final = float(np.mean(view.best["spin_rate"].to_numpy()[stop:stop + n])) / RPM
+    target = p.final_spin_rpm
+    err = (final - target) / target if target else 0.0
+    if abs(err) <= cfg.termination_tolerance:
+        return []
+    return [Anomaly(
+        "spin_down_termination", "warning", float(t[stop - 1]), float(t[min(stop + n, len(t) - 1)]),
+        f"spin-down ended at {final:.4f} rpm, {err * 100:+.1f}% off the {target:g} rpm target",
+        {"final_spin_rpm": round(final, 5), "target_rpm": target,
+         "relative_error": round(err, 5), "tolerance": cfg.termination_tolerance},
+    )]
+
+
+def detect_nutation_not_converging(view: PassView) -> list[Anomaly]:
+    """nutation_not_converging: the nutation above the deadband for longer than it should take."""
+    t, cfg = view.t, view.config
+    nut = view.best["nutation_rad"].to_numpy()
+    db = view.rerun["deadband_rad"].to_numpy()
+    rate_floor_angle = np.arctan2(view.params.rate_floor * view.params.inertia.transverse,
+                                  view.params.inertia.iz * np.abs(view.best["spin_rate"]))
+    limit = np.maximum(db, rate_floor_angle) * 1.25 + math.radians(0.05)
+    above = nut > limit
+    return events_from_state(
+        t, above, kind="nutation_not_converging", severity="critical",
+        persistence_s=cfg.nutation_grace_s,
+        summary=lambda i, j: f"nutation stayed above the deadband for {t[j - 1] - t[i]:.0f} s "
+        f"(from {math.degrees(nut[i]):.2f} to {math.degrees(nut[j - 1]):.2f} deg)",
+        evidence=lambda i, j: {"duration_s": round(float(t[j - 1] - t[i]), 2),
+                               "nutation_start_deg": round(math.degrees(nut[i]), 4),
+                               "nutation_end_deg": round(math.degrees(nut[j - 1]), 4),
+                               "nutation_max_deg": round(math.degrees(nut[i:j].max()), 4),
+                               "grace_s": cfg.nutation_grace_s},
+        merge_gap_s=10.0,
+    )
+
+
+def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
+    """estimator_divergence: TRE innovations beyond their expected spread (windowed RMS)."""
+    t, rr, p, cfg = view.t, view.rerun, view.params, view.config
+    nu = rr["innovation"].to_numpy()
+    km = p.inertia.km(p.acc_radius_m)
+    # quantization of the half-difference of two floor-quantized counters, in y units
+    expected = p.acc_resolution_mps / km / math.sqrt(6.0)
+    h = view.cycles.cycle_ms / 1000.0
+    w = max(2, int(cfg.innovation_window_s / h))
+    power = np.convolve(nu * nu, np.ones(w) / w, mode="same")
+    rms = np.sqrt(power)
+    # the TRE's own transient after start or a gap is not divergence
+    settle = np.ones(len(t), dtype=bool)
+    settle[: 2 * w] = False
+    for i, j in runs(view.cycles.filled):
+        settle[i: j + 2 * w] = False
+    state = settle & (rms > cfg.innovation_factor * expected * 4.0)
+    return events_from_state(
+        t, state, kind="estimator_divergence", severity="warning", persistence_s=5.0,
+        summary=lambda i, j: f"TRE innovations {rms[i:j].max() / expected:.0f} times their "
+        "expected spread",
+        evidence=lambda i, j: {"innovation_rms_rad_s": float(rms[i:j].max()),
+                               "expected_rad_s": expected,
+                               "window_s": cfg.innovation_window_s},
+        merge_gap_s=5.0,
+    )
+
+
+MISMATCH_COLUMNS = (
+    ("omega_x_hat", "omega_x", 1.0), ("omega_y_hat", "omega_y", 1.0),
+    ("spin_rate_hat", "spin_rate", 1.0), ("alpha_z_hat", "alpha_z", 1.0),
+    ("deadband_mrad", "deadband_rad", 1000.0),
+)
+
+
+def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarray], np.ndarray]
+                                   ) -> list[Anomaly]:
+    """onboard_ground_mismatch: the rerun's commands or estimates differ from the telemetered ones.
+
+    ``grid(field, values)`` puts rerun values on the housekeeping grid of the wire contract, so
+    that an exact rerun compares equal. Cycles filled over a gap, and those after it until the
+    two agree again, are reported at info severity (a gap makes the rerun lose sync).
+    """
+    cyc, rr, t = view.cycles, view.rerun, view.t
+    ob = cyc.onboard
+    have = np.isfinite(ob["spin_rate_hat"].to_numpy()) & ~cyc.filled
+    diff = np.zeros(len(t), dtype=bool)
+    worst: dict[str, float] = {}
+    for ob_col, rr_col, scale in MISMATCH_COLUMNS:
+        mine = grid(ob_col, rr[rr_col].to_numpy() * scale)
+        theirs = ob[ob_col].to_numpy()
+        d = have & (mine != theirs)
+        if d.any():
+            worst[ob_col] = float(np.nanmax(np.abs(mine - theirs)[d]))
+        diff |= d
+    cmd = (rr["axial_on_ms"].to_numpy() != cyc.axial_on_ms) | \
+        ((rr["axial_thruster"].to_numpy() != cyc.axial_thruster) & (cyc.axial_on_ms > 0))
+    cmd &= ~cyc.filled
+    spin_cmd = rr["spin_thrusters_on"].to_numpy() != cyc.spin_on
+    cmd |= spin_cmd & ~cyc.filled
+    diff |= cmd
+    after_gap = np.zeros(len(t), dtype=bool)
+    if cyc.filled.any():
+        after_gap[int(np.flatnonzero(cyc.filled)[0]):] = True
+    out = []
+    for sev, mask in (("warning", diff & ~after_gap), ("info", diff & after_gap)):
+        out += events_from_state(
+            t, mask, kind="onboard_ground_mismatch", severity=sev, persistence_s=0.0,
+            summary=lambda i, j, m=mask: f"rerun differs from the onboard SDANC on "
+            f"{int(m[i:j].sum())} cycles ({int(cmd[i:j].sum())} with different commands)"
+            + (" after a telemetry gap" if after_gap[i] else ""),
+            evidence=lambda i, j, m=mask: {"cycles": int(m[i:j].sum()),
+                                           "command_cycles": int(cmd[i:j].sum()),
+                                           "first_sclk_ms": int(cyc.sclk_ms[i]),
+                                           "max_abs_difference": worst},
+            merge_gap_s=30.0,
+        )
+    return out
+
+
+DETECTORS: tuple[Detector, ...] = (
+    detect_decode_damage,
+    detect_missed_zero_crossing,
+    detect_dissipation,
+    detect_acc_failure,
+    detect_sun_pulses,
+    detect_min_on_time,
+    detect_thruster_anomaly,
+    detect_spin_down_termination,
+    detect_nutation_not_converging,
+    detect_estimator_divergence,
+)
+
+
+def run_detectors(view: PassView, grid: Callable[[str, np.ndarray], np.ndarray]
+                  ) -> list[Anomaly]:
+    """Every detector on one pass, events ordered by start time."""
+    found: list[Anomaly] = []
+    for detector in DETECTORS:
+        found.extend(detector(view))
+    found.extend(detect_onboard_ground_mismatch(view, grid))
+    return sorted(found, key=lambda a: (a.t_start, a.kind))

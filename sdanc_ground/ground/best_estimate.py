@@ -1,0 +1,114 @@
+"""The ground best estimate of spin and nutation over a whole pass.
+
+Loosely coupled, like the onboard estimators, but with the whole pass in view:
+
+1. smooth the accelerometer measurement with the TRE model, Omega taken from the rerun;
+2. find the zero crossings of the smoothed omega_x (no filter lag, unlike the onboard ZCD);
+3. fit the spin history to every sun pulse and every zero crossing (``spin_fit``);
+4. smooth again with the fitted spin, find the crossings again, refit, and smooth a last time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..params import ControllerParams
+from .cycles import PassCycles
+from .smoother import SmootherModel, smooth
+from .spin_fit import fit_spin
+
+ITERATIONS = 2
+
+
+def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The TRE measurement y = V/k_m per cycle (rad/s) and the common mode (V1 + V2)/2 (m/s).
+
+    V is half the difference of the two unwrapped accumulators. ``source`` (per cycle: 0 both,
+    1 or 2 the one accelerometer to use) follows the rerun's choice after a failure.
+    """
+    bits = params.acc_counter_bits
+    period = 1 << bits
+    d = np.diff(cycles.acc_raw, axis=0, prepend=cycles.acc_raw[:1])
+    d = np.mod(d + period // 2, period) - period // 2
+    counts = np.cumsum(d, axis=0).astype(float) * params.acc_resolution_mps
+    half = 0.5 * (counts[:, 0] - counts[:, 1])
+    if source is not None:
+        # a single accelerometer sees the differential signal at half amplitude... doubled here
+        inc = np.diff(half, prepend=half[:1])
+        inc = np.where(source == 1, np.diff(counts[:, 0], prepend=0.0), inc)
+        inc = np.where(source == 2, -np.diff(counts[:, 1], prepend=0.0), inc)
+        inc[0] = 0.0
+        half = np.cumsum(inc)
+    km = params.inertia.km(params.acc_radius_m)
+    return half / km, 0.5 * (counts[:, 0] + counts[:, 1])
+
+
+def crossings(t: np.ndarray, x: np.ndarray, gate: np.ndarray) -> np.ndarray:
+    """Zero-crossing times of x (linear interpolation), where ``gate`` holds on both sides, s."""
+    s = np.signbit(x)
+    i = np.flatnonzero((s[1:] != s[:-1]) & gate[1:] & gate[:-1])
+    return t[i] + (t[i + 1] - t[i]) * x[i] / (x[i] - x[i + 1])
+
+
+def smoother_model(params: ControllerParams) -> SmootherModel:
+    """Noise model of the ground smoother, from the sensor and the controller parameters."""
+    km = params.inertia.km(params.acc_radius_m)
+    return SmootherModel(
+        rate_psd=2e-8,
+        bias_psd=1e-12,
+        misalign_psd=1e-16,
+        quantum=params.acc_resolution_mps / km,
+    )
+
+
+def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerParams,
+                  y: np.ndarray) -> pd.DataFrame:
+    """Per-cycle best estimate (SI): omega_x, omega_y, spin_rate, alpha_z, misalignment,
+    nutation_rad and their one-sigma ``sigma_*``; plus the fit's bookkeeping in ``attrs``."""
+    t = cycles.t
+    h = cycles.cycle_ms / 1000.0
+    inertia = params.inertia
+    km = inertia.km(params.acc_radius_m)
+    u = cycles.axial_thruster * (cycles.axial_on_ms / 1000.0) * params.axial_torque_nm / inertia.iy
+    model = smoother_model(params)
+    spin = np.abs(rerun["spin_rate"].to_numpy()).clip(1e-3)
+    x0 = (0.0, 0.0, float(y[0]), -params.misalignment_rad * params.acc_radius_m / km)
+    sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
+    switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
+    fit = None
+    for _ in range(ITERATIONS + 1):
+        sm = smooth(y, u, spin, inertia, h, model, x0)
+        if fit is not None and _ == ITERATIONS:
+            break
+        wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
+        gate = wt > 6.0 * model.quantum
+        cross = crossings(t, sm.x[:, 0], gate)
+        # timing error of a crossing: the state's sigma over the slope of omega_x there
+        slope = np.maximum(wt * spin * inertia.nutation_ratio(), 1e-9)
+        sig_cross = float(np.median(sm.sigma[:, 0] / slope)) if len(t) else h
+        fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
+                       switches)
+        spin = np.abs(fit.spin).clip(1e-3)
+    assert fit is not None
+    wx, wy = sm.x[:, 0], sm.x[:, 1]
+    ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
+    hz = inertia.iz * spin
+    nut = np.arctan2(ht, hz)
+    sig_ht = np.hypot(inertia.ix * sm.sigma[:, 0], inertia.iy * sm.sigma[:, 1]) / math.sqrt(2.0)
+    sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
+                       nut * fit.sigma / spin)  # ht error, and the spin error in Iz * omega_z
+    out = pd.DataFrame({
+        "omega_x": wx, "omega_y": wy, "spin_rate": spin, "alpha_z": fit.alpha,
+        "misalignment": -sm.x[:, 3] * km / params.acc_radius_m, "nutation_rad": nut,
+        "sigma_omega_x": sm.sigma[:, 0], "sigma_omega_y": sm.sigma[:, 1],
+        "sigma_spin_rate": fit.sigma, "sigma_nutation_rad": sig_nut,
+        "sigma_misalignment": sm.sigma[:, 3] * km / params.acc_radius_m,
+        "innovation": sm.innovation,
+    })
+    out.attrs.update({"sun_intervals": fit.n_sun, "crossing_intervals": fit.n_crossings,
+                      "rejected_events": fit.rejected})
+    return out

@@ -1,0 +1,264 @@
+"""``replay``: decode a pass, rerun the SDANC, smooth, detect, and write the post-pass products.
+
+Writes into the output directory: ``reconstruction.csv`` and ``.parquet`` (one row per control
+cycle: the rerun, the ground best estimate ``best_*`` with one-sigma ``sigma_*``, and the
+telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` and the
+figures as PNG.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..errors import UsageError
+from ..params import RPM, ControllerParams
+from ..scenario import Scenario, deep_update, parse_set
+from ..telemetry.can_codec import default_codec
+from ..telemetry.recording import Recording
+from ..telemetry.stream import open_stream
+from .anomalies import DetectorConfig, PassView, run_detectors
+from .best_estimate import best_estimate, measurement
+from .cycles import PassCycles, assemble
+from .events import Anomaly, severity_rank
+from .report import write_report
+from .rerun import rerun
+
+
+@dataclass
+class ReplayResult:
+    """What a replay produced, and how long each stage took (s)."""
+
+    reconstruction: pd.DataFrame
+    anomalies: list[Anomaly]
+    recording: Recording
+    out_dir: Path
+    report_path: Path
+    summary: list[tuple[str, str]]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def worst_severity(self) -> str | None:
+        if not self.anomalies:
+            return None
+        return max((a.severity for a in self.anomalies), key=severity_rank)
+
+
+def replay_parameters(recording: Recording, params_file: Path | None,
+                      overrides: Sequence[str]) -> tuple[ControllerParams, DetectorConfig]:
+    """Controller parameters for the rerun, and the detector configuration.
+
+    Start from the scenario the recording carries in its metadata (MCAP), else the reference
+    configuration; then a ``--params`` TOML file (scenario format: its ``[controller]``,
+    ``[sensors]`` and ``[actuators]`` matter), then ``--set`` overrides. Keys under
+    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``).
+    """
+    data: dict = {}
+    text = recording.metadata.get("scenario")
+    if text:
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:
+            data = {}
+    if params_file is not None:
+        try:
+            deep_update(data, tomllib.loads(params_file.read_text(encoding="utf-8")))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
+    given = parse_set(overrides)
+    det = given.pop("detectors", {})
+    deep_update(data, given)
+    for key in ("faults", "dispersion"):
+        data.pop(key, None)  # truth-side keys: the rerun never sees them
+    scenario = Scenario.from_dict(data)
+    params = scenario.controller_params()
+    if not text and "initial_spin_rpm" not in data.get("controller", {}):
+        first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
+        if first is not None:  # the onboard estimate it started from is the first telemetered
+            params = replace(params, initial_spin_rpm=abs(first.spin_rate_hat) / RPM)
+    known = DetectorConfig.__dataclass_fields__
+    bad = [k for k in det if k not in known]
+    if bad:
+        raise UsageError(f"unknown detector key 'detectors.{bad[0]}'; known: {', '.join(known)}")
+    config = DetectorConfig(**{k: float(v) for k, v in det.items()})
+    return params, config
+
+
+def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
+    """Vectorised ``on_grid`` for housekeeping fields: round to the DBC scale, as cantools does."""
+    codec = default_codec()
+    specs = {sig.field: sig for spec in codec.by_kind["housekeeping"] for sig in spec.signals
+             if sig.role == "value"}
+
+    def grid(name: str, values: np.ndarray) -> np.ndarray:
+        sig = specs[name]
+        raw = np.round((np.asarray(values, dtype=float) - sig.offset) / sig.scale)
+        out = raw * sig.scale + sig.offset
+        lo = sig.minimum if sig.minimum is not None else -np.inf
+        hi = sig.maximum if sig.maximum is not None else np.inf
+        return np.clip(out, lo, hi)
+
+    return grid
+
+
+def reconstruction_table(cycles: PassCycles, rr: pd.DataFrame, best: pd.DataFrame,
+                         params: ControllerParams) -> pd.DataFrame:
+    """The per-cycle table of reconstruction.csv: rerun, best_*, sigma_*, onboard_* columns."""
+    inertia = params.inertia
+    spin = rr["spin_rate"].to_numpy()
+    ht = np.hypot(inertia.ix * rr["omega_x"].to_numpy(), inertia.iy * rr["omega_y"].to_numpy())
+    ob = cycles.onboard
+    spacing = 10.0  # the spin fit's knot spacing, s
+    table = {
+        "t": cycles.t,
+        "sclk_ms": cycles.sclk_ms,
+        "spin_rpm": spin / RPM,
+        "omega_x": rr["omega_x"].to_numpy(),
+        "omega_y": rr["omega_y"].to_numpy(),
+        "nutation_deg": np.degrees(np.arctan2(ht, inertia.iz * np.abs(spin))),
+        "alpha_z": rr["alpha_z"].to_numpy(),
+        "misalignment": rr["misalignment"].to_numpy(),
+        "deadband_mrad": rr["deadband_rad"].to_numpy() * 1000.0,
+        "axial_thruster": rr["axial_thruster"].to_numpy(),
+        "axial_on_ms": rr["axial_on_ms"].to_numpy(),
+        "spin_thrusters_on": rr["spin_thrusters_on"].to_numpy(),
+        "mode": rr["mode"].to_numpy(),
+        "best_spin_rpm": best["spin_rate"].to_numpy() / RPM,
+        "best_omega_x": best["omega_x"].to_numpy(),
+        "best_omega_y": best["omega_y"].to_numpy(),
+        "best_nutation_deg": np.degrees(best["nutation_rad"].to_numpy()),
+        "best_alpha_z": best["alpha_z"].to_numpy(),
+        "best_misalignment": best["misalignment"].to_numpy(),
+        "sigma_spin_rpm": best["sigma_spin_rate"].to_numpy() / RPM,
+        "sigma_omega_x": best["sigma_omega_x"].to_numpy(),
+        "sigma_omega_y": best["sigma_omega_y"].to_numpy(),
+        "sigma_nutation_deg": np.degrees(best["sigma_nutation_rad"].to_numpy()),
+        # the spin fit's knots are ~10 s apart: a slope between two knots of independent error
+        "sigma_alpha_z": best["sigma_spin_rate"].to_numpy() * math.sqrt(2.0) / spacing,
+        "sigma_misalignment": best["sigma_misalignment"].to_numpy(),
+        "onboard_spin_rpm": ob["spin_rate_hat"].to_numpy() / RPM,
+        "onboard_omega_x": ob["omega_x_hat"].to_numpy(),
+        "onboard_omega_y": ob["omega_y_hat"].to_numpy(),
+        "onboard_alpha_z": ob["alpha_z_hat"].to_numpy(),
+        "onboard_misalignment": ob["misalignment_hat"].to_numpy(),
+        "onboard_deadband_mrad": ob["deadband_mrad"].to_numpy(),
+        "onboard_mode": ob["mode"].to_numpy(),
+        "onboard_zcd_count": ob["zcd_count"].to_numpy(),
+        "onboard_sun_count": ob["sun_count"].to_numpy(),
+        "onboard_axial_thruster": cycles.axial_thruster,
+        "onboard_axial_on_ms": cycles.axial_on_ms,
+        "onboard_spin_thrusters_on": cycles.spin_on,
+        "filled": cycles.filled,
+    }
+    return pd.DataFrame(table)
+
+
+def replay(
+    input_path: Path,
+    out_dir: Path,
+    *,
+    params_file: Path | None = None,
+    overrides: Sequence[str] = (),
+    progress: Callable[[str, float], None] | None = None,
+) -> ReplayResult:
+    """Run the whole replay of ``input_path`` into ``out_dir``. ``progress(stage, fraction)``."""
+    timings: dict[str, float] = {}
+
+    def stage(name: str, t0: float) -> float:
+        now = time.perf_counter()
+        timings[name] = timings.get(name, 0.0) + now - t0
+        return now
+
+    def tell(name: str, fraction: float) -> None:
+        if progress is not None:
+            progress(name, fraction)
+
+    t0 = time.perf_counter()
+    tell("decoding", 0.0)
+    recording = open_stream(input_path)
+    params, config = replay_parameters(recording, params_file, overrides)
+    cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
+    t0 = stage("decoding", t0)
+
+    tell("rerunning the SDANC", 0.1)
+    done = [0]
+
+    def rerun_progress(k: int) -> None:
+        done[0] += k
+        tell("rerunning the SDANC", 0.1 + 0.5 * done[0] / max(cycles.n, 1))
+
+    rr = rerun(cycles, params, rerun_progress)
+    t0 = stage("estimation", t0)
+
+    tell("smoothing", 0.6)
+    y, common = measurement(cycles, params)
+    best = best_estimate(cycles, rr, params, y)
+    t0 = stage("smoothing", t0)
+
+    tell("detecting anomalies", 0.75)
+    view = PassView(cycles, rr, best, params, recording.report, y, common, config)
+    anomalies = run_detectors(view, housekeeping_grid())
+    t0 = stage("detection", t0)
+
+    tell("writing the report", 0.85)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rec = reconstruction_table(cycles, rr, best, params)
+    rec.to_csv(out_dir / "reconstruction.csv", index=False)
+    rec.to_parquet(out_dir / "reconstruction.parquet", index=False)
+    decode = recording.report.to_dict()
+    doc = {
+        "input": str(input_path),
+        "schema_version": recording.report.schema_version,
+        "software_version": __version__,
+        "anomalies": [a.to_dict() for a in anomalies],
+        "decode": decode,
+    }
+    (out_dir / "anomalies.json").write_text(json.dumps(doc, indent=2, default=_json_default),
+                                            encoding="utf-8")
+    summary = summary_rows(input_path, recording, rec, anomalies, best)
+    report_path = write_report(
+        out_dir, title=input_path.name, rec=rec, anomalies=anomalies, decode=decode,
+        metadata={k: v for k, v in recording.metadata.items()}, summary=summary,
+    )
+    stage("report", t0)
+    tell("done", 1.0)
+    return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, timings)
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
+                 anomalies: Sequence[Anomaly], best: pd.DataFrame) -> list[tuple[str, str]]:
+    """The short summary shown on stdout and at the top of the report."""
+    counts = {s: sum(a.severity == s for a in anomalies) for s in ("critical", "warning", "info")}
+    last = rec.iloc[-1]
+    first = rec.iloc[0]
+    return [
+        ("input", f"{input_path} ({recording.format}, schema {recording.report.schema_version})"),
+        ("pass length", f"{last.t:.1f} s, {len(rec)} control cycles"),
+        ("frames", f"{recording.report.frames_kept} kept, {recording.report.frames_lost} lost"),
+        ("spin rate (best)", f"{first.best_spin_rpm:.3f} -> {last.best_spin_rpm:.3f} rpm "
+                             f"(+- {last.sigma_spin_rpm:.4f} rpm at the end)"),
+        ("nutation (best)", f"{first.best_nutation_deg:.3f} -> {last.best_nutation_deg:.3f} deg "
+                            f"(max {rec.best_nutation_deg.max():.3f} deg)"),
+        ("axial firings", f"{int((rec.onboard_axial_on_ms > 0).sum())} onboard, "
+                          f"{int((rec.axial_on_ms > 0).sum())} rerun"),
+        ("anomalies", f"{counts['critical']} critical, {counts['warning']} warning, "
+                      f"{counts['info']} info"),
+        ("events used by the spin fit", f"{best.attrs.get('sun_intervals', 0)} sun intervals, "
+                                        f"{best.attrs.get('crossing_intervals', 0)} crossing "
+                                        f"intervals, {best.attrs.get('rejected_events', 0)} "
+                                        "rejected"),
+    ]
