@@ -148,6 +148,12 @@ class ControllerParams:
     min_on_s: thruster minimum on-time, s.
     final_spin_rpm: spin-down stops at this estimated rate.
     spin_down_enabled: False holds the spin-down thrusters off (used by the dissipation cases).
+    mass_kg / axial_lever_arm_m: nominal spacecraft mass and axial-thruster lever arm; the axial
+    thrust is axial_torque_nm / axial_lever_arm_m, its centre-of-mass acceleration thrust / mass
+    (subtracted from a single accelerometer's output, which no longer cancels it).
+    k4_tau_s: time constant of the decaying exponential term of the onboard k4 (GAIN COMP), s.
+    tre_settle_s: the SRE ignores the ZCD before this time (TRE transient), s.
+    ncl_hold_s: no axial firing before this time (TRE transient), s.
     """
 
     cycle_s: float = 0.05
@@ -171,6 +177,11 @@ class ControllerParams:
     min_on_s: float = 0.025
     final_spin_rpm: float = 1.0
     spin_down_enabled: bool = True
+    mass_kg: float = 3500.0
+    axial_lever_arm_m: float = 2.0
+    k4_tau_s: float = 30.0
+    tre_settle_s: float = 10.0
+    ncl_hold_s: float = 2.0
 
 
 REFERENCE_RATIONALE = """\
