@@ -106,6 +106,7 @@ class _Decoder:
         self.topics = specs_by_topic()
         self.stats: Statistics | None = None
         self.chunk_index: dict[int, ChunkIndex] = {}
+        self.verified: set[tuple[int, int]] = set()  # (opcode, id) read from the summary
         self.summary_start: int | None = None
         self.has_footer = False
         self.data_end_seen = False
@@ -214,6 +215,9 @@ class _Decoder:
             return
         self.schemas.update(schemas)
         self.channels.update(channels)
+        self.verified = {(Opcode.SCHEMA, i) for i in schemas} | {
+            (Opcode.CHANNEL, i) for i in channels
+        }
         self.chunk_index = chunk_index
         self.stats = stats
         self.summary_start = summary_start
@@ -308,13 +312,15 @@ class _Decoder:
         return False
 
     def _register(self, opcode: int, body: bytes) -> None:
+        """A Schema or Channel record (one from the CRC-checked summary is not overridden)."""
         stream = ReadDataStream(BytesIO(body))
+        record = Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream)
+        if (opcode, record.id) in self.verified:
+            return
         if opcode == Opcode.SCHEMA:
-            schema = Schema.read(stream)
-            self.schemas[schema.id] = schema
+            self.schemas[record.id] = record
         else:
-            channel = Channel.read(stream)
-            self.channels[channel.id] = channel
+            self.channels[record.id] = record
         self.spec_cache.clear()
 
     def _data_end(self, pos: int, body: bytes) -> None:

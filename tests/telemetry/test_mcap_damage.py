@@ -209,6 +209,20 @@ def test_mcap_flipped_byte_in_message_index_is_a_data_crc_issue_only(tmp_path, i
     assert bad.kind == "bad_crc" and "data section" in bad.detail and bad.frames_lost == 0
 
 
+def test_mcap_damaged_data_section_channel_does_not_override_the_summary(tmp_path, intact):
+    path, frames, _ = intact
+
+    def edit(d):
+        at = d.find(b"/sdanc/acc_sample\x04\x00\x00\x00json")  # the Channel record's topic
+        assert 0 < at < 20000
+        d[at + 3] ^= 0x20
+        return d
+
+    rec = read_mcap(damaged(tmp_path, path, edit))
+    assert rec.frames == frames
+    assert [i.kind for i in rec.report.issues] == ["bad_crc"]  # the data section CRC
+
+
 # ----------------------------------------------------------------------------- garbage
 
 

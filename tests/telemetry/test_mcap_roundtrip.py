@@ -50,6 +50,14 @@ def frame_strategy(cls: type):
 
 
 any_frame = st.one_of([frame_strategy(cls) for cls in FRAME_TYPES])
+every_kind = st.tuples(*(frame_strategy(cls) for cls in FRAME_TYPES))
+
+
+@st.composite
+def streams(draw, max_size: int = 120):
+    """Frames of every kind (one of each at least), in a random order."""
+    frames = list(draw(every_kind)) + draw(st.lists(any_frame, max_size=max_size))
+    return draw(st.permutations(frames))
 
 
 def realistic_run(cycles: int, *, sclk0: int = 1_000) -> list:
@@ -124,7 +132,7 @@ def check_against_schema(schema: dict, obj: dict) -> list[str]:
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
-@given(frames=st.lists(any_frame, min_size=1, max_size=120), chunk=st.sampled_from([256, 4096]))
+@given(frames=streams(), chunk=st.sampled_from([256, 4096]))
 def test_mcap_round_trip_is_exact(tmp_path, frames, chunk):
     path = write(tmp_path / "rt.mcap", frames, chunk_size=chunk)
     rec = read_mcap(path)
