@@ -205,9 +205,9 @@ def test_sink_changes_t_at_dtdt_and_keeps_h(wx, wy, wz, lam):
     theta = dyn.nutation_angle(INE, w)
     expect = -lam * theta**2
     scale = sum(abs(i * a * b) for i, a, b in zip(inertia, w, wd, strict=True))
-    assert abs(tdot - expect) <= 1e-12 * max(scale, abs(expect))
+    assert abs(tdot - expect) <= 1e-12 * max(scale, abs(expect)) + 1e-290  # subnormals
     h2scale = sum(abs(i * i * a * b) for i, a, b in zip(inertia, w, wd, strict=True))
-    assert abs(h2dot) <= 1e-12 * h2scale
+    assert abs(h2dot) <= 1e-12 * h2scale + 1e-290
 
 
 def test_sink_refuses_an_intermediate_axis_spinner():
