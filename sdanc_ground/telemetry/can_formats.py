@@ -245,9 +245,11 @@ def read_text(path: Path, fmt: str, asm: CanFrameAssembler, report: DecodeReport
                     report.add("wrong_length", f"line {lineno}",
                                f"DLC {msg.dlc} but {len(data)} data bytes", 1)
                     continue
-                asm.feed(msg.arbitration_id, data, lineno, f"line {lineno}",
-                         int(round(msg.timestamp * 1e9)), extended=msg.is_extended_id,
-                         remote=msg.is_remote_frame, error=msg.is_error_frame)
+                if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id or msg.is_fd:
+                    asm.feed_invalid(msg.arbitration_id, f"line {lineno}", _what(msg))
+                    continue
+                asm.feed(msg.arbitration_id, data, f"line {lineno}",
+                         int(round(msg.timestamp * 1e9)))
             skipped(feed, lo, len(feed.items), replay)
             break
         except Exception as exc:  # python-can's readers raise many kinds on a bad line
@@ -273,6 +275,16 @@ def read_text(path: Path, fmt: str, asm: CanFrameAssembler, report: DecodeReport
         report.add("truncated", f"line {len(items)}", "no 'End TriggerBlock': the file ends early")
 
 
+def _what(msg: can.Message) -> str:
+    if msg.is_error_frame:
+        return "error frame"
+    if msg.is_remote_frame:
+        return "remote frame"
+    if msg.is_fd:
+        return "CAN FD frame"
+    return "29-bit identifier"
+
+
 # -- reading: BLF ----------------------------------------------------------------------------
 
 _CAN_OBJ = struct.Struct("<4sHHLLLHHQHBBL8s")  # base + v1 header + CAN_MESSAGE, 48 bytes
@@ -293,8 +305,25 @@ class _BlfWalker:
         self.objects = 0  # CAN objects read
         self.feed: Callable = asm.feed
 
-    def inner(self, buf: bytes, where: str) -> bytes:
+    def locate(self, where) -> str:
+        if isinstance(where, str):
+            return where
+        container, offset = divmod(where, 1 << 32)
+        if container == 0:
+            return f"byte {offset}"
+        return f"container {container} +{offset} (uncompressed)"
+
+    def bad(self, can_id: int, mflags: int, dlc: int, data8: bytes, where: int) -> None:
+        if can_id & 0x80000000:
+            self.asm.feed_invalid(can_id & 0x1FFFFFFF, where, "29-bit identifier")
+        elif mflags & 0x80:
+            self.asm.feed_invalid(can_id, where, "remote frame")
+        else:  # DLC above 8: a length the contract never has
+            self.asm.feed(can_id, data8 + bytes(dlc - 8), where, None)
+
+    def inner(self, buf: bytes, where: str, container: int = 0) -> bytes:
         """Parse the objects of one container's data; returns an incomplete trailing object."""
+        base = container << 32
         pos = 0
         n = len(buf)
         unpack_can = _CAN_OBJ.unpack_from
@@ -321,11 +350,12 @@ class _BlfWalker:
                 (_, _, hver, osize, otype, flags, _, _, ts, _, mflags, dlc, can_id,
                  data8) = unpack_can(buf, pos)
                 if osize == 48 and otype == 1 and hver == 1:
-                    t_ns = start_ns + (ts * 10_000 if flags == 1 else ts)
-                    data = data8[:dlc] if dlc <= 8 else data8 + bytes(dlc - 8)
                     count += 1
-                    feed(can_id & 0x1FFFFFFF, data, count, f"{where} +{pos}", t_ns,
-                         extended=bool(can_id & 0x80000000), remote=bool(mflags & 0x80))
+                    if can_id & 0x80000000 or mflags & 0x80 or dlc > 8:
+                        self.bad(can_id, mflags, dlc, data8, base + pos)
+                    else:
+                        feed(can_id, data8[:dlc], base + pos,
+                             start_ns + (ts * 10_000 if flags == 1 else ts))
                     pos += 48
                     continue
             _, hsize, hver, osize, otype = _BASE.unpack_from(buf, pos)
@@ -361,10 +391,11 @@ class _BlfWalker:
         except struct.error:
             self.report.add("truncated", where, "CAN object cut short", 1)
             return 1
-        t_ns = self.start_ns + (ts * 10_000 if flags == 1 else ts)
-        data = data8[:dlc] if dlc <= 8 else data8 + bytes(dlc - 8)
-        self.feed(can_id & 0x1FFFFFFF, data, 0, where, t_ns,
-                  extended=bool(can_id & 0x80000000), remote=bool(mflags & 0x80))
+        if can_id & 0x80000000 or mflags & 0x80 or dlc > 8:
+            self.bad(can_id, mflags, dlc, data8, where)
+        else:
+            self.feed(can_id, data8[:dlc], where, self.start_ns + (ts * 10_000 if flags == 1
+                                                                   else ts))
         return 1
 
     def walk(self, data: bytes, source: str) -> None:
@@ -429,7 +460,7 @@ class _BlfWalker:
                                    "object continued from a lost container")
                     chunk = chunk[first:] if first >= 0 else b""
                     resync = False
-                tail = self.inner(tail + chunk if tail else chunk, where)
+                tail = self.inner(tail + chunk if tail else chunk, where, container)
             else:
                 if cut:
                     report.add("truncated", f"byte {pos}", "the file ends inside an object")
@@ -452,4 +483,6 @@ class _BlfWalker:
 def read_blf(path: Path, asm: CanFrameAssembler, report: DecodeReport) -> None:
     """Feed every CAN message of a BLF file to ``asm``; damage goes to ``report``."""
     data = Path(path).read_bytes()
-    _BlfWalker(asm, report).walk(data, str(path))
+    walker = _BlfWalker(asm, report)
+    asm.locate = walker.locate
+    walker.walk(data, str(path))

@@ -44,21 +44,29 @@ def check_sequence(frames: Sequence[Frame], report: DecodeReport,
     """
     cycle = cycle_ms or infer_cycle_ms(frames)
     prev_acc: AccSample | None = None
-    newest: dict[str, tuple[int, Frame]] = {}
+    newest: dict[type, tuple[int, Frame]] = {}
+    clocked = (Housekeeping, ClockCorrelation)
     for i, frame in enumerate(frames):
-        where = f"frame {i}"
-        if isinstance(frame, AccSample):
+        cls = type(frame)
+        if cls is AccSample:
             if prev_acc is not None:
+                # the common case, one cycle on: nothing to report
+                if (frame.sclk_ms - prev_acc.sclk_ms == cycle
+                        and (frame.seq - prev_acc.seq) % SEQ_MODULUS == 1 and frame.seq):
+                    prev_acc = frame
+                    continue
+                where = f"frame {i}"
                 if _order(frame, frame.sclk_ms, prev_acc, prev_acc.sclk_ms, where, report):
                     continue
                 _acc_step(prev_acc, frame, cycle, where, report)
             prev_acc = frame
-        elif isinstance(frame, Housekeeping | SunPulse | ClockCorrelation):
-            clock = frame.edge_us if isinstance(frame, SunPulse) else frame.sclk_ms
-            last = newest.get(frame.KIND)
-            if last is not None and _order(frame, clock, last[1], last[0], where, report):
+        elif cls in clocked or cls is SunPulse:
+            clock = frame.edge_us if cls is SunPulse else frame.sclk_ms
+            last = newest.get(cls)
+            if last is not None and clock <= last[0] and _order(
+                    frame, clock, last[1], last[0], f"frame {i}", report):
                 continue
-            newest[frame.KIND] = (clock, frame)
+            newest[cls] = (clock, frame)
 
 
 def _order(frame: Frame, clock: int, last: Frame, last_clock: int, where: str,

@@ -1,0 +1,103 @@
+"""Decode a one-hour BLF (20 Hz control cycle, ~170k frames) into the frame table.
+
+Prints frames/s and CAN messages/s of ``open_stream`` alone and of ``open_stream`` plus the frame
+table (``frames_table``), and the peak traced memory (tracemalloc) of the decode beside the size
+of what it returns. Run: ``python benchmarks/bench_decode_blf.py [--hours H]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sdanc_ground.telemetry.frames import (  # noqa: E402
+    AccSample,
+    AxialCommand,
+    ClockCorrelation,
+    Housekeeping,
+    SpinThrusterState,
+    SunPulse,
+)
+from sdanc_ground.telemetry.grid import on_grid  # noqa: E402
+from sdanc_ground.telemetry.stream import open_stream, write_stream  # noqa: E402
+from sdanc_ground.telemetry.table import frames_table  # noqa: E402
+
+
+def synthetic_frames(hours: float, seed: int = 7) -> list:
+    """A plausible frame mix: per 50 ms cycle an accelerometer sample and housekeeping, a sun
+    pulse per spin (60 rpm), axial commands now and then, clock correlation every minute."""
+    rng = random.Random(seed)
+    n = int(hours * 3600 * 20)
+    sclk0, utc0 = 1_000_000, 624_736_800_000_000_000
+    frames: list = []
+    for k in range(n):
+        s = sclk0 + 50 * k
+        if k % 1200 == 0:
+            frames.append(ClockCorrelation(s, utc0 + (s - sclk0) * 1_000_000))
+        frames.append(AccSample(k % 256, s, (k * 37) % 1024, (k * 11) % 1024, True, True))
+        if k % 20 == 3:
+            frames.append(SunPulse(s * 1000 - 4321, 3210))
+        if k % 97 == 0:
+            frames.append(AxialCommand(s, 1 if k % 2 else -1, 40))
+        if k % 6000 == 0:
+            frames.append(SpinThrusterState(s, k % 12000 == 0))
+        frames.append(on_grid(Housekeeping(
+            s, 6.28 - k * 1e-6, -1e-4, 0.3 * rng.random(), -0.3 * rng.random(), 0.002,
+            17.5, 2, k // 20, k // 20,
+        )))
+    return frames
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--hours", type=float, default=1.0)
+    args = parser.parse_args()
+    frames = synthetic_frames(args.hours)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "long.blf"
+        t0 = time.perf_counter()
+        write_stream(frames, path, "blf")
+        t_write = time.perf_counter() - t0
+        size = path.stat().st_size
+        open_stream(path)  # warm caches (DBC parse, generated decoders)
+
+        t0 = time.perf_counter()
+        rec = open_stream(path)
+        t_decode = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        table = frames_table(rec.frames)
+        t_table = time.perf_counter() - t0
+        assert rec.frames == frames, "decode differs from the frames written"
+
+        del rec, table
+        tracemalloc.start()
+        rec = open_stream(path)
+        decoded_peak = tracemalloc.get_traced_memory()
+        table = frames_table(rec.frames)
+        table_mem = table.memory_usage(deep=True).sum()
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+
+    n_frames = len(frames)
+    n_msgs = n_frames + sum(1 for f in frames if isinstance(f, Housekeeping)) * 2 + sum(
+        1 for f in frames if isinstance(f, ClockCorrelation)) + 1
+    print(f"recording: {args.hours:g} h, {n_frames} frames, {n_msgs} CAN messages, "
+          f"BLF {size / 1e6:.1f} MB (written in {t_write:.1f} s)")
+    print(f"decode BLF -> frames:        {t_decode:6.2f} s  {n_frames / t_decode:9.0f} frames/s"
+          f"  {n_msgs / t_decode:9.0f} CAN messages/s")
+    print(f"decode BLF -> frame table:   {t_decode + t_table:6.2f} s  "
+          f"{n_frames / (t_decode + t_table):9.0f} frames/s  (table {t_table:.2f} s)")
+    print(f"peak traced memory: decode {decoded_peak[1] / 1e6:.0f} MB (frames kept "
+          f"{decoded_peak[0] / 1e6:.0f} MB), decode + table {peak / 1e6:.0f} MB "
+          f"(table itself {table_mem / 1e6:.0f} MB, BLF file {size / 1e6:.1f} MB)")
+
+
+if __name__ == "__main__":
+    main()
