@@ -146,6 +146,13 @@ def test_mcap_round_trip_is_exact(tmp_path, frames, chunk):
     assert rec.report.frames_kept == len(frames)
     assert rec.format == "mcap"
     assert rec.metadata["schema_version"] == SCHEMA_VERSION
+    # and the mcap library reads the same messages, each valid against its channel's schema
+    with open(path, "rb") as f:
+        messages = list(make_reader(f).iter_messages(log_time_order=False))
+    assert len(messages) == len(frames)
+    for (schema, channel, message), frame in zip(messages, frames, strict=True):
+        assert channel.topic == f"/sdanc/{frame.KIND}"
+        assert check_against_schema(json.loads(schema.data), json.loads(message.data)) == []
 
 
 @settings(
