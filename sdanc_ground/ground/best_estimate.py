@@ -54,6 +54,32 @@ def crossings(t: np.ndarray, x: np.ndarray, gate: np.ndarray) -> np.ndarray:
     return t[i] + (t[i + 1] - t[i]) * x[i] / (x[i] - x[i + 1])
 
 
+def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: ControllerParams
+                  ) -> tuple[float, float, float, float]:
+    """The TRE state at the first sample from a batch fit over the first nutation periods.
+
+    The smoother's steady-state gains converge slowly on the bias state; starting it from a
+    least-squares fit of y = a cos(phi) + b sin(phi) + c + d t (phi the nutation phase) over the
+    first ~3 nutation periods (at least 10 s) removes that start-up transient.
+    """
+    inertia = params.inertia
+    km = inertia.km(params.acc_radius_m)
+    x4 = -params.misalignment_rad * params.acc_radius_m / km
+    lam = np.abs(spin) * inertia.nutation_ratio()
+    h = float(t[1] - t[0]) if len(t) > 1 else 0.05
+    span = max(10.0, 3.0 * 2.0 * math.pi / max(float(lam[0]), 1e-3))
+    n = int(np.searchsorted(t, t[0] + span))
+    if n < 8:
+        return 0.0, 0.0, float(y[0]), x4
+    phi = np.concatenate(([0.0], np.cumsum(lam[: n - 1]) * h))
+    tt = t[:n] - t[0]
+    design = np.column_stack([np.cos(phi), np.sin(phi), np.ones(n), tt])
+    (a, b, c, _), *_ = np.linalg.lstsq(design, y[:n], rcond=None)
+    omega = float(abs(spin[0]))
+    x2 = float(lam[0] * b / (inertia.a * omega)) if omega > 1e-6 else 0.0
+    return float(a), x2, float(c), x4
+
+
 def smoother_model(params: ControllerParams) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
     km = params.inertia.km(params.acc_radius_m)
@@ -76,12 +102,11 @@ def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerPar
     u = cycles.axial_thruster * (cycles.axial_on_ms / 1000.0) * params.axial_torque_nm / inertia.iy
     model = smoother_model(params)
     spin = np.abs(rerun["spin_rate"].to_numpy()).clip(1e-3)
-    x0 = (0.0, 0.0, float(y[0]), -params.misalignment_rad * params.acc_radius_m / km)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     fit = None
     for _ in range(ITERATIONS + 1):
-        sm = smooth(y, u, spin, inertia, h, model, x0)
+        sm = smooth(y, u, spin, inertia, h, model, initial_state(t, y, spin, params))
         if fit is not None and _ == ITERATIONS:
             break
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
@@ -90,8 +115,11 @@ def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerPar
         # timing error of a crossing: the state's sigma over the slope of omega_x there
         slope = np.maximum(wt * spin * inertia.nutation_ratio(), 1e-9)
         sig_cross = float(np.median(sm.sigma[:, 0] / slope)) if len(t) else h
+        ht2 = (inertia.ix * sm.x[:, 0]) ** 2 + (inertia.iy * sm.x[:, 1]) ** 2
+        hz = inertia.iz * spin
+        offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
-                       switches)
+                       switches, sun_rate_offset=offset)
         spin = np.abs(fit.spin).clip(1e-3)
     assert fit is not None
     wx, wy = sm.x[:, 0], sm.x[:, 1]

@@ -4,9 +4,11 @@ The spin rate is a continuous piecewise-linear function of time (knots at every 
 switch and at most ``knot_spacing_s`` apart), so a constant spin-down acceleration is represented
 exactly between switches. Each observation says how far the body turned between two events:
 
-* two consecutive sun-pulse leading edges: the integral of omega_z between them is 2 pi times the
-  number of revolutions (p = 1 of eq. 36, counted against the prior spin so a missed pulse does
-  not corrupt the fit);
+* two consecutive sun-pulse leading edges: the sun's body azimuth turned by 2 pi (p = 1 of
+  eq. 36; an interval of several revolutions is a dropout and is left out). With nutation the
+  azimuth of a sun outside the nutation cone turns at psi' + phi' (precession plus relative spin),
+  faster than omega_z by (|H| - H_z) / I_t: the paper's warning that nutation changes the pulse
+  period. The caller passes that rate offset, and it is taken out of each interval;
 * two consecutive zero crossings of omega_x: the transverse rate turns by pi, so the integral of
   omega_z is pi / sqrt(-A B) (p = 0.5 / sqrt(-A B) of eq. 36).
 
@@ -93,6 +95,7 @@ def fit_spin(
     crossing_sigma_s: float,
     nutation_ratio: float,
     switches_s: np.ndarray,
+    sun_rate_offset: np.ndarray | None = None,
     knot_spacing_s: float = 10.0,
     curvature_weight: float = 1e-3,
 ) -> SpinFit:
@@ -100,6 +103,8 @@ def fit_spin(
 
     prior_spin: a spin estimate on the grid (rad/s), used to count revolutions between pulses and
     as a weak prior where no event constrains the fit. nutation_ratio: sqrt(-A B).
+    sun_rate_offset: on the grid, how much faster than omega_z the sun's body azimuth turns
+    (rad/s); None for none.
     """
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, knot_spacing_s)
     rows: list[np.ndarray] = []
@@ -122,7 +127,12 @@ def fit_spin(
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
         revs = np.maximum(1.0, np.rint(np.abs(mean_prior) * (b - a) / (2.0 * math.pi)))
         keep = revs == 1.0  # a gap of several revolutions is a dropout, not a measurement
-        add(a[keep], b[keep], np.full(int(keep.sum()), 2.0 * math.pi),
+        turn = np.full(len(a), 2.0 * math.pi)
+        if sun_rate_offset is not None:
+            dt = np.diff(t, prepend=t[0])
+            area = np.cumsum(0.5 * (sun_rate_offset + np.roll(sun_rate_offset, 1)) * dt)
+            turn -= np.interp(b, t, area) - np.interp(a, t, area)
+        add(a[keep], b[keep], turn[keep],
             np.abs(mean_prior[keep]) * SUN_TIMING_SIGMA_S * math.sqrt(2.0), 0)
     cross = np.sort(crossings_s[(crossings_s >= t[0]) & (crossings_s <= t[-1])])
     if len(cross) > 1:
