@@ -42,3 +42,14 @@ def _register() -> None:
 
 
 _register()
+
+
+def _register_telemetry() -> None:
+    from .telemetry_cmds import convert_cmd, decode_cmd, inspect_cmd
+
+    cli.add_command(inspect_cmd)
+    cli.add_command(decode_cmd)
+    cli.add_command(convert_cmd)
+
+
+_register_telemetry()

@@ -1,0 +1,135 @@
+"""``sdanc-ground inspect``, ``decode`` and ``convert``: recordings in, facts and files out."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import click
+
+from ..errors import UsageError
+from ..telemetry.frames import ClockCorrelation, frame_sclk_ms
+from ..telemetry.recording import Recording
+from ..telemetry.stream import FORMATS, open_stream, write_stream
+
+MAX_ISSUES_SHOWN = 20
+
+
+def _utc_text(ns: int) -> str:
+    stamp = datetime.fromtimestamp(ns // 1_000_000_000, tz=UTC)
+    return stamp.strftime("%Y-%m-%dT%H:%M:%S") + f".{(ns % 1_000_000_000) // 1_000_000:03d}Z"
+
+
+def summary(rec: Recording) -> dict[str, Any]:
+    """What ``inspect`` shows, JSON-ready."""
+    sclks = [frame_sclk_ms(f) for f in rec.frames]
+    corr = next((f for f in rec.frames if isinstance(f, ClockCorrelation)), None)
+    span: dict[str, Any] = {"sclk_first_ms": min(sclks), "sclk_last_ms": max(sclks),
+                            "duration_s": (max(sclks) - min(sclks)) / 1000.0}
+    if corr is not None:
+        first = corr.utc_ns + (span["sclk_first_ms"] - corr.sclk_ms) * 1_000_000
+        last = corr.utc_ns + (span["sclk_last_ms"] - corr.sclk_ms) * 1_000_000
+        span.update(utc_first=_utc_text(first), utc_last=_utc_text(last))
+    else:
+        span.update(utc_first=None, utc_last=None)
+    return {
+        "file": rec.report.source,
+        "format": rec.format,
+        "schema_version": rec.report.schema_version,
+        "span": span,
+        "frames_by_kind": dict(sorted(rec.report.frames_by_kind.items())),
+        "metadata_keys": sorted(rec.metadata),
+        "decode": rec.report.to_dict(),
+    }
+
+
+@click.command("inspect")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("--json", "as_json", is_flag=True, help="print one JSON document")
+def inspect_cmd(input_path: Path, as_json: bool) -> None:
+    """Format, schema version, time span, frames per kind and the DecodeReport of INPUT."""
+    rec = open_stream(input_path)
+    info = summary(rec)
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    span = info["span"]
+    rep = info["decode"]
+    click.echo(f"file            {info['file']}")
+    click.echo(f"format          {info['format']}  (schema {info['schema_version'] or '?'})")
+    click.echo(f"SCLK            {span['sclk_first_ms']} .. {span['sclk_last_ms']} ms "
+               f"({span['duration_s']:.3f} s)")
+    if span["utc_first"]:
+        click.echo(f"UTC             {span['utc_first']} .. {span['utc_last']}")
+    else:
+        click.echo("UTC             unknown (no clock correlation frame)")
+    click.echo(f"frames          {rep['frames_kept']} kept, {rep['frames_lost']} lost")
+    for kind, n in info["frames_by_kind"].items():
+        click.echo(f"  {kind:<18}{n:>9}")
+    if info["metadata_keys"]:
+        click.echo(f"metadata        {', '.join(info['metadata_keys'])}")
+    if not rep["issues"]:
+        click.echo("issues          none")
+        return
+    counts = ", ".join(f"{k} {v}" for k, v in rep["issue_counts"].items())
+    click.echo(f"issues          {counts}")
+    for issue in rep["issues"][:MAX_ISSUES_SHOWN]:
+        lost = f" ({issue['frames_lost']} lost)" if issue["frames_lost"] else ""
+        click.echo(f"  {issue['kind']:<14} {issue['where']}: {issue['detail']}{lost}")
+    if len(rep["issues"]) > MAX_ISSUES_SHOWN:
+        click.echo(f"  ... {len(rep['issues']) - MAX_ISSUES_SHOWN} more (use --json)")
+
+
+@click.command("decode")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
+              help="FRAMES.csv or FRAMES.parquet")
+def decode_cmd(input_path: Path, out_path: Path) -> None:
+    """Decode INPUT into a table, one row per frame in engineering units.
+
+    Columns: kind, sclk_ms, sclk_s, utc, then every signal (rad/s, rad/s^2, rad, mrad, us, ms,
+    raw counts); empty where a frame kind has no such signal.
+    """
+    from ..telemetry.table import frames_table
+
+    suffix = out_path.suffix.lower()
+    if suffix not in (".csv", ".parquet"):
+        raise UsageError(f"{out_path}: --out must end in .csv or .parquet")
+    rec = open_stream(input_path)
+    table = frames_table(rec.frames)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".csv":
+        table.to_csv(out_path, index=False)
+    else:
+        table.to_parquet(out_path, index=False)
+    rep = rec.report
+    click.echo(f"{out_path}: {len(table)} frames from {input_path} ({rec.format}); "
+               f"{len(rep.issues)} decode issues, {rep.frames_lost} frames lost", err=True)
+
+
+@click.command("convert")
+@click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
+@click.argument("output_path", metavar="OUTPUT", type=click.Path(path_type=Path))
+@click.option("--to", "fmt", type=click.Choice(FORMATS), default=None,
+              help="output format (default: from OUTPUT's suffix)")
+def convert_cmd(input_path: Path, output_path: Path, fmt: str | None) -> None:
+    """Convert a recording to another format (e.g. BLF to MCAP for Foxglove).
+
+    Every intact frame is carried over; MCAP metadata goes along when the target is MCAP. Log
+    timestamps are rewritten from the clock correlation (CAN formats alter them).
+    """
+    fmt = fmt or output_path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise UsageError(f"{output_path}: cannot tell the output format from the suffix; "
+                         f"use --to with one of {', '.join(FORMATS)}")
+    rec = open_stream(input_path)
+    metadata = dict(rec.metadata)
+    metadata.setdefault("converted_from", f"{input_path.name} ({rec.format})")
+    output_path.parent.mkdir(parents=True, exist_ok=True)
+    write_stream(rec.frames, output_path, fmt, metadata)
+    rep = rec.report
+    click.echo(f"{output_path}: {len(rec.frames)} frames ({rec.format} -> {fmt}); "
+               f"{len(rep.issues)} decode issues in the input, {rep.frames_lost} frames lost",
+               err=True)
