@@ -35,10 +35,12 @@ def cli() -> None:
 def _register() -> None:
     from .replay_cmd import replay_cmd
     from .simulate_cmd import scenarios_cmd, simulate_cmd
+    from .validate_cmd import validate_cmd
 
     cli.add_command(simulate_cmd)
     cli.add_command(scenarios_cmd)
     cli.add_command(replay_cmd)
+    cli.add_command(validate_cmd)
 
 
 _register()
