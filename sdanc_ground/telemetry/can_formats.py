@@ -17,6 +17,7 @@ a small latency); they are advisory and never used for frame content.
 
 from __future__ import annotations
 
+import logging
 import re
 import struct
 import zlib
@@ -30,9 +31,16 @@ from .can_codec import CanCodec, CanFrameAssembler, default_codec
 from .frames import ClockCorrelation, Frame, frame_sclk_ms
 from .report import DecodeReport
 
+# python-can's readers log the lines they drop; we report them in the DecodeReport instead
+logging.getLogger("can").addHandler(logging.NullHandler())
+
 CAN_FORMATS = ("blf", "asc", "log", "csv", "trc")
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 BLF_MAGIC = b"LOGG"
+
+BLF_CONTAINER_BYTES = 32 * 1024
+"""Uncompressed size of the BLF containers written (python-can's default is 128 KiB): damage to
+one container loses at most ~680 CAN messages, for a few percent of compression."""
 
 RECEIVE_LATENCY_NS = 2_000_000
 """Ground receive time written in the log: UTC of the frame's SCLK plus this latency."""
@@ -117,7 +125,7 @@ def write_can(frames: list[Frame], path: Path, fmt: str, codec: CanCodec | None 
     msgs = _messages(list(frames), codec)
     path = Path(path)
     if fmt == "blf":
-        writer = can.BLFWriter(path)
+        writer = can.BLFWriter(path, max_container_size=BLF_CONTAINER_BYTES)
     elif fmt == "asc":
         writer = can.ASCWriter(path)
     elif fmt == "log":
@@ -446,7 +454,12 @@ class _BlfWalker:
                     else:
                         raise ValueError(f"compression method {method}")
                 except (zlib.error, ValueError) as exc:
-                    report.add("bad_crc", where, f"container not readable: {exc}")
+                    salvaged = _salvage_zlib(payload) if method == _blf.ZLIB_DEFLATE else b""
+                    report.add("bad_crc", where,
+                               f"container damaged ({exc}); {len(salvaged)} bytes before the "
+                               "damage salvaged")
+                    if salvaged:
+                        self.inner(tail + salvaged if tail else salvaged, where, container)
                     tail, resync = b"", True
                     pos = end + (osize % 4)
                     continue
@@ -478,6 +491,18 @@ class _BlfWalker:
             report.add("truncated" if cut else "garbage", "end of file",
                        f"the BLF header counts {expected} objects, {self.objects} were read"
                        + ("" if cut else " (lost in damaged containers)"), missing)
+
+
+def _salvage_zlib(payload: bytes, step: int = 256) -> bytes:
+    """What a damaged zlib stream yields before the damage (fed in small steps)."""
+    z = zlib.decompressobj()
+    out = []
+    for i in range(0, len(payload), step):
+        try:
+            out.append(z.decompress(payload[i:i + step]))
+        except zlib.error:
+            break
+    return b"".join(out)
 
 
 def read_blf(path: Path, asm: CanFrameAssembler, report: DecodeReport) -> None:
