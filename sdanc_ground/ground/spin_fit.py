@@ -125,8 +125,8 @@ def fit_spin(
     if len(edges) > 1:
         a, b = edges[:-1], edges[1:]
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
-        revs = np.maximum(1.0, np.rint(np.abs(mean_prior) * (b - a) / (2.0 * math.pi)))
-        keep = revs == 1.0  # a gap of several revolutions is a dropout, not a measurement
+        revs = np.rint(np.abs(mean_prior) * (b - a) / (2.0 * math.pi))
+        keep = revs == 1.0  # several revolutions: a dropout; none: a spurious pulse
         turn = np.full(len(a), 2.0 * math.pi)
         if sun_rate_offset is not None:
             dt = np.diff(t, prepend=t[0])
@@ -139,7 +139,7 @@ def fit_spin(
         a, b = cross[:-1], cross[1:]
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
         half_turn = math.pi / nutation_ratio
-        n_half = np.maximum(1.0, np.rint(np.abs(mean_prior) * (b - a) / half_turn))
+        n_half = np.rint(np.abs(mean_prior) * (b - a) / half_turn)
         keep = n_half == 1.0
         add(a[keep], b[keep], np.full(int(keep.sum()), half_turn),
             np.abs(mean_prior[keep]) * crossing_sigma_s * math.sqrt(2.0), 1)

@@ -1,0 +1,59 @@
+"""The ground smoother recovers a known nutation from quantized accelerometer data."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sdanc_ground.ground.smoother import SmootherModel, smooth, transition
+from sdanc_ground.params import RPM, Inertia
+from tests.ground.synthetic import nutating_pass
+
+INERTIA = Inertia(5000.0, 5000.0, 3000.0)
+
+
+def test_transition_matches_matrix_exponential():
+    from scipy.linalg import expm
+
+    a, b, om, h = INERTIA.a, INERTIA.b, 5.0, 0.05
+    f = np.zeros((4, 4))
+    f[0, 1], f[1, 0], f[2, 3] = a * om, b * om, om * om
+    p = expm(f * h)
+    p11, p12, p21, p22, p34 = transition(a, b, om, h)
+    assert np.allclose([p[0, 0], p[0, 1], p[1, 0], p[1, 1], p[2, 3]], [p11, p12, p21, p22, p34],
+                       rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("spin_rpm, wt", [(60.0, 0.1), (10.0, 0.02)])
+def test_smoother_tracks_the_true_rates(spin_rpm, wt):
+    h, n = 0.05, 6000
+    t, spin, wx, wy, y = nutating_pass(INERTIA, spin_rpm * RPM, 0.0, wt, n, h)
+    km = INERTIA.km(1.0)
+    model = SmootherModel(rate_psd=2e-8, bias_psd=1e-12, misalign_psd=1e-16, quantum=0.002 / km)
+    x0 = (wx[0], wy[0], -wx[0], -0.012 / km)
+    sm = smooth(y, np.zeros(n), spin, INERTIA, h, model, x0)
+    err = np.hypot(sm.x[:, 0] - wx, sm.x[:, 1] - wy)
+    # quantization is 0.58 mrad/s in y: the smoother must do far better than one quantum
+    assert np.sqrt(np.mean(err**2)) < 0.1 * model.quantum * 3
+    misalignment = -sm.x[:, 3] * km
+    assert misalignment[n // 2] == pytest.approx(0.012, rel=0.02)
+    assert np.all(sm.sigma > 0)
+
+
+def test_smoother_input_moves_omega_y():
+    h, n = 0.05, 400
+    spin = np.full(n, 30 * RPM)
+    model = SmootherModel(rate_psd=1e-9, bias_psd=1e-12, misalign_psd=1e-16, quantum=1e-9)
+    u = np.zeros(n)
+    u[100] = 1e-3
+    # a perfect measurement of the response to the impulse
+    x = np.zeros(2)
+    ys = []
+    for i in range(n):
+        ys.append(x[0])
+        p11, p12, p21, p22, _ = transition(INERTIA.a, INERTIA.b, spin[i], h)
+        x = np.array([p11 * x[0] + p12 * x[1], p21 * x[0] + p22 * x[1] + u[i]])
+    sm = smooth(np.array(ys), u, spin, INERTIA, h, model, (0.0, 0.0, 0.0, 0.0))
+    assert np.abs(sm.x[:95]).max() < 1e-5  # nothing before the firing
+    amplitude = np.hypot(sm.x[200:, 0], sm.x[200:, 1] * math.sqrt(INERTIA.a / -INERTIA.b))
+    assert amplitude.max() == pytest.approx(1e-3, rel=0.05)
