@@ -454,12 +454,9 @@ class _BlfWalker:
                     else:
                         raise ValueError(f"compression method {method}")
                 except (zlib.error, ValueError) as exc:
-                    salvaged = _salvage_zlib(payload) if method == _blf.ZLIB_DEFLATE else b""
-                    report.add("bad_crc", where,
-                               f"container damaged ({exc}); {len(salvaged)} bytes before the "
-                               "damage salvaged")
-                    if salvaged:
-                        self.inner(tail + salvaged if tail else salvaged, where, container)
+                    # the deflate output cannot be trusted anywhere once its checksum fails
+                    # (back-references copy damage forward): the container is dropped whole
+                    report.add("bad_crc", where, f"container damaged ({exc}): dropped")
                     tail, resync = b"", True
                     pos = end + (osize % 4)
                     continue
@@ -491,18 +488,6 @@ class _BlfWalker:
             report.add("truncated" if cut else "garbage", "end of file",
                        f"the BLF header counts {expected} objects, {self.objects} were read"
                        + ("" if cut else " (lost in damaged containers)"), missing)
-
-
-def _salvage_zlib(payload: bytes, step: int = 256) -> bytes:
-    """What a damaged zlib stream yields before the damage (fed in small steps)."""
-    z = zlib.decompressobj()
-    out = []
-    for i in range(0, len(payload), step):
-        try:
-            out.append(z.decompress(payload[i:i + step]))
-        except zlib.error:
-            break
-    return b"".join(out)
 
 
 def read_blf(path: Path, asm: CanFrameAssembler, report: DecodeReport) -> None:

@@ -44,6 +44,7 @@ def check_sequence(frames: Sequence[Frame], report: DecodeReport,
     """
     cycle = cycle_ms or infer_cycle_ms(frames)
     prev_acc: AccSample | None = None
+    before_jump: AccSample | None = None  # the reference before the latest forward clock jump
     newest: dict[type, tuple[int, Frame]] = {}
     clocked = (Housekeeping, ClockCorrelation)
     for i, frame in enumerate(frames):
@@ -56,9 +57,20 @@ def check_sequence(frames: Sequence[Frame], report: DecodeReport,
                     prev_acc = frame
                     continue
                 where = f"frame {i}"
+                if (before_jump is not None and before_jump.sclk_ms < frame.sclk_ms
+                        < prev_acc.sclk_ms and _continues(before_jump, frame, cycle)):
+                    # the stream resumes from before the jump: the jumped-to sample was the
+                    # odd one (already reported as a clock jump); carry on from here
+                    report.add("clock_jump", where, f"SCLK back to {frame.sclk_ms} ms after a "
+                               f"lone sample at {prev_acc.sclk_ms} ms", 0, frame.sclk_ms)
+                    prev_acc, before_jump = frame, None
+                    continue
                 if _order(frame, frame.sclk_ms, prev_acc, prev_acc.sclk_ms, where, report):
                     continue
-                _acc_step(prev_acc, frame, cycle, where, report)
+                if not _acc_step(prev_acc, frame, cycle, where, report):
+                    before_jump = prev_acc
+                else:
+                    before_jump = None
             prev_acc = frame
         elif cls in clocked or cls is SunPulse:
             clock = frame.edge_us if cls is SunPulse else frame.sclk_ms
@@ -87,8 +99,16 @@ def _order(frame: Frame, clock: int, last: Frame, last_clock: int, where: str,
     return False
 
 
+def _continues(prev: AccSample, cur: AccSample, cycle: int) -> bool:
+    """True when ``cur`` follows ``prev`` by whole cycles matching the sequence counter."""
+    dt = cur.sclk_ms - prev.sclk_ms
+    return dt > 0 and dt % cycle == 0 and (dt // cycle) % SEQ_MODULUS == (
+        cur.seq - prev.seq) % SEQ_MODULUS
+
+
 def _acc_step(prev: AccSample, cur: AccSample, cycle: int, where: str,
-              report: DecodeReport) -> None:
+              report: DecodeReport) -> bool:
+    """Report the step from ``prev`` to ``cur``; False when it was a clock jump."""
     dseq = (cur.seq - prev.seq) % SEQ_MODULUS
     dt = cur.sclk_ms - prev.sclk_ms
     if cur.seq < prev.seq:
@@ -100,7 +120,7 @@ def _acc_step(prev: AccSample, cur: AccSample, cycle: int, where: str,
                        f"seq {prev.seq} -> {cur.seq}, SCLK {prev.sclk_ms} -> {cur.sclk_ms}: "
                        f"{n_cycles - 1} accelerometer samples missing", n_cycles - 1,
                        cur.sclk_ms)
-        return
+        return True
     if dseq > 1:
         report.add("sequence_gap", where,
                    f"seq {prev.seq} -> {cur.seq}: {dseq - 1} accelerometer samples missing",
@@ -110,3 +130,4 @@ def _acc_step(prev: AccSample, cur: AccSample, cycle: int, where: str,
                    0, cur.sclk_ms)
     report.add("clock_jump", where,
                f"SCLK stepped {dt} ms over {dseq} cycle(s) of {cycle} ms", 0, cur.sclk_ms)
+    return False
