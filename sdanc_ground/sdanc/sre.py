@@ -1,0 +1,135 @@
+"""SRE: the spin rate estimator of eqs. 34-40 (with the errata: mu6 and k6 on the second line).
+
+Events are the sun-sensor leading edges (p = 1) or the ZCD's zero crossings of omega_x_hat
+(p = 0.5 / sqrt(-A B): successive crossings, in either direction, are half a nutation period
+apart, and the spacecraft turns by pi / sqrt(-A B) = 2 pi p in that time; using every other
+crossing would need p = 1 / sqrt(-A B)). At an event t_{k+1}:
+
+    e  = 2 p pi - (predicted rotation since the last event)                       (eq. 38)
+    D  = |w_k dt| + |alpha_k dt^2 / 2|                                             (eq. 40)
+    k5 = k_s |w_k| / D,   k6 = k_s max(|alpha_k|, alpha_floor) / D                 (eq. 39)
+    w_{k+1} = w_k + alpha_k dt + k5 e,   alpha_{k+1} = clamp(alpha_k + k6 e, +-bound)  (eq. 37)
+
+Between events the estimate propagates with alpha: Omega(t) = w_k + alpha_k (t - t_k).
+
+Choices made here (the paper leaves them open):
+
+* The spin thrusters' state is known to the controller. While they are off alpha is held at 0
+  and not learnt (k6 = 0); when they switch on alpha starts from the nominal -spin_torque/Iz.
+  A switch between two events starts a new linear segment, and the predicted rotation is the
+  sum over the segments, so eq. 38 still compares a whole 2 p pi with its prediction.
+* The k6 floor: eq. 39 with alpha_hat = 0 could never learn alpha. While the spin thrusters are
+  on, |alpha| in k6 is floored at half the nominal spin acceleration.
+* An event whose predicted rotation is not within half a step of 2 p pi (a missed pulse or
+  crossing, a gap) is not used: the reference is moved to it (re-anchor) with no correction.
+* Before ``settle_s`` (the TRE transient, the paper's first ~10 s) ZCD events are ignored: only
+  the thruster on/off signal drives the estimate (alpha from the known spin torque), as in the
+  paper's Fig. 5.
+
+Scalar Python; about 1 us per event, nothing per cycle but the propagation.
+"""
+
+from __future__ import annotations
+
+import math
+
+TWO_PI = 2.0 * math.pi
+
+
+class Sre:
+    """Spin rate estimator state.
+
+    w0: initial spin estimate (rad/s). alpha0: initial alpha (rad/s^2). k_s: eq. 39 constant.
+    alpha_bound: preset bound on |alpha| (rad/s^2). alpha_nominal: nominal spin-down
+    acceleration magnitude, spin_torque / Iz (rad/s^2).
+    """
+
+    __slots__ = ("k_s", "bound", "alpha_nom", "t_ev", "w_ev", "t_a", "w_a", "alpha", "theta_a",
+                 "learn", "last_e", "n_updates", "has_ref")
+
+    def __init__(self, w0: float, alpha0: float, k_s: float, alpha_bound: float,
+                 alpha_nominal: float):
+        self.k_s = k_s
+        self.bound = alpha_bound
+        self.alpha_nom = abs(alpha_nominal)
+        self.t_ev = 0.0
+        self.w_ev = w0
+        self.t_a = 0.0
+        self.w_a = w0
+        self.alpha = max(-alpha_bound, min(alpha_bound, alpha0))
+        self.theta_a = 0.0
+        self.learn = False
+        self.last_e = 0.0
+        self.n_updates = 0
+        self.has_ref = False
+
+    def rate(self, t: float) -> float:
+        """Omega(t) = w_a + alpha (t - t_a), rad/s."""
+        return self.w_a + self.alpha * (t - self.t_a)
+
+    def set_thrusting(self, t: float, on: bool) -> None:
+        """Spin thrusters switched at time t: start a new segment with the new alpha."""
+        if on == self.learn:
+            return
+        tau = t - self.t_a
+        self.theta_a += self.w_a * tau + 0.5 * self.alpha * tau * tau
+        self.w_a = self.w_a + self.alpha * tau
+        self.t_a = t
+        self.learn = on
+        self.alpha = -min(self.alpha_nom, self.bound) if on else 0.0
+
+    def anchor(self, t: float) -> None:
+        """Make t the reference event without a correction."""
+        self.w_a = self.rate(t)
+        self.t_a = t
+        self.t_ev = t
+        self.w_ev = self.w_a
+        self.theta_a = 0.0
+        self.has_ref = True
+
+    def predicted_rotation(self, t: float) -> float:
+        """Rotation predicted since the last event, rad."""
+        tau = t - self.t_a
+        return self.theta_a + self.w_a * tau + 0.5 * self.alpha * tau * tau
+
+    def update(self, t: float, p: float) -> bool:
+        """Event at time t (s) worth 2 p pi of rotation. Returns True if it corrected the state."""
+        if not self.has_ref:
+            self.anchor(t)
+            return False
+        if t <= self.t_ev:
+            return False
+        target = TWO_PI * p
+        theta = self.predicted_rotation(t)
+        if not (0.5 * target < theta < 1.5 * target):
+            self.anchor(t)
+            return False
+        dt = t - self.t_ev
+        tau = t - self.t_a
+        e = target - theta
+        d = abs(self.w_ev * dt) + abs(0.5 * self.alpha * dt * dt)
+        if d <= 0.0:
+            self.anchor(t)
+            return False
+        k5 = self.k_s * abs(self.w_ev) / d
+        w_new = self.w_a + self.alpha * tau + k5 * e
+        a_new = self.alpha
+        if self.learn:
+            amag = abs(self.alpha)
+            floor = 0.5 * self.alpha_nom
+            if amag < floor:
+                amag = floor
+            a_new = self.alpha + self.k_s * amag / d * e
+            if a_new > self.bound:
+                a_new = self.bound
+            elif a_new < -self.bound:
+                a_new = -self.bound
+        self.alpha = a_new
+        self.w_a = w_new
+        self.t_a = t
+        self.t_ev = t
+        self.w_ev = w_new
+        self.theta_a = 0.0
+        self.last_e = e
+        self.n_updates += 1
+        return True

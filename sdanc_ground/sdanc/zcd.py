@@ -1,0 +1,80 @@
+"""ZCD: zero crossings of the estimated omega_x.
+
+A crossing is looked for only while omega_t_hat = sqrt(wx^2 + wy^2) exceeds the threshold (the
+estimate is trusted only with enough nutation). Two protections against noise:
+
+* hysteresis: after a crossing, the next one is armed only once omega_x_hat has gone beyond
+  ``HYSTERESIS * omega_t_hat`` on the new side, and it is confirmed only when omega_x_hat reaches
+  the same level on the opposite side. Chatter around zero in between does not count; the time
+  reported is that of the last sign change before confirmation, linearly interpolated between
+  the two cycle samples that straddle it (s on the SCLK time base).
+* minimum spacing: a confirmed crossing closer than ``MIN_SPACING`` of the expected half nutation
+  period pi / (Omega sqrt(-A B)) to the previous one is discarded (0.5 tolerates a spin estimate
+  33% low).
+
+Every crossing (both directions) is reported: successive crossings are half a nutation period
+apart, which is the p = 0.5 / sqrt(-A B) of eq. 36 used by the SRE.
+Scalar Python, about 1 us per cycle.
+"""
+
+from __future__ import annotations
+
+import math
+
+HYSTERESIS = 0.2
+MIN_SPACING = 0.5
+
+
+class Zcd:
+    """Zero-crossing detector state. ratio: sqrt(-A B)."""
+
+    __slots__ = ("ratio", "threshold", "sign", "prev_t", "prev_x", "candidate", "last", "count")
+
+    def __init__(self, ratio: float, threshold: float):
+        self.ratio = ratio
+        self.threshold = threshold
+        self.sign = 0
+        self.prev_t = 0.0
+        self.prev_x = None
+        self.candidate = None
+        self.last = None
+        self.count = 0
+
+    def step(self, t: float, wx: float, wy: float, omega: float):
+        """Feed one sample; return the time (s) of a newly confirmed crossing or None."""
+        px = self.prev_x
+        pt = self.prev_t
+        self.prev_x = wx
+        self.prev_t = t
+        wt = math.sqrt(wx * wx + wy * wy)
+        if wt <= self.threshold:
+            self.sign = 0
+            self.candidate = None
+            self.prev_x = None
+            return None
+        h = HYSTERESIS * wt
+        if self.sign == 0:
+            if wx > h:
+                self.sign = 1
+            elif wx < -h:
+                self.sign = -1
+            self.candidate = None
+            return None
+        if px is not None and ((px > 0.0 >= wx) or (px < 0.0 <= wx) or px == 0.0):
+            if px == wx:
+                self.candidate = pt
+            else:
+                self.candidate = pt + (t - pt) * px / (px - wx)
+        if (self.sign > 0 and wx < -h) or (self.sign < 0 and wx > h):
+            self.sign = -self.sign
+            tc = self.candidate if self.candidate is not None else t
+            self.candidate = None
+            om = abs(omega)
+            if self.last is not None and om > 0.0:
+                half = math.pi / (om * self.ratio)
+                if tc - self.last < MIN_SPACING * half:
+                    return None
+            self.last = tc
+            self.count += 1
+            return tc
+        return None
