@@ -109,13 +109,13 @@ class CanCodec:
         for specs in self.by_kind.values():
             specs.sort(key=lambda m: m.part)
         self.version_id = self.by_kind[VERSION_KIND][0].frame_id
+        self._check_kinds()
         self._raw_decoders = {fid: self._compile_raw(spec) for fid, spec in self.by_id.items()}
         self._single = {
             spec.frame_id: self._compile_single(spec)
             for spec in self.by_id.values()
             if spec.parts == 1 and spec.kind in FRAME_BY_KIND
         }
-        self._check_kinds()
 
     # -- layout checks ---------------------------------------------------------------------
 
