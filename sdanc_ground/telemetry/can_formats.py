@@ -17,11 +17,14 @@ a small latency); they are advisory and never used for frame content.
 
 from __future__ import annotations
 
+import io
 import logging
+import os
 import re
 import struct
 import zlib
 from collections.abc import Callable, Iterable
+from datetime import UTC, datetime
 from pathlib import Path
 
 import can
@@ -126,21 +129,54 @@ def write_can(frames: list[Frame], path: Path, fmt: str, codec: CanCodec | None 
     path = Path(path)
     if fmt == "blf":
         writer = can.BLFWriter(path, max_container_size=BLF_CONTAINER_BYTES)
-    elif fmt == "asc":
-        writer = can.ASCWriter(path)
+        try:
+            for msg in msgs:
+                writer.on_message_received(msg)
+        finally:
+            writer.stop()
+        return
+    buffer = _NamedStringIO(path.name)
+    if fmt == "asc":
+        writer = can.ASCWriter(buffer)
     elif fmt == "log":
-        writer = can.CanutilsLogWriter(path, channel="can0")
+        writer = can.CanutilsLogWriter(buffer, channel="can0")
     elif fmt == "csv":
-        writer = can.CSVWriter(path)
+        writer = can.CSVWriter(buffer)
     elif fmt == "trc":
-        writer = can.TRCWriter(path)
+        writer = can.TRCWriter(buffer)
     else:
         raise ValueError(f"not a CAN log format: {fmt!r}")
-    try:
-        for msg in msgs:
-            writer.on_message_received(msg)
-    finally:
-        writer.stop()
+    for msg in msgs:
+        writer.on_message_received(msg)
+    writer.stop()
+    text = buffer.getvalue()
+    if buffer.newline != "\n":
+        text = text.replace("\n", buffer.newline)
+    # byte-identical output for identical frames: python-can puts the wall-clock time (ASC) and
+    # the absolute output path (TRC) in the header; use the first message's time and the name
+    if fmt == "asc" and text.startswith("date "):
+        first = datetime.fromtimestamp(msgs[0].timestamp, tz=UTC)
+        stamp = first.strftime(can.ASCWriter.FORMAT_DATE.format(f"{first.microsecond // 1000:03d}"))
+        text = f"date {stamp}" + text[text.index("\n"):]
+    elif fmt == "trc":
+        text = text.replace(f";   {os.path.abspath(path.name)}\r", f";   {path.name}\r", 1)
+    path.write_bytes(text.encode("utf-8"))
+
+
+class _NamedStringIO(io.StringIO):
+    """An in-memory text file with a ``name`` (python-can's TRC writer prints it)."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__()
+        self.name = name
+        self.newline = "\n"
+
+    def reconfigure(self, newline: str = "\n", **_kwargs) -> None:
+        """Like ``TextIOWrapper.reconfigure``: the TRC writer asks for CRLF line ends."""
+        self.newline = newline
+
+    def close(self) -> None:  # keep the text readable after the writer's stop()
+        return None
 
 
 # -- reading: text formats -------------------------------------------------------------------
