@@ -25,23 +25,28 @@ It, floored at the 2 mrad/s rate floor the NCL holds the transverse rate to):
   axial-thrust acceleration (5% of it at 40% duty, over k_m) is added in quadrature.
 * mu4 = 1e-6 (the paper's value, used as w4 directly).
 
-These give the shape of W(Omega). The absolute scale of the "same weight" rule depends on the
-time scale used to compare a rate error with a measurement error, which the paper does not state,
-so two constants are calibrated once on the reference configuration: ``C_TRANSVERSE`` scales w1
-and w2 together (they come from the same error sources, and the reasoning makes them nearly equal)
-and ``C_BIAS`` scales w3, chosen so that 50 rpm gives the paper's k1 = 4.69 and k2 = 3.40. The
-result at 50 rpm is W = [16.97, 16.45, 0.842, 1e-6] (NOTES.md's [21.4, 12.2, 1.95, 1e-6] is
-another member of the same one-parameter family; ours has w1 ~ w2 as the reasoning wants).
-The raw reasoning alone would give w1 ~ 2150 and w3 ~ 0.39 at 50 rpm: the calibration multiplies
-the transverse weights by 0.0079 and the bias weight by 2.13.
+These give the shape of W(Omega). The nominal operating point is Table 1 (0.05 deg of nutation
+per rpm) but never less nutation than the 30 mrad the NCL deliberately keeps before the sun sensor
+is enabled (binding below ~34 rpm), and never less transverse rate than the 2 mrad/s rate floor.
+The absolute scale of the "same weight" rule depends on the time scale used to compare a rate
+error with a measurement error, which the paper does not state, so two constants are calibrated
+once on the reference configuration: ``C_TRANSVERSE`` scales w1 and w2 together (they come from
+the same error sources, and the reasoning makes them nearly equal) and ``C_BIAS`` scales w3,
+chosen so that 50 rpm gives the paper's k1 = 4.69 and k2 = 3.40. The result at 50 rpm is
+W = [16.97, 16.45, 0.842, 1e-6] (NOTES.md's [21.4, 12.2, 1.95, 1e-6] is another member of the
+same one-parameter family; ours has w1 ~ w2 as the reasoning wants). The raw reasoning alone
+would give w1 ~ 2150 and w3 ~ 0.39 at 50 rpm: the calibration multiplies the transverse weights
+by 0.0079 and the bias weight by 2.13.
 
 The onboard form
 ----------------
-The paper flies simple functions of Omega and time (its Fig. 3). Here k1, k2, k3 are cubic
-polynomials in Omega (rad/s), fitted with relative weighting to the Riccati gains on 0.5-90 rpm
-(one set for two accelerometers, one for a single accelerometer); k4 is its steady value
-sqrt(w4) = 1e-3 (the ARE gives exactly this at every Omega) plus the exponential term that speeds
-up the misalignment estimate at the start and then decays:
+The paper flies simple functions of Omega and time (its Fig. 3). Here k1, k2, k3 are quadratics
+in Omega (rad/s), one below and one above the knee of the operating-point curve (34.4 rpm),
+fitted with relative weighting to the Riccati gains on 0.5-90 rpm (one set for two
+accelerometers, one for a single accelerometer; within 5% of the Riccati gains on 1-70 rpm,
+within 0.4% at 50 rpm); k4 is its steady value sqrt(w4) = 1e-3 (the ARE gives exactly this at
+every Omega) plus the exponential term that speeds up the misalignment estimate at the start and
+then decays:
 
     k4(Omega, t) = k4_ss + K4_BOOST * k3(Omega)^2 / (4 Omega^2) * exp(-t / k4_tau_s)
 
@@ -93,13 +98,19 @@ K4_BOOST = 0.5
 GRID_MIN_RPM = 0.5
 GRID_MAX_RPM = 90.0
 GRID_STEP_RPM = 0.5
-FIT_DEGREE = 3
+FIT_DEGREE = 2
 
 
 def nominal_transverse_rate(params: ControllerParams, omega: float) -> float:
-    """omega_t at the Table 1 operating point for spin ``omega`` (rad/s), floored, rad/s."""
+    """omega_t at the nominal operating point for spin ``omega`` (rad/s), rad/s.
+
+    The nutation of Table 1 (0.05 deg per rpm), but not less than the pre-sun deadband that the
+    NCL deliberately keeps (30 mrad, binding below ~34 rpm), and a transverse rate not less than
+    the rate floor (2 mrad/s) below which the NCL does not fire.
+    """
     it = params.inertia
     theta = NUTATION_PER_RPM_DEG * abs(omega) / RPM * DEG
+    theta = max(theta, params.deadband_before_sun_rad)
     return max(math.tan(theta) * it.iz * abs(omega) / it.transverse, params.rate_floor)
 
 
@@ -190,14 +201,15 @@ def _grid(step_rpm: float) -> list[float]:
 def _table_key(p: ControllerParams) -> tuple:
     """The parameters the gains depend on (the cache key)."""
     return (p.inertia, p.acc_radius_m, p.acc_resolution_mps, p.misalignment_rad,
-            p.axial_torque_nm, p.axial_lever_arm_m, p.mass_kg, p.rate_floor)
+            p.axial_torque_nm, p.axial_lever_arm_m, p.mass_kg, p.rate_floor,
+            p.deadband_before_sun_rad)
 
 
 def _params_of(key: tuple) -> ControllerParams:
-    inertia, radius, res, mis, torque, lever, mass, floor = key
+    inertia, radius, res, mis, torque, lever, mass, floor, db = key
     return ControllerParams(inertia=inertia, acc_radius_m=radius, acc_resolution_mps=res,
                             misalignment_rad=mis, axial_torque_nm=torque, axial_lever_arm_m=lever,
-                            mass_kg=mass, rate_floor=floor)
+                            mass_kg=mass, rate_floor=floor, deadband_before_sun_rad=db)
 
 
 @lru_cache(maxsize=32)
@@ -208,26 +220,37 @@ def riccati_table(key: tuple, single: bool):
                  for om in _grid(GRID_STEP_RPM))
 
 
+def knee_omega(params: ControllerParams) -> float:
+    """Spin (rad/s) where Table 1's nutation equals the pre-sun deadband (34.4 rpm for 30 mrad)."""
+    return params.deadband_before_sun_rad / (NUTATION_PER_RPM_DEG * DEG) * RPM
+
+
 @lru_cache(maxsize=32)
 def onboard_fit(key: tuple, single: bool):
-    """Cubic coefficients (c0..c3, rad/s powers) of k1, k2, k3 and the steady k4 (cached).
+    """The onboard functions: (knee, low-spin coefficients, high-spin coefficients, k4_ss).
 
-    Fitted on a 1 rpm grid (0.5 .. 89.5 rpm) with weights 1/k (relative error), rounded to 6
-    significant digits.
+    k1, k2, k3 are quadratics in Omega (rad/s), one below and one above the knee of the
+    operating-point curve (``knee_omega``), fitted on a 1 rpm grid (0.5 .. 89.5 rpm; each piece
+    on its side plus 2 rpm of overlap) with weights 1/k (relative error), rounded to 6
+    significant digits. k4_ss is the steady k4 (sqrt(w4) at every Omega).
     """
     import numpy as np
 
     p = _params_of(key)
-    grid = [om for om in _grid(1.0)]
+    knee = knee_omega(p)
+    grid = _grid(1.0)
     rows = [riccati_gains(p, om, single) for om in grid]
     g = np.asarray(grid)
-    coeffs = []
-    for i in range(3):
-        k = np.asarray([row[i] for row in rows])
-        c = np.polynomial.polynomial.polyfit(g, k, FIT_DEGREE, w=1.0 / k)
-        coeffs.append(tuple(_round(float(v), 6) for v in c))
+    pieces = []
+    for sel in (g <= knee + 2.0 * RPM, g >= knee - 2.0 * RPM):
+        coeffs = []
+        for i in range(3):
+            k = np.asarray([row[i] for row in rows])[sel]
+            c = np.polynomial.polynomial.polyfit(g[sel], k, FIT_DEGREE, w=1.0 / k)
+            coeffs.append(tuple(_round(float(v), 6) for v in c))
+        pieces.append(tuple(coeffs))
     k4 = _round(float(np.median([row[3] for row in rows])), 6)
-    return tuple(coeffs), k4
+    return knee, pieces[0], pieces[1], k4
 
 
 class GainSchedule:
@@ -280,10 +303,11 @@ class GainSchedule:
             g = 1.0 - f
             return (g * r0[0] + f * r1[0], g * r0[1] + f * r1[1],
                     g * r0[2] + f * r1[2], g * r0[3] + f * r1[3])
-        (c1, c2, c3), k4ss = data
-        k1 = c1[0] + om * (c1[1] + om * (c1[2] + om * c1[3]))
-        k2 = c2[0] + om * (c2[1] + om * (c2[2] + om * c2[3]))
-        k3 = c3[0] + om * (c3[1] + om * (c3[2] + om * c3[3]))
+        knee, lo, hi, k4ss = data
+        c1, c2, c3 = lo if om < knee else hi
+        k1 = c1[0] + om * (c1[1] + om * c1[2])
+        k2 = c2[0] + om * (c2[1] + om * c2[2])
+        k3 = c3[0] + om * (c3[1] + om * c3[2])
         k4 = k4ss + K4_BOOST * k3 * k3 / (4.0 * om * om) * math.exp(-t / self._tau)
         return k1, k2, k3, k4
 
