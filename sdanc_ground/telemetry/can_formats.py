@@ -453,10 +453,17 @@ class _BlfWalker:
         if header[0] != BLF_MAGIC:
             report.add("garbage", "byte 0", "no LOGG signature: header damaged")
         else:
-            hsize = header[1] if _blf.FILE_HEADER_STRUCT.size <= header[1] < len(data) \
-                else hsize
             expected = header[12]
-            start = _blf.systemtime_to_timestamp(header[14:22])
+        if _blf.FILE_HEADER_STRUCT.size <= header[1] < len(data) \
+                and data[header[1]:header[1] + 4] == b"LOBJ":
+            hsize = header[1]
+        elif header[1] != hsize:
+            report.add("garbage", "byte 4", f"header size {header[1]} is not plausible")
+        if header[0] == BLF_MAGIC:
+            try:
+                start = _blf.systemtime_to_timestamp(header[14:22])
+            except (OverflowError, ValueError, OSError):
+                start = 0.0
             self.start_ns = int(round(start * 1000)) * 1_000_000
         pos = hsize
         tail = b""
