@@ -21,9 +21,10 @@ Fault detection (a fault is latched: a sensor once dropped is not taken back):
   (healthy sensors move by equal and opposite amounts, plus a small common mode);
 * disagreement: the common mode (V1 + V2 - 2 A0) changes over a 1 s window by more than the
   dynamics allow (``DISAGREE_COUNTS`` plus ``DISAGREE_FRACTION`` of the differential motion in
-  the window, which covers the centre-of-mass-offset terms) on ``DISAGREE_PERSIST`` consecutive
-  cycles. The sensor blamed is the one whose own window motion departs more from the motion the
-  TRE predicts (k_m * change of omega_x_hat plus the a-priori misalignment drift).
+  the window: a centre-of-mass offset r_x gives a common mode of about r_x / r_y of the
+  differential motion, 2% for 2 cm) on ``DISAGREE_PERSIST`` consecutive cycles. The sensor
+  blamed is the one whose own window motion departs more from the motion the TRE predicts
+  (k_m * change of omega_x_hat plus the a-priori misalignment drift).
 
 Source codes: 0 both, 1 accelerometer 1 alone, 2 accelerometer 2 alone, 3 none (TRE open loop).
 Scalar Python, integer counts, no numpy: about 2 us per cycle.
@@ -39,7 +40,7 @@ SOURCE_NONE = 3
 FROZEN_COUNTS = 16
 DISAGREE_WINDOW = 20
 DISAGREE_COUNTS = 10
-DISAGREE_FRACTION = 0.10
+DISAGREE_FRACTION = 0.05
 DISAGREE_PERSIST = 10
 
 

@@ -17,10 +17,10 @@ classical RK4 step, with
 * Omega and k held at their mid-cycle values.
 
 RK4 on this linear system is its 4th-order Taylor expansion of exp((F - kH) h): with
-|eigenvalue| h <= 0.6 at 70 rpm (k1 ~ 12.5, h = 50 ms) the per-step error is ~1e-4 of the state
-change, so the discrete filter realises the continuous design (the tests compare it with the
-matrix-exponential solution). Longer intervals (telemetry gaps on the ground) are split into
-sub-steps no longer than ``max_step_s``.
+|eigenvalue| h <= 0.6 at 70 rpm (k1 ~ 12.5, h = 50 ms) the per-step error is below 1e-3 of the
+state change, so the discrete filter realises the continuous design (the tests compare it with
+the matrix-exponential solution and with the eq. 28 transient). Longer intervals (telemetry
+gaps on the ground) are split into sub-steps no longer than ``max_step_s``.
 
 The hot loop is scalar Python (no numpy per cycle): about 5 us per step.
 """
