@@ -44,7 +44,7 @@ def synthetic_frames(hours: float, seed: int = 7) -> list:
         frames.append(AccSample(k % 256, s, (k * 37) % 1024, (k * 11) % 1024, True, True))
         if k % 20 == 3:
             frames.append(SunPulse(s * 1000 - 4321, 3210))
-        if k % 97 == 0:
+        if k % 4 == 1:
             frames.append(AxialCommand(s, 1 if k % 2 else -1, 40))
         if k % 6000 == 0:
             frames.append(SpinThrusterState(s, k % 12000 == 0))

@@ -9,6 +9,7 @@ Integer fields are nullable ``Int64`` (exact), booleans ``boolean``, scaled valu
 from __future__ import annotations
 
 import dataclasses
+import gc
 from collections.abc import Sequence
 from operator import attrgetter
 
@@ -39,11 +40,23 @@ _NUMPY = {"int": np.int64, "float": np.float64, "bool": np.bool_}
 
 def frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
     """The frame table of ``frames`` (see the module docstring)."""
+    was = gc.isenabled()
+    gc.disable()  # no cycles are made here; the collector's scans of the frames cost ~20%
+    try:
+        return _frames_table(frames)
+    finally:
+        if was:
+            gc.enable()
+
+
+def _frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
     n = len(frames)
     kinds = np.empty(n, dtype=object)
     sclk = np.zeros(n, dtype=np.int64)
-    types = list(map(type, frames))
-    groups = {cls: [i for i, t in enumerate(types) if t is cls] for cls in set(types)}
+    code = {cls: i for i, cls in enumerate(FRAME_TYPES)}
+    codes = np.fromiter(map(code.__getitem__, map(type, frames)), np.int8, n)
+    groups = {cls: np.flatnonzero(codes == c) for cls, c in code.items()}
+    groups = {cls: idx for cls, idx in groups.items() if len(idx)}
     values: dict[str, np.ndarray] = {}
     present: dict[str, np.ndarray] = {}
     for name, typ in FIELD_COLUMNS.items():
@@ -51,8 +64,8 @@ def frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
         present[name] = np.zeros(n, dtype=bool)
     for cls, idx in groups.items():
         fields = [f.name for f in dataclasses.fields(cls)]
-        index = np.asarray(idx, dtype=np.int64)
-        items = [frames[i] for i in idx]
+        index = idx
+        items = list(map(frames.__getitem__, idx.tolist()))
         kinds[index] = cls.KIND
         for name in fields:
             if name == "sclk_ms":
@@ -68,7 +81,7 @@ def frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
         "kind": kinds,
         "sclk_ms": pd.arrays.IntegerArray(sclk, np.zeros(n, dtype=bool)),
         "sclk_s": sclk / 1000.0,
-        "utc": _utc(frames, sclk),
+        "utc": _utc(frames, sclk, groups.get(ClockCorrelation)),
     }
     for name, typ in FIELD_COLUMNS.items():
         missing = ~present[name]
@@ -83,11 +96,11 @@ def frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
     return pd.DataFrame(out, index=pd.RangeIndex(n))
 
 
-def _utc(frames: Sequence[Frame], sclk: np.ndarray):
-    corr = [(i, f) for i, f in enumerate(frames) if type(f) is ClockCorrelation]
-    if not corr:
+def _utc(frames: Sequence[Frame], sclk: np.ndarray, at: np.ndarray | None):
+    if at is None:
         return pd.array([pd.NaT] * len(frames), dtype="datetime64[ns, UTC]")
-    starts = np.array([i for i, _ in corr])
+    corr = [(i, frames[i]) for i in at.tolist()]
+    starts = at
     which = np.searchsorted(starts, np.arange(len(frames)), side="right") - 1
     which[which < 0] = 0
     c_sclk = np.array([f.sclk_ms for _, f in corr], dtype=np.int64)[which]
