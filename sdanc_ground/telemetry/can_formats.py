@@ -110,7 +110,8 @@ def _messages(frames: list[Frame], codec: CanCodec) -> list[can.Message]:
     times = receive_times_ns(frames)
     msgs = []
     vid, vdata = codec.encode_version()
-    last = (times[0] if times else 0) - MESSAGE_SPACING_NS
+    # the version message on a whole ms: ASC and BLF headers hold the start time to the ms only
+    last = ((times[0] if times else 0) - MESSAGE_SPACING_NS) // 1_000_000 * 1_000_000
     msgs.append(can.Message(timestamp=last / 1e9, arbitration_id=vid, is_extended_id=False,
                             dlc=len(vdata), data=vdata, channel=0))
     for frame, t in zip(frames, times, strict=True):
@@ -158,6 +159,9 @@ def write_can(frames: list[Frame], path: Path, fmt: str, codec: CanCodec | None 
         first = datetime.fromtimestamp(msgs[0].timestamp, tz=UTC)
         stamp = first.strftime(can.ASCWriter.FORMAT_DATE.format(f"{first.microsecond // 1000:03d}"))
         text = f"date {stamp}" + text[text.index("\n"):]
+        # python-can writes the trigger block's milliseconds unpadded ("18:00:00.1" for 1 ms),
+        # which its reader takes for 100 ms
+        text = re.sub(r"(?m)^Begin Triggerblock .*$", f"Begin Triggerblock {stamp}", text, count=1)
     elif fmt == "trc":
         text = text.replace(f";   {os.path.abspath(path.name)}\r", f";   {path.name}\r", 1)
     path.write_bytes(text.encode("utf-8"))
