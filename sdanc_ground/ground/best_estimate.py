@@ -22,6 +22,10 @@ from .spin_fit import fit_spin
 
 ITERATIONS = 2
 
+SUN_JITTER_PER_RAD = 0.5
+"""One-sigma wobble of a sun pulse's spin phase per rad of nutation: the sun's body azimuth
+wobbles by about theta * tan(sun elevation); 0.5 covers elevations up to about 25 deg."""
+
 
 def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -80,6 +84,21 @@ def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: Contro
     return float(a), x2, float(c), x4
 
 
+def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
+    """Cumulative nutation phase added by the axial firings, rad, on the cycle grid.
+
+    In the scaled coordinates (omega_x, omega_y sqrt(A/-B)) the free nutation is a rotation at
+    lambda; an impulse u on omega_y moves the second coordinate and so jumps the phase. The jump
+    of the firing in cycle i is read off the smoothed state after it.
+    """
+    scale = math.sqrt(inertia.a / -inertia.b)
+    z2 = x[:, 1] * scale
+    du = np.concatenate(([0.0], u[:-1])) * scale  # the firing of cycle i-1 shows at sample i
+    jump = np.arctan2(x[:, 0], z2) - np.arctan2(x[:, 0], z2 - du)
+    jump = np.mod(jump + math.pi, 2.0 * math.pi) - math.pi
+    return np.cumsum(jump)
+
+
 def smoother_model(params: ControllerParams) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
     km = params.inertia.km(params.acc_radius_m)
@@ -118,8 +137,10 @@ def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerPar
         ht2 = (inertia.ix * sm.x[:, 0]) ** 2 + (inertia.iy * sm.x[:, 1]) ** 2
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
+        jitter = SUN_JITTER_PER_RAD * np.arctan2(np.sqrt(ht2), hz)
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
-                       switches, sun_rate_offset=offset)
+                       switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
+                       firing_phase=firing_phase(sm.x, u, inertia))
         spin = np.abs(fit.spin).clip(1e-3)
     assert fit is not None
     wx, wy = sm.x[:, 0], sm.x[:, 1]

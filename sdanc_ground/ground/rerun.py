@@ -20,6 +20,7 @@ from .cycles import PassCycles
 RERUN_COLUMNS = (
     "omega_x", "omega_y", "spin_rate", "alpha_z", "misalignment", "deadband_rad", "mode",
     "axial_thruster", "axial_on_ms", "spin_thrusters_on", "zcd_count", "sun_count", "innovation",
+    "acc_source",
 )
 
 
@@ -40,7 +41,7 @@ def rerun(
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
-            controller.innovation,
+            controller.last_debug.residual, controller.last_debug.acc_source,
         ))
         if progress is not None and i % 1000 == 999:
             progress(1000)

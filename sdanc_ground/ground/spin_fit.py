@@ -12,7 +12,8 @@ exactly between switches. Each observation says how far the body turned between 
 * two consecutive zero crossings of omega_x: the transverse rate turns by pi, so the integral of
   omega_z is pi / sqrt(-A B) (p = 0.5 / sqrt(-A B) of eq. 36).
 
-The fit is weighted linear least squares on the knot values with a light curvature penalty;
+The fit is weighted linear least squares on the knot values, regularised by the physics (the
+spin acceleration is constant while the thrust is, and zero while coasting);
 outliers (spurious or missing events) are rejected iteratively. The covariance of the knot values
 gives the one-sigma uncertainty of the spin at every sample.
 """
@@ -26,6 +27,10 @@ import numpy as np
 
 SUN_TIMING_SIGMA_S = 20e-6
 """One-sigma timing error of a sun-pulse leading edge (us quantization and edge jitter), s."""
+
+ALPHA_CHANGE_SIGMA = 2e-6
+"""How much the spin acceleration may wander between knots at constant thrust, rad/s^2 (the
+omega_x omega_y term of eq. 31 and the energy sink average out over a knot interval)."""
 
 
 @dataclass(frozen=True)
@@ -77,13 +82,29 @@ def _basis(t: np.ndarray, knots: np.ndarray) -> np.ndarray:
     return out
 
 
-def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float) -> np.ndarray:
-    """Knots at the pass ends and every spin-thruster switch, no two more than spacing_s apart."""
+def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
+               events: np.ndarray | None = None, per_knot: int = 6,
+               max_spacing_s: float = 120.0) -> np.ndarray:
+    """Knots at the pass ends and every spin-thruster switch, at most spacing_s apart where
+    events are dense; where they are sparse (low spin rates: a sun pulse a minute at 1 rpm) a
+    knot interval is stretched to hold ``per_knot`` events, up to ``max_spacing_s``.
+
+    Between switches the spin-down acceleration is constant, so long intervals lose nothing.
+    """
     fixed = np.unique(np.concatenate(([t0, t1], switches[(switches > t0) & (switches < t1)])))
+    ev = np.sort(events) if events is not None else np.zeros(0)
     knots = [fixed[0]]
     for a, b in zip(fixed[:-1], fixed[1:], strict=True):
-        pieces = max(1, int(math.ceil((b - a) / spacing_s)))
-        knots.extend(np.linspace(a, b, pieces + 1)[1:])
+        start = a
+        while b - start > spacing_s:
+            lo = int(np.searchsorted(ev, start, side="right"))
+            need = ev[lo + per_knot - 1] if lo + per_knot - 1 < len(ev) else np.inf
+            step = min(max(spacing_s, need - start), max_spacing_s)
+            if b - start - step < 0.5 * spacing_s:
+                break
+            start += step
+            knots.append(start)
+        knots.append(b)
     return np.asarray(knots)
 
 
@@ -95,18 +116,28 @@ def fit_spin(
     crossing_sigma_s: float,
     nutation_ratio: float,
     switches_s: np.ndarray,
+    thrusting: np.ndarray,
     sun_rate_offset: np.ndarray | None = None,
+    sun_jitter_rad: np.ndarray | None = None,
+    firing_phase: np.ndarray | None = None,
     knot_spacing_s: float = 10.0,
-    curvature_weight: float = 1e-3,
+    alpha_sigma: float = ALPHA_CHANGE_SIGMA,
 ) -> SpinFit:
     """Fit omega_z(t) on the grid ``t`` (s) to sun edges and omega_x zero crossings (s).
 
     prior_spin: a spin estimate on the grid (rad/s), used to count revolutions between pulses and
     as a weak prior where no event constrains the fit. nutation_ratio: sqrt(-A B).
+    switches_s: spin-thruster switch times; thrusting: (n,) bool, spin thrusters on.
     sun_rate_offset: on the grid, how much faster than omega_z the sun's body azimuth turns
-    (rad/s); None for none.
+    (rad/s); sun_jitter_rad: on the grid, one-sigma wobble of a pulse's spin phase from
+    nutation (rad). firing_phase: on the grid, the cumulative nutation phase that the axial
+    firings added (rad): between two crossings the nutation phase turns by pi, less what the
+    firings contributed, at lambda = omega_z sqrt(-A B). alpha_sigma: how much the spin
+    acceleration may change from one knot interval to the next while the thrust is constant,
+    rad/s^2 (and stay off zero while coasting).
     """
-    knots = make_knots(float(t[0]), float(t[-1]), switches_s, knot_spacing_s)
+    knots = make_knots(float(t[0]), float(t[-1]), switches_s, knot_spacing_s,
+                       np.concatenate([sun_edges_s, crossings_s]))
     rows: list[np.ndarray] = []
     rhs: list[np.ndarray] = []
     sig: list[np.ndarray] = []
@@ -132,8 +163,11 @@ def fit_spin(
             dt = np.diff(t, prepend=t[0])
             area = np.cumsum(0.5 * (sun_rate_offset + np.roll(sun_rate_offset, 1)) * dt)
             turn -= np.interp(b, t, area) - np.interp(a, t, area)
-        add(a[keep], b[keep], turn[keep],
-            np.abs(mean_prior[keep]) * SUN_TIMING_SIGMA_S * math.sqrt(2.0), 0)
+        timing = np.abs(mean_prior) * SUN_TIMING_SIGMA_S
+        jitter = np.interp(0.5 * (a + b), t, sun_jitter_rad) if sun_jitter_rad is not None \
+            else 0.0 * timing
+        sigma = math.sqrt(2.0) * np.hypot(timing, jitter)
+        add(a[keep], b[keep], turn[keep], sigma[keep], 0)
     cross = np.sort(crossings_s[(crossings_s >= t[0]) & (crossings_s <= t[-1])])
     if len(cross) > 1:
         a, b = cross[:-1], cross[1:]
@@ -141,15 +175,37 @@ def fit_spin(
         half_turn = math.pi / nutation_ratio
         n_half = np.rint(np.abs(mean_prior) * (b - a) / half_turn)
         keep = n_half == 1.0
-        add(a[keep], b[keep], np.full(int(keep.sum()), half_turn),
+        turn = np.full(len(a), math.pi)
+        if firing_phase is not None:
+            turn -= np.interp(b, t, firing_phase) - np.interp(a, t, firing_phase)
+        add(a[keep], b[keep], turn[keep] / nutation_ratio,
             np.abs(mean_prior[keep]) * crossing_sigma_s * math.sqrt(2.0), 1)
 
     n = len(knots)
-    # weak prior (so unconstrained stretches follow the onboard estimate) and curvature penalty
+    # Regularisation from the physics: a weak prior (unconstrained stretches follow the onboard
+    # estimate); between switches the spin acceleration is constant, and zero while coasting.
     prior_sigma = np.maximum(np.abs(prior_at) * 0.05, 1e-3)
-    d2 = np.zeros((max(n - 2, 0), n))
-    for i in range(n - 2):
-        d2[i, i:i + 3] = (1.0, -2.0, 1.0)
+    h = np.diff(knots)
+    switch_set = set(np.round(switches_s, 9).tolist())
+    reg_rows = [np.eye(n) / prior_sigma[:, None]]
+    reg_y = [prior_at / prior_sigma]
+    slope_rows = []
+    for i in range(1, n - 1):
+        if round(float(knots[i]), 9) in switch_set:
+            continue
+        r = np.zeros(n)
+        r[i - 1], r[i], r[i + 1] = 1.0 / h[i - 1], -1.0 / h[i - 1] - 1.0 / h[i], 1.0 / h[i]
+        slope_rows.append(r / alpha_sigma)
+    mid_on = np.interp(0.5 * (knots[:-1] + knots[1:]), t, thrusting.astype(float)) > 0.5
+    for i in np.flatnonzero(~mid_on):
+        r = np.zeros(n)
+        r[i], r[i + 1] = -1.0 / h[i], 1.0 / h[i]
+        slope_rows.append(r / alpha_sigma)
+    if slope_rows:
+        reg_rows.append(np.array(slope_rows))
+        reg_y.append(np.zeros(len(slope_rows)))
+    reg = np.vstack(reg_rows)
+    reg_rhs = np.concatenate(reg_y)
     if rows:
         a_obs = np.vstack(rows)
         y_obs = np.concatenate(rhs)
@@ -162,22 +218,27 @@ def fit_spin(
     cov = np.diag(prior_sigma**2)
     for _ in range(4):
         w = 1.0 / s_obs[keep]
-        scale = float(np.median(s_obs)) if len(s_obs) else 1.0
-        a_all = np.vstack([a_obs[keep] * w[:, None], np.eye(n) / prior_sigma[:, None],
-                           d2 * (curvature_weight / max(scale, 1e-12))])
-        y_all = np.concatenate([y_obs[keep] * w, prior_at / prior_sigma, np.zeros(n - 2)])
-        coef, *_ = np.linalg.lstsq(a_all, y_all, rcond=None)
+        a_all = np.vstack([a_obs[keep] * w[:, None], reg])
+        y_all = np.concatenate([y_obs[keep] * w, reg_rhs])
+        coef, *_ = np.linalg.lstsq(a_all, y_all, rcond=None)  # QR/SVD: no squared condition
         resid = (a_obs @ coef - y_obs) / s_obs
         chi = float(np.sqrt(np.mean(resid[keep] ** 2))) if keep.any() else 1.0
         new_keep = np.abs(resid) < max(5.0, 5.0 * chi)
-        cov = np.linalg.pinv(a_all.T @ a_all) * max(chi, 1.0) ** 2
+        # one-sigma of the knot values; the observation errors are inflated to their scatter
+        cov = np.linalg.inv(a_all.T @ a_all) * max(chi, 1.0) ** 2
         if np.array_equal(new_keep, keep):
             break
         keep = new_keep
     basis = _basis(t, knots)
     spin = basis @ coef
-    sigma = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", basis, cov, basis), 0.0))
-    alpha = np.gradient(spin, t) if len(t) > 1 else np.zeros_like(spin)
+    seg = np.clip(np.searchsorted(knots, np.clip(t, knots[0], knots[-1]), side="right") - 1,
+                  0, n - 2)
+    w0, w1 = basis[np.arange(len(t)), seg], basis[np.arange(len(t)), seg + 1]
+    var = (w0 * w0 * cov[seg, seg] + 2 * w0 * w1 * cov[seg, seg + 1]
+           + w1 * w1 * cov[seg + 1, seg + 1])
+    sigma = np.sqrt(np.maximum(var, 0.0))
+    slopes = np.diff(coef) / h
+    alpha = slopes[seg]
     return SpinFit(
         spin=spin,
         alpha=alpha,

@@ -21,10 +21,13 @@ def test_antiderivative_basis_integrates_the_hats():
     assert np.allclose(got, np.interp(t, fine, ref), atol=1e-6)
 
 
-def test_knots_include_switches_and_spacing():
-    knots = make_knots(0.0, 100.0, np.array([33.3, 200.0]), 10.0)
-    assert 33.3 in knots and knots[0] == 0.0 and knots[-1] == 100.0
-    assert np.max(np.diff(knots)) <= 10.0 + 1e-12
+def test_knots_include_switches_and_follow_event_density():
+    dense = make_knots(0.0, 100.0, np.array([33.3, 200.0]), 10.0, np.arange(0.0, 100.0, 0.5))
+    assert 33.3 in dense and dense[0] == 0.0 and dense[-1] == 100.0
+    assert np.max(np.diff(dense)) <= 15.0 + 1e-12  # 10 s, the last piece up to 1.5 x
+    sparse = make_knots(0.0, 600.0, np.array([]), 10.0, np.arange(0.0, 600.0, 60.0))
+    # six events per knot interval, capped at two minutes
+    assert np.min(np.diff(sparse)[:-1]) >= 119.0
 
 
 def test_fit_from_sun_pulses_and_crossings():
@@ -42,7 +45,7 @@ def test_fit_from_sun_pulses_and_crossings():
     c = np.flatnonzero(np.diff(m) > 0)
     cross = t[c] + h * (m[c + 1] * math.pi - nphase[c]) / (nphase[c + 1] - nphase[c])
     fit = fit_spin(t, spin * 1.03, edges, cross, 2e-3, INERTIA.nutation_ratio(),
-                   np.array([300.0]))
+                   np.array([300.0]), t < 300.0)
     rel = np.abs(fit.spin - spin) / spin
     assert rel[t > 5].max() < 1e-3
     assert rel[t > 160].max() < 2e-4
@@ -58,6 +61,6 @@ def test_missed_and_spurious_pulses_do_not_corrupt_the_fit():
     edges = np.delete(edges, [10, 11, 30])  # dropouts
     edges = np.sort(np.append(edges, [55.5, 120.1]))  # spurious
     fit = fit_spin(t, spin * 0.99, edges, np.array([]), 1e-3, INERTIA.nutation_ratio(),
-                   np.array([]))
+                   np.array([]), np.zeros(len(t), dtype=bool))
     assert np.abs(fit.spin - 2.0).max() / 2.0 < 2e-4
     assert fit.rejected >= 2
