@@ -1,0 +1,195 @@
+"""The composed Sdanc: determinism, modes, closed loop on the test plant of synth.py."""
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from sdanc_ground.params import RPM, ControllerParams
+from sdanc_ground.sdanc import CycleInput, Sdanc
+from sdanc_ground.sdanc import controller as ctl
+
+from .synth import Plant, run
+
+
+def record(params, plant, seconds):
+    c = Sdanc(params)
+    inputs, outs, dbg = [], [], []
+    orig = c.step
+
+    def step(inp):
+        inputs.append(inp)
+        out = orig(inp)
+        dbg.append(c.last_debug)
+        return out
+
+    c.step = step
+    outs = run(c, plant, seconds)
+    return inputs, outs, dbg
+
+
+def test_two_instances_same_inputs_identical_outputs():
+    params = ControllerParams(initial_spin_rpm=50.0)
+    inputs, outs, dbg = record(params, Plant(spin_rpm=40, nutation_deg=30), 40.0)
+    c2 = Sdanc(params)
+    outs2 = []
+    dbg2 = []
+    for inp in inputs:
+        outs2.append(c2.step(inp))
+        dbg2.append(c2.last_debug)
+    assert outs2 == outs  # exact, field by field
+    assert dbg2 == dbg
+    assert any(o.axial_thruster != 0 for o in outs)
+
+
+def test_riccati_form_runs_and_is_deterministic_too():
+    params = ControllerParams(initial_spin_rpm=60.0, gain_form="riccati")
+    inputs, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3), 20.0)
+    c2 = Sdanc(params)
+    assert [c2.step(i) for i in inputs] == outs
+
+
+def test_outputs_are_plain_python_types():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    _, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3), 3.0)
+    o = outs[-1]
+    for name in ("omega_x_hat", "omega_y_hat", "spin_rate_hat", "alpha_z_hat",
+                 "misalignment_hat", "deadband_rad"):
+        assert type(getattr(o, name)) is float
+    for name in ("axial_thruster", "axial_on_ms", "mode", "zcd_count", "sun_count"):
+        assert type(getattr(o, name)) is int
+    assert 0 <= o.mode <= 15
+
+
+def test_paper_fig4_5_large_nutation_and_spin_error():
+    """Actual 40 rpm, onboard 50 rpm, 30 deg: estimators converge, spin better than 1%."""
+    params = ControllerParams(initial_spin_rpm=50.0)
+    plant = Plant(spin_rpm=40, nutation_deg=30)
+    errs = []
+
+    def cb(i, pl, out):
+        errs.append((i * 0.05, out.spin_rate_hat, pl.w[2], out, math.hypot(*pl.w[:2]),
+                     out.omega_x_hat - pl.w[0]))
+
+    c = Sdanc(params)
+    run(c, plant, 60.0, cb)
+    t, w_hat, w, out, wt, ex = errs[-1]
+    assert w_hat == pytest.approx(w, rel=0.01)
+    # spin estimate flat before the TRE settles (thruster off, only on/off signal)
+    assert all(e[1] == 50 * RPM for e in errs if e[0] < params.tre_settle_s)
+    # once the ZCD feeds the SRE and spin-down runs, better than 1% throughout
+    late = [e for e in errs if e[0] > 35.0]
+    assert all(abs(e[1] / e[2] - 1) < 0.01 for e in late)
+    assert out.mode & ctl.MODE_SPIN_ON
+    assert wt < math.hypot(*Plant(spin_rpm=40, nutation_deg=30).w[:2])  # nutation reduced
+    assert max(abs(e[5]) for e in late) < 0.02 * wt
+
+
+def test_no_spin_down_without_nutation_or_sun():
+    params = ControllerParams(initial_spin_rpm=60.0, zcd_threshold=0.5)
+    _, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3), 30.0)
+    assert not any(o.spin_thrusters_on for o in outs)
+    assert outs[-1].zcd_count == 0
+
+
+def test_sun_sensor_takes_over_from_zcd():
+    params = ControllerParams(initial_spin_rpm=30.0)
+    _, outs, dbg = record(params, Plant(spin_rpm=30, nutation_deg=3, sun_from_s=30.0), 80.0)
+    before = [o for o, d in zip(outs, dbg, strict=True) if d.t_s < 29.0]
+    assert all(not o.mode & ctl.MODE_SUN for o in before)
+    assert outs[-1].mode & ctl.MODE_SUN
+    assert outs[-1].sun_count > 5
+    assert dbg[-1].sre_source == ctl.SRE_SUN
+    zc_at_switch = next(o.zcd_count for o in outs if o.mode & ctl.MODE_SUN)
+    assert outs[-1].zcd_count >= zc_at_switch  # ZCD still counts but no longer feeds the SRE
+    assert outs[-1].deadband_rad < params.deadband_before_sun_rad
+
+
+def test_frozen_accelerometer_in_closed_loop():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    plant = Plant(spin_rpm=60, nutation_deg=3)
+
+    def cb(i, pl, out):
+        if i == 400:
+            pl.acc_frozen[1] = math.floor(pl.v[1] / pl.res) & pl.mask
+
+    c = Sdanc(params)
+    outs = run(c, plant, 60.0, cb)
+    assert outs[-1].mode & ctl.MODE_ACC_DEGRADED
+    assert c.last_debug.mode_ext & ctl.MODE_ACC1_ONLY
+    assert c.last_debug.acc_source == 1
+    wt = math.hypot(*plant.w[:2])
+    assert abs(outs[-1].omega_x_hat - plant.w[0]) < 0.1 * wt
+    assert outs[-1].spin_rate_hat == pytest.approx(plant.w[2], rel=0.01)
+
+
+def test_health_flag_switches_to_single_accelerometer():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    plant = Plant(spin_rpm=60, nutation_deg=3)
+
+    def cb(i, pl, out):
+        if i == 100:
+            pl.healthy[0] = False
+
+    c = Sdanc(params)
+    outs = run(c, plant, 30.0, cb)
+    assert c.last_debug.acc_source == 2
+    assert outs[-1].mode & ctl.MODE_ACC_DEGRADED
+
+
+def test_gap_in_the_inputs_is_handled():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    inputs, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3), 30.0)
+    c = Sdanc(params)
+    for i, inp in enumerate(inputs):
+        if 200 <= i < 210:
+            continue  # 0.5 s of frames lost
+        out = c.step(inp)
+    assert c.last_debug.dt_s == pytest.approx(0.05)
+    assert all(math.isfinite(v) for v in c.last_debug.x)
+    assert out.spin_rate_hat == pytest.approx(outs[-1].spin_rate_hat, rel=0.01)
+
+
+def test_debug_snapshot_contents():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    _, _, dbg = record(params, Plant(spin_rpm=60, nutation_deg=3), 2.0)
+    d = dbg[-1]
+    assert d.t_s == pytest.approx(1.95)
+    assert len(d.gains) == 4 and d.gains[0] > 0
+    assert d.omega_used == pytest.approx(60 * RPM)
+    assert d.y == d.v_mps / params.inertia.km(params.acc_radius_m)
+
+
+def test_time_comes_from_sclk_only():
+    params = ControllerParams(initial_spin_rpm=60.0)
+    inputs, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3, sclk0=5), 10.0)
+    shifted = [replace(i, sclk_ms=i.sclk_ms + 123_456_789) for i in inputs]
+    c = Sdanc(params)
+    assert [c.step(i) for i in shifted] == outs
+
+
+def test_first_cycle_commands_nothing():
+    c = Sdanc(ControllerParams())
+    out = c.step(CycleInput(1000, (12, 900), (True, True)))
+    assert out.axial_thruster == 0 and out.axial_on_ms == 0 and not out.spin_thrusters_on
+
+
+@pytest.mark.slow
+def test_nominal_spin_down_70_to_1_rpm():
+    params = ControllerParams(initial_spin_rpm=70.0)
+    plant = Plant(spin_rpm=70, nutation_deg=3.5, phase_deg=30, sun_from_s=240.0)
+    outs = run(Sdanc(params), plant, 900.0)
+    assert outs[-1].mode & ctl.MODE_SPIN_DONE
+    assert plant.w[2] == pytest.approx(1.0 * RPM, rel=0.02)
+    assert math.hypot(*plant.w[:2]) < 0.0021
+    assert outs[-1].spin_rate_hat == pytest.approx(plant.w[2], rel=0.01)
+
+
+@pytest.mark.slow
+def test_low_spin_10_to_1_rpm_with_sun():
+    params = ControllerParams(initial_spin_rpm=10.0)
+    plant = Plant(spin_rpm=10, nutation_deg=3, sun_from_s=0.0)
+    outs = run(Sdanc(params), plant, 400.0)
+    assert outs[-1].mode & ctl.MODE_SPIN_DONE
+    assert plant.w[2] == pytest.approx(1.0 * RPM, rel=0.02)
+    assert math.hypot(*plant.w[:2]) < 0.0023
