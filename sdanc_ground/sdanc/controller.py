@@ -288,6 +288,7 @@ class Sdanc:
                 self.sre_source = SRE_ZCD
                 self.sun_consistent = 0
                 self.zcd_prev_time = None
+                sre.has_ref = False  # the next crossing anchors; no sun-to-crossing update
             self.valid = False
             self.zcd_consistent = 0
         elif self.sre_source == SRE_SUN:

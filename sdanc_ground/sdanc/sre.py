@@ -15,7 +15,9 @@ Between events the estimate propagates with alpha: Omega(t) = w_k + alpha_k (t -
 Choices made here (the paper leaves them open):
 
 * The spin thrusters' state is known to the controller. While they are off alpha is held at 0
-  and not learnt (k6 = 0); when they switch on alpha starts from the nominal -spin_torque/Iz.
+  and not learnt (k6 = 0); when they switch on, alpha starts from ``alpha_on``: the a-priori
+  value (``initial_alpha_z`` if non-zero, else the nominal -spin_torque/Iz) the first time, the
+  last learnt value after a pause.
   A switch between two events starts a new linear segment, and the predicted rotation is the
   sum over the segments, so eq. 38 still compares a whole 2 p pi with its prediction.
 * The k6 floor: eq. 39 with alpha_hat = 0 could never learn alpha. While the spin thrusters are
@@ -39,13 +41,14 @@ TWO_PI = 2.0 * math.pi
 class Sre:
     """Spin rate estimator state.
 
-    w0: initial spin estimate (rad/s). alpha0: initial alpha (rad/s^2). k_s: eq. 39 constant.
+    w0: initial spin estimate (rad/s). alpha0: a-priori alpha while thrusting (rad/s^2; 0 means
+    the nominal). The spin thrusters are off at the start, so alpha starts at 0. k_s: eq. 39.
     alpha_bound: preset bound on |alpha| (rad/s^2). alpha_nominal: nominal spin-down
     acceleration magnitude, spin_torque / Iz (rad/s^2).
     """
 
     __slots__ = ("k_s", "bound", "alpha_nom", "t_ev", "w_ev", "t_a", "w_a", "alpha", "theta_a",
-                 "learn", "last_e", "n_updates", "has_ref")
+                 "learn", "last_e", "n_updates", "has_ref", "alpha_on")
 
     def __init__(self, w0: float, alpha0: float, k_s: float, alpha_bound: float,
                  alpha_nominal: float):
@@ -56,7 +59,9 @@ class Sre:
         self.w_ev = w0
         self.t_a = 0.0
         self.w_a = w0
-        self.alpha = max(-alpha_bound, min(alpha_bound, alpha0))
+        a_on = alpha0 if alpha0 != 0.0 else -abs(alpha_nominal)
+        self.alpha_on = max(-alpha_bound, min(alpha_bound, a_on))
+        self.alpha = 0.0
         self.theta_a = 0.0
         self.learn = False
         self.last_e = 0.0
@@ -76,7 +81,11 @@ class Sre:
         self.w_a = self.w_a + self.alpha * tau
         self.t_a = t
         self.learn = on
-        self.alpha = -min(self.alpha_nom, self.bound) if on else 0.0
+        if on:
+            self.alpha = self.alpha_on
+        else:
+            self.alpha_on = self.alpha
+            self.alpha = 0.0
 
     def anchor(self, t: float) -> None:
         """Make t the reference event without a correction."""

@@ -198,3 +198,16 @@ def test_sre_thruster_switch_between_events_keeps_eq38_whole():
     sre.update(t_sw + tau, 1.0)
     assert abs(sre.last_e) < 1e-9
     assert sre.rate(t_sw + tau) == pytest.approx(w0 + a * tau, rel=1e-9)
+
+
+def test_sre_pause_keeps_learnt_alpha_and_a_priori_alpha_is_used():
+    sre = Sre(30 * RPM, -0.004, P.k_s, P.alpha_bound, ALPHA_NOM)
+    assert sre.alpha == 0.0  # thrusters off at the start
+    sre.set_thrusting(1.0, True)
+    assert sre.alpha == -0.004
+    sre.alpha = -0.0085  # as if learnt
+    sre.set_thrusting(2.0, False)
+    assert sre.alpha == 0.0
+    assert sre.rate(5.0) == pytest.approx(30 * RPM - 0.004 * 1.0 - 0.0)
+    sre.set_thrusting(6.0, True)
+    assert sre.alpha == -0.0085
