@@ -208,6 +208,6 @@ def test_sre_pause_keeps_learnt_alpha_and_a_priori_alpha_is_used():
     sre.alpha = -0.0085  # as if learnt
     sre.set_thrusting(2.0, False)
     assert sre.alpha == 0.0
-    assert sre.rate(5.0) == pytest.approx(30 * RPM - 0.004 * 1.0 - 0.0)
+    assert sre.rate(5.0) == pytest.approx(30 * RPM - 0.0085 * 1.0)  # coasting from t = 2
     sre.set_thrusting(6.0, True)
     assert sre.alpha == -0.0085
