@@ -28,6 +28,9 @@ import numpy as np
 SUN_TIMING_SIGMA_S = 20e-6
 """One-sigma timing error of a sun-pulse leading edge (us quantization and edge jitter), s."""
 
+MIN_EVENTS_FOR_SCATTER = 20
+"""Events of one kind needed before their observed scatter replaces their a-priori sigma."""
+
 ALPHA_CHANGE_SIGMA = 2e-6
 """How much the spin acceleration may wander between knots at constant thrust, rad/s^2 (the
 omega_x omega_y term of eq. 31 and the energy sink average out over a knot interval)."""
@@ -108,6 +111,20 @@ def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
     return np.asarray(knots)
 
 
+def _merge_spans(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Union of the intervals [a_i, b_i] (sorted by a) as disjoint spans."""
+    if len(a) == 0:
+        return a, b
+    starts, ends = [a[0]], [b[0]]
+    for lo, hi in zip(a[1:].tolist(), b[1:].tolist(), strict=True):
+        if lo <= ends[-1]:
+            ends[-1] = max(ends[-1], hi)
+        else:
+            starts.append(lo)
+            ends.append(hi)
+    return np.array(starts), np.array(ends)
+
+
 def fit_spin(
     t: np.ndarray,
     prior_spin: np.ndarray,
@@ -168,9 +185,17 @@ def fit_spin(
             else 0.0 * timing
         sigma = math.sqrt(2.0) * np.hypot(timing, jitter)
         add(a[keep], b[keep], turn[keep], sigma[keep], 0)
+        keep_sun = keep
     cross = np.sort(crossings_s[(crossings_s >= t[0]) & (crossings_s <= t[-1])])
     if len(cross) > 1:
         a, b = cross[:-1], cross[1:]
+        if len(edges) > 1:
+            # where the sun sensor sees the sun, it alone measures the spin (as onboard: the SRE
+            # takes the sun or the ZCD, never both); zero crossings fill eclipses and dropouts
+            sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
+            i = np.searchsorted(sa, a, side="right") - 1
+            covered = (i >= 0) & (b <= sb[np.maximum(i, 0)]) if len(sa) else np.zeros(len(a), bool)
+            a, b = a[~covered], b[~covered]
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
         half_turn = math.pi / nutation_ratio
         n_half = np.rint(np.abs(mean_prior) * (b - a) / half_turn)
@@ -216,19 +241,29 @@ def fit_spin(
     keep = np.ones(len(y_obs), dtype=bool)
     coef = prior_at.copy()
     cov = np.diag(prior_sigma**2)
-    for _ in range(4):
-        w = 1.0 / s_obs[keep]
+    # Each kind of event is weighted by its own observed scatter (sun intervals are far more
+    # precise than zero crossings, whose timing the axial firings and the quantization disturb),
+    # and outliers beyond five sigma of their kind are dropped, until nothing changes.
+    inflate = np.ones(len(y_obs))
+    for _ in range(6):
+        s_eff = s_obs * inflate
+        w = 1.0 / s_eff[keep]
         a_all = np.vstack([a_obs[keep] * w[:, None], reg])
         y_all = np.concatenate([y_obs[keep] * w, reg_rhs])
         coef, *_ = np.linalg.lstsq(a_all, y_all, rcond=None)  # QR/SVD: no squared condition
+        cov = np.linalg.inv(a_all.T @ a_all)  # one-sigma of the knot values
         resid = (a_obs @ coef - y_obs) / s_obs
-        chi = float(np.sqrt(np.mean(resid[keep] ** 2))) if keep.any() else 1.0
-        new_keep = np.abs(resid) < max(5.0, 5.0 * chi)
-        # one-sigma of the knot values; the observation errors are inflated to their scatter
-        cov = np.linalg.inv(a_all.T @ a_all) * max(chi, 1.0) ** 2
-        if np.array_equal(new_keep, keep):
+        new_inflate = inflate.copy()
+        for k in (0, 1):
+            mine = (kind == k) & keep
+            if mine.sum() >= MIN_EVENTS_FOR_SCATTER:  # enough to measure the scatter: use it
+                new_inflate[kind == k] = max(0.05, float(np.sqrt(np.mean(resid[mine] ** 2))))
+            elif mine.any():
+                new_inflate[kind == k] = max(1.0, float(np.sqrt(np.mean(resid[mine] ** 2))))
+        new_keep = np.abs(resid / new_inflate) < 5.0
+        if np.array_equal(new_keep, keep) and np.allclose(new_inflate, inflate, rtol=0.05):
             break
-        keep = new_keep
+        keep, inflate = new_keep, new_inflate
     basis = _basis(t, knots)
     spin = basis @ coef
     seg = np.clip(np.searchsorted(knots, np.clip(t, knots[0], knots[-1]), side="right") - 1,
