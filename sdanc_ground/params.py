@@ -79,7 +79,7 @@ class AxialThrusters:
     Their thrust also accelerates the centre of mass along -z (seen by the accelerometers).
     """
 
-    thrust_n: float = 10.0
+    thrust_n: float = 20.0
     lever_arm_m: float = 2.0
     z_m: float = 0.0
     thrust_error: tuple[float, float] = (0.0, 0.0)
@@ -162,7 +162,7 @@ class ControllerParams:
     acc_resolution_mps: float = 0.002
     acc_counter_bits: int = 10
     misalignment_rad: float = 0.012
-    axial_torque_nm: float = 20.0
+    axial_torque_nm: float = 40.0
     spin_torque_nm: float = 27.0
     initial_spin_rpm: float = 70.0
     initial_alpha_z: float = 0.0
@@ -192,8 +192,10 @@ Accelerometer radius 1.0 m: with k_m = 3.47 m, 1 rpm and 2 deg nutation change t
 5 counts of 0.002 m/s in 30 s, as the paper's conclusion says.
 Spin thrusters 2 x 9 N at 1.5 m: 27 N*m, 0.52 deg/s^2 on Iz = 3000, under the paper's 1 deg/s^2;
 70 -> 1 rpm in about 800 s.
-Axial thrusters: the thrust authority sets the 2.5 W / 2.8 W stability boundary at 60 rpm and 3 deg
-(NOTES.md); calibrated by simulation (see tests/sdanc/test_validate and the validate table).
+Axial thrusters 20 N at 2 m (40 N*m): the thrust authority sets the 2.5 W / 2.8 W stability
+boundary at 60 rpm and 3 deg (NOTES.md). Calibrated by simulation in closed loop: at 20 N*m even
+2.5 W grows the nutation; at 40 N*m 2.5 W falls from 3.0 to about 2.5 deg in 120 s while 2.8 W
+grows to about 4.5 deg (validate, row 7).
 Control cycle 50 ms (20 Hz): a 10 rpm spin error is corrected well within the 10 s of Fig. 5, the
 25 ms minimum on-time is half a cycle, and a one-hour pass is about 170k frames.
 """

@@ -102,9 +102,13 @@ def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
 def smoother_model(params: ControllerParams) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
     km = params.inertia.km(params.acc_radius_m)
+    # Tuned on the nominal spin-down against the simulator's truth (nutation RMS error 0.002 deg
+    # from 70 to 1 rpm): the bias state needs room to absorb the slow unmodelled drift (spin and
+    # misalignment errors feeding x3' = Omega^2 x4), which otherwise leaks into omega_x at low
+    # spin rates where one nutation period lasts minutes.
     return SmootherModel(
         rate_psd=2e-8,
-        bias_psd=1e-12,
+        bias_psd=1e-7,
         misalign_psd=1e-16,
         quantum=params.acc_resolution_mps / km,
     )
