@@ -152,24 +152,33 @@ class Validation:
                    f"omega_x tracking error {track * 100:.1f}% rms", ok)
 
     def row_resolution(self) -> Row:
-        sc = load_scenario("torque-free", ["initial.spin_rpm=1.0", "initial.nutation_deg=2.0",
-                                           "duration_s=150"])
-        run = simulate(sc)
-        frames = [f for f in run.frames if f.KIND == "acc_sample"]
-        bits = sc.plant_params().accelerometers.counter_bits
-        period = 1 << bits
-        worst = 0
-        for name in ("acc1", "acc2"):
-            raw = np.array([getattr(f, name) for f in frames])
-            d = np.mod(np.diff(raw) + period // 2, period) - period // 2
-            cont = np.concatenate(([0], np.cumsum(d)))
-            w = int(round(30.0 / 0.05))
-            change = np.abs(cont[w:] - cont[:-w])
-            worst = max(worst, int(change.max()))
+        """Largest change of either accumulator over any 30 s at 1 rpm and 2 deg nutation.
+
+        The paper's figure is the nutation signal alone (its eq. 7 analysis); the 12 mrad
+        misalignment adds a steady drift -m omega_z^2 r_y on top, reported beside it.
+        """
+        def worst_change(misalignment_mrad: float) -> int:
+            sc = load_scenario("torque-free", [
+                "initial.spin_rpm=1.0", "initial.nutation_deg=2.0", "duration_s=150",
+                f"sensors.acc_misalignment_mrad={misalignment_mrad}"])
+            run = simulate(sc)
+            frames = [f for f in run.frames if f.KIND == "acc_sample"]
+            period = 1 << sc.plant_params().accelerometers.counter_bits
+            window = int(round(30.0 / sc.controller_params().cycle_s))
+            worst = 0
+            for name in ("acc1", "acc2"):
+                raw = np.array([getattr(f, name) for f in frames])
+                d = np.mod(np.diff(raw) + period // 2, period) - period // 2
+                cont = np.concatenate(([0], np.cumsum(d)))
+                worst = max(worst, int(np.abs(cont[window:] - cont[:-window]).max()))
+            return worst
+
+        nutation_only, with_drift = worst_change(0.0), worst_change(12.0)
         return Row(8, "At 1 rpm and 2 deg nutation the accelerometer output changes by no more "
                    "than about 5 bits in 30 s", "<= ~5 bits",
-                   f"{worst} bits (largest change over any 30 s window, either accelerometer)",
-                   worst <= 6)
+                   f"{nutation_only} bits from the nutation (largest change over any 30 s, "
+                   f"either accelerometer); {with_drift} bits with the 12 mrad misalignment drift",
+                   nutation_only <= 5)
 
     def row_grid(self) -> Row:
         cases = [GridCase(n, e) for n in (2.0, 9.0, 16.0, 23.0, 30.0)
