@@ -9,15 +9,13 @@ from __future__ import annotations
 
 import argparse
 import random
-import sys
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from sdanc_ground.telemetry.frames import (  # noqa: E402
+from sdanc_ground.telemetry.can_codec import on_grid
+from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,
     ClockCorrelation,
@@ -25,9 +23,8 @@ from sdanc_ground.telemetry.frames import (  # noqa: E402
     SpinThrusterState,
     SunPulse,
 )
-from sdanc_ground.telemetry.grid import on_grid  # noqa: E402
-from sdanc_ground.telemetry.stream import open_stream, write_stream  # noqa: E402
-from sdanc_ground.telemetry.table import frames_table  # noqa: E402
+from sdanc_ground.telemetry.stream import open_stream, write_stream
+from sdanc_ground.telemetry.table import frames_table
 
 
 def synthetic_frames(hours: float, seed: int = 7) -> list:

@@ -16,17 +16,15 @@ import argparse
 import gc
 import json
 import resource
-import sys
 import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from mcap.reader import make_reader
 
-from mcap.reader import make_reader  # noqa: E402
-
-from sdanc_ground.telemetry.frames import (  # noqa: E402
+from sdanc_ground.telemetry.can_codec import on_grid
+from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,
     ClockCorrelation,
@@ -34,10 +32,9 @@ from sdanc_ground.telemetry.frames import (  # noqa: E402
     SpinThrusterState,
     SunPulse,
 )
-from sdanc_ground.telemetry.grid import on_grid  # noqa: E402
-from sdanc_ground.telemetry.mcap_codec import read_mcap, write_mcap  # noqa: E402
-from sdanc_ground.telemetry.table import frames_table  # noqa: E402
-from telemetry_schemas import dbc_text  # noqa: E402
+from sdanc_ground.telemetry.mcap_codec import read_mcap, write_mcap
+from sdanc_ground.telemetry.table import frames_table
+from telemetry_schemas import dbc_text
 
 CYCLE_MS = 50
 UTC0 = 1_765_000_000_000_000_000

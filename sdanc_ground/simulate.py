@@ -22,7 +22,7 @@ from .plant import plant_from_scenario
 from .scenario import Scenario
 from .sdanc.controller import Sdanc
 from .sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
-from .telemetry.can_codec import on_grid
+from .telemetry.can_codec import fast_on_grid
 from .telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -77,6 +77,7 @@ def simulate(
     utc0 = utc_epoch_ns(tel["utc_epoch"])
     corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
     progress_every = max(1, n_cycles // 100)
+    on_grid = fast_on_grid("housekeeping")
 
     frames: list[Frame] = []
     truth_rows: list[tuple] = []

@@ -23,7 +23,7 @@ from .. import __version__
 from ..errors import UsageError
 from ..params import RPM, ControllerParams
 from ..scenario import Scenario, deep_update, parse_set
-from ..telemetry.can_codec import default_codec
+from ..telemetry.can_codec import default_codec, grid_specs
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
 from .anomalies import DetectorConfig, PassView, run_detectors
@@ -93,18 +93,14 @@ def replay_parameters(recording: Recording, params_file: Path | None,
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
-    """Vectorised ``on_grid`` for housekeeping fields: round to the DBC scale, as cantools does."""
-    codec = default_codec()
-    specs = {sig.field: sig for spec in codec.by_kind["housekeeping"] for sig in spec.signals
-             if sig.role == "value"}
+    """Vectorised on-grid for housekeeping fields (the arithmetic of ``fast_on_grid``)."""
+    specs = {g.field: g for g in grid_specs(default_codec(), "housekeeping")}
 
     def grid(name: str, values: np.ndarray) -> np.ndarray:
-        sig = specs[name]
-        raw = np.round((np.asarray(values, dtype=float) - sig.offset) / sig.scale)
-        out = raw * sig.scale + sig.offset
-        lo = sig.minimum if sig.minimum is not None else -np.inf
-        hi = sig.maximum if sig.maximum is not None else np.inf
-        return np.clip(out, lo, hi)
+        g = specs[name]
+        v = np.clip(np.asarray(values, dtype=float),
+                    -np.inf if g.lo is None else g.lo, np.inf if g.hi is None else g.hi)
+        return np.round((v - g.offset) / g.scale) * g.scale + g.offset
 
     return grid
 

@@ -277,6 +277,61 @@ class CanCodec:
         return self.assemble(frame.KIND, signals)
 
 
+@dataclass(frozen=True)
+class GridSpec:
+    """How one value signal puts a field on the wire grid: clamp, round, rescale (or wrap)."""
+
+    field: str
+    scale: float | int
+    offset: float | int
+    lo: float | None
+    hi: float | None
+    wrap_bits: int | None  # an unscaled housekeeping counter wraps modulo 2**wrap_bits
+
+
+def grid_specs(codec: CanCodec, kind: str) -> tuple[GridSpec, ...]:
+    """The grid of every scaled or wrapping value field of ``kind``, from the DBC."""
+    out = []
+    for spec in codec.by_kind[kind]:
+        for sig in spec.signals:
+            if sig.role != "value":
+                continue
+            unscaled = sig.scale == 1 and sig.offset == 0
+            wrap = sig.length if unscaled and not sig.signed and kind == "housekeeping" else None
+            if unscaled and wrap is None:
+                continue
+            out.append(GridSpec(sig.field, sig.scale, sig.offset, sig.minimum, sig.maximum, wrap))
+    return tuple(out)
+
+
+def fast_on_grid(kind: str) -> Callable[[Frame], Frame]:
+    """A function equal to ``on_grid`` for frames of ``kind``, without a cantools round trip.
+
+    The simulator puts every housekeeping frame on the grid (20 per second); cantools' encode and
+    decode cost about 150 us a frame, this about 5 us. Same arithmetic as cantools (round half to
+    even of (value - offset) / scale, then raw * scale + offset); tests check it equals
+    ``on_grid``.
+    """
+    specs = grid_specs(default_codec(), kind)
+    replace = dataclasses.replace
+
+    def grid(frame: Frame) -> Frame:
+        changes: dict[str, Any] = {}
+        for g in specs:
+            value = getattr(frame, g.field)
+            if g.wrap_bits is not None:
+                changes[g.field] = int(value) % (1 << g.wrap_bits)
+                continue
+            if g.lo is not None and value < g.lo:
+                value = g.lo
+            if g.hi is not None and value > g.hi:
+                value = g.hi
+            changes[g.field] = float(round((value - g.offset) / g.scale) * g.scale + g.offset)
+        return replace(frame, **changes)
+
+    return grid
+
+
 @lru_cache(maxsize=1)
 def default_codec() -> CanCodec:
     """The codec of the shipped DBC, built once per process."""

@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import telemetry_schemas as ts
 from sdanc_ground.telemetry.can_codec import CanFrameAssembler, EncodeError, default_codec, on_grid
@@ -137,3 +138,17 @@ def test_frames_are_frozen_records() -> None:
     frame = AccSample(1, 2, 3, 4, True, False)
     with pytest.raises(dataclasses.FrozenInstanceError):
         frame.seq = 5  # type: ignore[misc]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    spin=st.floats(-1.0, 25.0), alpha=st.floats(-0.1, 0.1), wx=st.floats(-3.0, 3.0),
+    wy=st.floats(-3.0, 3.0), mis=st.floats(-0.1, 0.1), db=st.floats(0.0, 900.0),
+    mode=st.integers(0, 15), zcd=st.integers(0, 200000), sun=st.integers(0, 200000),
+)
+def test_fast_on_grid_equals_on_grid(spin, alpha, wx, wy, mis, db, mode, zcd, sun):
+    from sdanc_ground.telemetry.can_codec import fast_on_grid, on_grid
+    from sdanc_ground.telemetry.frames import Housekeeping
+
+    frame = Housekeeping(1_000_050, spin, alpha, wx, wy, mis, db, mode, zcd, sun)
+    assert fast_on_grid("housekeeping")(frame) == on_grid(frame)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sdanc_ground.telemetry.can_codec import on_grid
 from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -13,7 +14,6 @@ from sdanc_ground.telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from sdanc_ground.telemetry.grid import on_grid
 
 U32 = st.integers(0, 2**32 - 1)
 _f = st.floats(allow_nan=False, allow_infinity=False)

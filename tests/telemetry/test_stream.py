@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from sdanc_ground.errors import InputUnreadableError, UsageError
+from sdanc_ground.telemetry.can_codec import on_grid
 from sdanc_ground.telemetry.can_formats import receive_times_ns
 from sdanc_ground.telemetry.frames import AccSample, ClockCorrelation, Housekeeping, SunPulse
-from sdanc_ground.telemetry.grid import on_grid
 from sdanc_ground.telemetry.report import DecodeReport
 from sdanc_ground.telemetry.sequence import check_sequence
 from sdanc_ground.telemetry.stream import FORMATS, detect_format, open_stream, write_stream

@@ -1,0 +1,50 @@
+"""The closed-loop nominal spin-down (plant + sensors + onboard SDANC + frames): wall time.
+
+Prints wall seconds and times real time for ``simulate(load_scenario("nominal"))`` (900 s of
+flight at the 50 ms control cycle), best of three, and the share of the onboard controller.
+Reference (issue 3): faster than Basilisk 2.12's bare-hub 900 s integration, about 2.6 s here.
+Run: ``python benchmarks/bench_closed_loop.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+from sdanc_ground.scenario import load_scenario
+from sdanc_ground.sdanc.controller import Sdanc
+from sdanc_ground.simulate import simulate
+
+BASILISK_BARE_HUB_S = 2.6
+
+
+def main() -> None:
+    scenario = load_scenario("nominal")
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = simulate(scenario)
+        best = min(best, time.perf_counter() - t0)
+    # the controller alone, fed the inputs of the same run
+    from sdanc_ground.ground.cycles import assemble
+
+    cycles = assemble(result.frames, scenario.controller_params().acc_counter_bits)
+    inputs = cycles.inputs()
+    ctrl = Sdanc(scenario.controller_params())
+    t0 = time.perf_counter()
+    for inp in inputs:
+        ctrl.step(inp)
+    ctrl_s = time.perf_counter() - t0
+    flight = scenario.duration_s
+    print(f"closed loop, nominal spin-down: {flight:g} s of flight, {len(inputs)} cycles, "
+          f"{len(result.frames)} frames")
+    print(f"  wall {best:.2f} s (best of 3) = {flight / best:.0f} x real time")
+    print(f"  of which the onboard SDANC: {ctrl_s:.2f} s ({ctrl_s / len(inputs) * 1e6:.1f} us "
+          "per cycle)")
+    print(f"  reference: Basilisk 2.12 bare rigid hub, 900 s at 10 ms RK4: about "
+          f"{BASILISK_BARE_HUB_S} s (+1.3 s import) on this 2-core machine")
+    final = result.truth.iloc[-1]
+    print(f"  final spin {final.spin_rpm:.4f} rpm, nutation {final.nutation_deg:.3f} deg")
+
+
+if __name__ == "__main__":
+    main()
