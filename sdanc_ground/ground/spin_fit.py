@@ -28,6 +28,12 @@ import numpy as np
 SUN_TIMING_SIGMA_S = 20e-6
 """One-sigma timing error of a sun-pulse leading edge (us quantization and edge jitter), s."""
 
+CROSSING_SYSTEMATIC = 1e-4
+"""Relative one-sigma floor of a spin fitted to zero crossings only (firing phase residue)."""
+
+SUN_SYSTEMATIC = 2e-5
+"""Relative one-sigma floor of a spin fitted to sun pulses (the nutation term of their rate)."""
+
 MIN_EVENTS_FOR_SCATTER = 20
 """Events of one kind needed before their observed scatter replaces their a-priori sigma."""
 
@@ -170,6 +176,7 @@ def fit_spin(
         kinds.append(np.full(len(a), kind))
 
     edges = np.sort(sun_edges_s[(sun_edges_s >= t[0]) & (sun_edges_s <= t[-1])])
+    keep_sun = np.zeros(max(len(edges) - 1, 0), dtype=bool)
     if len(edges) > 1:
         a, b = edges[:-1], edges[1:]
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
@@ -271,7 +278,15 @@ def fit_spin(
     w0, w1 = basis[np.arange(len(t)), seg], basis[np.arange(len(t)), seg + 1]
     var = (w0 * w0 * cov[seg, seg] + 2 * w0 * w1 * cov[seg, seg + 1]
            + w1 * w1 * cov[seg + 1, seg + 1])
-    sigma = np.sqrt(np.maximum(var, 0.0))
+    # systematic floors: what the scatter cannot show (the firing phase jumps left in the
+    # crossings, the nutation model of the sun-pulse rate), relative to the spin rate
+    floor = np.full(len(t), CROSSING_SYSTEMATIC)
+    if len(edges) > 1 and keep_sun.any():
+        sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
+        i = np.searchsorted(sa, t, side="right") - 1
+        in_sun = (i >= 0) & (t <= sb[np.maximum(i, 0)])
+        floor[in_sun] = SUN_SYSTEMATIC
+    sigma = np.hypot(np.sqrt(np.maximum(var, 0.0)), floor * np.abs(spin))
     slopes = np.diff(coef) / h
     alpha = slopes[seg]
     return SpinFit(
