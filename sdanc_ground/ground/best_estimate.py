@@ -2,7 +2,8 @@
 
 Loosely coupled, like the onboard estimators, but with the whole pass in view:
 
-1. smooth the accelerometer measurement with the TRE model, Omega taken from the rerun;
+1. smooth the accelerometer measurement with the TRE model, Omega taken from a prior (the
+   telemetered onboard estimate, else the rerun);
 2. find the zero crossings of the smoothed omega_x (no filter lag, unlike the onboard ZCD);
 3. fit the spin history to every sun pulse and every zero crossing (``spin_fit``);
 4. smooth again with the fitted spin, find the crossings again, refit, and smooth a last time.
@@ -114,9 +115,10 @@ def smoother_model(params: ControllerParams) -> SmootherModel:
     )
 
 
-def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerParams,
+def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: ControllerParams,
                   y: np.ndarray) -> pd.DataFrame:
-    """Per-cycle best estimate (SI): omega_x, omega_y, spin_rate, alpha_z, misalignment,
+    """Per-cycle best estimate (SI) from ``prior_spin`` (rad/s per cycle, to start from): omega_x,
+    omega_y, spin_rate, alpha_z, misalignment,
     nutation_rad and their one-sigma ``sigma_*``; plus the fit's bookkeeping in ``attrs``."""
     t = cycles.t
     h = cycles.cycle_ms / 1000.0
@@ -124,7 +126,7 @@ def best_estimate(cycles: PassCycles, rerun: pd.DataFrame, params: ControllerPar
     km = inertia.km(params.acc_radius_m)
     u = cycles.axial_thruster * (cycles.axial_on_ms / 1000.0) * params.axial_torque_nm / inertia.iy
     model = smoother_model(params)
-    spin = np.abs(rerun["spin_rate"].to_numpy()).clip(1e-3)
+    spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     fit = None

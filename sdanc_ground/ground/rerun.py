@@ -8,8 +8,6 @@ rerun answers what-if questions.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import pandas as pd
 
@@ -24,18 +22,15 @@ RERUN_COLUMNS = (
 )
 
 
-def rerun(
-    cycles: PassCycles, params: ControllerParams, progress: Callable[[int], None] | None = None
-) -> pd.DataFrame:
+def rerun(cycles: PassCycles, params: ControllerParams) -> pd.DataFrame:
     """Step the SDANC through every cycle; one row per cycle, SI (columns RERUN_COLUMNS).
 
     ``innovation`` is the TRE measurement residual y - (x1 + x3) of each cycle, rad/s.
-    ``progress`` (if given) is called with the number of cycles done, every 1000 cycles.
     """
     controller = Sdanc(params)
     rows = []
     append = rows.append
-    for i, inp in enumerate(cycles.inputs()):
+    for inp in cycles.inputs():
         out = controller.step(inp)
         append((
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
@@ -43,8 +38,6 @@ def rerun(
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
             controller.last_debug.residual, controller.last_debug.acc_source,
         ))
-        if progress is not None and i % 1000 == 999:
-            progress(1000)
     frame = pd.DataFrame(rows, columns=list(RERUN_COLUMNS))
     frame["spin_thrusters_on"] = frame["spin_thrusters_on"].astype(bool)
     frame["filled"] = np.asarray(cycles.filled)
