@@ -70,7 +70,12 @@ SRE_ZCD = 1
 SRE_SUN = 2
 
 ZCD_CONSISTENCY = 0.10
-"""Successive crossing intervals must agree to this fraction to count as consistent."""
+"""Successive ZCD event intervals must agree to this fraction to count as consistent."""
+ZCD_ACCEPT = 0.25
+"""A ZCD event interval further than this fraction from the one before corrects nothing (a
+crossing displaced by noise or a firing, or a half-lost one); the SRE is re-referenced."""
+X4_RESCALE_MAX = 2.0
+"""Bound of the x4 rescale factor at an SRE correction (see ``Sdanc._correct``)."""
 SUN_CONSISTENCY = 0.05
 """Successive sun intervals must agree to this fraction."""
 SUN_PULSES_TO_ENABLE = 3
@@ -154,6 +159,8 @@ class Sdanc:
         self.zcd_consistent = 0
         self.zcd_last_interval = 0.0
         self.zcd_prev_time: float | None = None
+        self.zcd_prev_mid: float | None = None
+        self.zcd_ref = False
         self.sun_times: list[float] = []
         self.sun_consistent = 0
         self.last_accept = 0.0
@@ -171,6 +178,32 @@ class Sdanc:
         if self.sre_source == SRE_SUN:
             return 2.0 * math.pi / om
         return math.pi / (om * self.ratio)
+
+    def _correct(self, t_ev: float, p: float, confirmed: bool) -> bool:
+        """SRE correction at event t_ev; a corrected rate carries the TRE's misalignment state.
+
+        Between corrections the TRE's x3 drifts at Omega^2 x4, and x4 learns whatever drift the
+        accelerometers show: with Omega wrong, x4 converges to x4_true (omega_z / Omega)^2, so
+        the product (the drift actually observed) is what the TRE knows. A correction of Omega
+        (a jump of the estimate, not a change of the spin) would turn that into a wrong drift and
+        an offset in omega_x_hat for the time x4 takes to re-learn (tens of seconds; the offset
+        can hide the zero crossings at small nutation). x4 is rescaled by (Omega_before /
+        Omega_after)^2 so that the drift rate is unchanged by the correction.
+        """
+        sre = self.sre
+        t = self.t_prev if self.t_prev > t_ev else t_ev
+        w_before = sre.rate(t)
+        if not sre.update(t_ev, p, confirmed):
+            return False
+        w_after = sre.rate(t)
+        if w_before != 0.0 and w_after != 0.0:
+            f = (w_before / w_after) ** 2
+            if f > X4_RESCALE_MAX:
+                f = X4_RESCALE_MAX
+            elif f < 1.0 / X4_RESCALE_MAX:
+                f = 1.0 / X4_RESCALE_MAX
+            self.tre.x4 *= f
+        return True
 
     def _sun_event(self, t: float, omega: float) -> bool:
         """Handle one sun leading edge at t (s). Returns True if it corrected the SRE."""
@@ -196,37 +229,70 @@ class Sdanc:
                 self.sre.anchor(t)
                 self.last_accept = t
             return False
-        if self.sre.update(t, 1.0):
+        if self._correct(t, 1.0, False):
             self.sun_count = (self.sun_count + 1) & _WRAP16
             self.last_accept = t
             return True
         self.last_accept = t
         return False
 
-    def _zcd_event(self, tc: float) -> None:
+    def _zcd_event(self, tc: float, contiguous: bool) -> None:
+        """A confirmed crossing at tc; ``contiguous``: nothing was lost since the previous one.
+
+        The SRE event is the midpoint of two contiguous crossings, i.e. the time of the
+        omega_x_hat extremum between them. An offset b in omega_x_hat (the TRE's while its
+        Omega, and so its misalignment drift Omega^2 x4, is wrong) moves the up and down
+        crossings in opposite directions and makes successive crossing intervals alternate
+        long/short, by up to 2.5 : 1 at small nutation; the midpoints are unaffected (they are
+        spaced by the mean of two successive intervals), still half a nutation period apart.
+        A broken chain (a lost crossing) drops the SRE reference: the next midpoint anchors.
+        An interval that disagrees with the one before (``ZCD_ACCEPT``) re-references the SRE
+        without a correction.
+        """
         if self.sre_source == SRE_SUN:
-            return
-        if tc < self.params.tre_settle_s:
             return
         prev = self.zcd_prev_time
         self.zcd_prev_time = tc
-        if prev is not None:
-            d = tc - prev
-            last = self.zcd_last_interval
-            if last > 0.0 and abs(d / last - 1.0) < ZCD_CONSISTENCY:
-                self.zcd_consistent += 1
-            else:
-                self.zcd_consistent = 0
-            self.zcd_last_interval = d
-        if self.sre_source == SRE_NONE:
-            self.sre_source = SRE_ZCD
-            self.sre.anchor(tc)
-            self.last_accept = tc
+        if prev is None or not contiguous:
+            self._zcd_break()
             return
-        if self.sre.update(tc, self.p_zcd):
+        mid = 0.5 * (prev + tc)
+        pm = self.zcd_prev_mid
+        self.zcd_prev_mid = mid
+        if pm is None:
+            return
+        d = mid - pm
+        last = self.zcd_last_interval
+        self.zcd_last_interval = d
+        ratio = d / last - 1.0 if last > 0.0 else math.inf
+        agree = abs(ratio) < ZCD_CONSISTENCY
+        self.zcd_consistent = self.zcd_consistent + 1 if agree else 0
+        if mid < self.params.tre_settle_s:
+            return  # the TRE transient: bookkeeping only, nothing reaches the SRE
+        sre = self.sre
+        if not self.zcd_ref:
+            # the SRE's first ZCD reference: the previous midpoint (possibly before the settle
+            # time; it only anchors), so the first event after the settle time corrects
+            if self.sre_source == SRE_NONE:
+                self.sre_source = SRE_ZCD
+            sre.anchor(pm)
+            self.zcd_ref = True
+            self.last_accept = tc
+        if last > 0.0 and abs(ratio) >= ZCD_ACCEPT:
+            sre.anchor(mid)
+            return
+        if self._correct(mid, self.p_zcd, agree):
             self.last_accept = tc
         else:
             self.zcd_consistent = 0
+
+    def _zcd_break(self) -> None:
+        """A lost crossing: restart the midpoint chain; the SRE keeps its estimate and re-anchors
+        on the next midpoint pair."""
+        self.zcd_prev_mid = None
+        self.zcd_last_interval = 0.0
+        self.zcd_consistent = 0
+        self.zcd_ref = False
 
     # -- the cycle --------------------------------------------------------------------------
 
@@ -278,7 +344,7 @@ class Sdanc:
             for ts in sun_times:
                 self._sun_event(ts, sre.rate(ts))
         if tc is not None:
-            self._zcd_event(tc)
+            self._zcd_event(tc, self.zcd.contiguous)
 
         # validity of the spin estimate
         om_now = sre.rate(t)
@@ -288,6 +354,8 @@ class Sdanc:
                 self.sre_source = SRE_ZCD
                 self.sun_consistent = 0
                 self.zcd_prev_time = None
+                self._zcd_break()
+                sre.restart_acquisition()
                 sre.has_ref = False  # the next crossing anchors; no sun-to-crossing update
             self.valid = False
             self.zcd_consistent = 0

@@ -36,6 +36,8 @@ from __future__ import annotations
 import math
 
 TWO_PI = 2.0 * math.pi
+ACQUISITION_EVENTS = 3
+"""Confirmed events that use the acquisition gain max(k_s, 1 / (n + 1)) on the rate."""
 
 
 class Sre:
@@ -48,7 +50,7 @@ class Sre:
     """
 
     __slots__ = ("k_s", "bound", "alpha_nom", "t_ev", "w_ev", "t_a", "w_a", "alpha", "theta_a",
-                 "learn", "last_e", "n_updates", "has_ref", "alpha_on")
+                 "learn", "last_e", "n_updates", "has_ref", "alpha_on", "alpha_prev", "n_acq")
 
     def __init__(self, w0: float, alpha0: float, k_s: float, alpha_bound: float,
                  alpha_nominal: float):
@@ -62,11 +64,13 @@ class Sre:
         a_on = alpha0 if alpha0 != 0.0 else -abs(alpha_nominal)
         self.alpha_on = max(-alpha_bound, min(alpha_bound, a_on))
         self.alpha = 0.0
+        self.alpha_prev = 0.0
         self.theta_a = 0.0
         self.learn = False
         self.last_e = 0.0
         self.n_updates = 0
         self.has_ref = False
+        self.n_acq = 0
 
     def rate(self, t: float) -> float:
         """Omega(t) = w_a + alpha (t - t_a), rad/s."""
@@ -81,28 +85,67 @@ class Sre:
         self.w_a = self.w_a + self.alpha * tau
         self.t_a = t
         self.learn = on
+        self.alpha_prev = self.alpha
         if on:
             self.alpha = self.alpha_on
         else:
             self.alpha_on = self.alpha
             self.alpha = 0.0
 
+    def _rate_at(self, t: float) -> float:
+        """Omega at t, in the segment that holds t (the previous one if t precedes t_a)."""
+        if t >= self.t_a:
+            return self.w_a + self.alpha * (t - self.t_a)
+        return self.w_a - self.alpha_prev * (self.t_a - t)
+
     def anchor(self, t: float) -> None:
-        """Make t the reference event without a correction."""
-        self.w_a = self.rate(t)
-        self.t_a = t
+        """Make t the reference event without a correction.
+
+        t may precede the start t_a of the current segment (a ZCD event is the midpoint of two
+        crossings, up to half a nutation period old, and the spin thrusters may have switched
+        since): the segment is kept and theta_a becomes the rotation from t to t_a.
+        """
+        if t >= self.t_a:
+            self.w_a = self.rate(t)
+            self.t_a = t
+            self.theta_a = 0.0
+            self.w_ev = self.w_a
+        else:
+            s = self.t_a - t
+            w_t = self._rate_at(t)
+            self.theta_a = w_t * s + 0.5 * self.alpha_prev * s * s
+            self.w_ev = w_t
         self.t_ev = t
-        self.w_ev = self.w_a
-        self.theta_a = 0.0
         self.has_ref = True
 
     def predicted_rotation(self, t: float) -> float:
         """Rotation predicted since the last event, rad."""
         tau = t - self.t_a
-        return self.theta_a + self.w_a * tau + 0.5 * self.alpha * tau * tau
+        if tau >= 0.0:
+            return self.theta_a + self.w_a * tau + 0.5 * self.alpha * tau * tau
+        s = -tau
+        return self.theta_a - (self.w_a * s - 0.5 * self.alpha_prev * s * s)
 
-    def update(self, t: float, p: float) -> bool:
-        """Event at time t (s) worth 2 p pi of rotation. Returns True if it corrected the state."""
+    def restart_acquisition(self) -> None:
+        """The estimate is lost (stale): the next confirmed events use the acquisition gains."""
+        self.n_acq = 0
+
+    def rate_gain(self, confirmed: bool) -> float:
+        """k_s of the rate correction for the next event (see the module notes: acquisition)."""
+        if confirmed and self.n_acq < ACQUISITION_EVENTS:
+            g = 1.0 / (self.n_acq + 1)
+            return g if g > self.k_s else self.k_s
+        return self.k_s
+
+    def update(self, t: float, p: float, confirmed: bool = False) -> bool:
+        """Event at time t (s) worth 2 p pi of rotation. Returns True if it corrected the state.
+
+        confirmed: the event interval agrees with the one before (the controller's check); only
+        confirmed events use the acquisition gain.
+
+        t may precede the current segment's start (see ``anchor``); the rate is then corrected
+        (the correction is carried into the current segment) but alpha is not learnt from it.
+        """
         if not self.has_ref:
             self.anchor(t)
             return False
@@ -114,14 +157,27 @@ class Sre:
             self.anchor(t)
             return False
         dt = t - self.t_ev
-        tau = t - self.t_a
         e = target - theta
         d = abs(self.w_ev * dt) + abs(0.5 * self.alpha * dt * dt)
         if d <= 0.0:
             self.anchor(t)
             return False
-        k5 = self.k_s * abs(self.w_ev) / d
-        w_new = self.w_a + self.alpha * tau + k5 * e
+        ks = self.rate_gain(confirmed)
+        if confirmed and self.n_acq < ACQUISITION_EVENTS:
+            self.n_acq += 1
+        k5 = ks * abs(self.w_ev) / d
+        if t < self.t_a:
+            dw = k5 * e
+            s = self.t_a - t
+            w_t = self._rate_at(t) + dw
+            self.w_a += dw
+            self.theta_a = w_t * s + 0.5 * self.alpha_prev * s * s
+            self.t_ev = t
+            self.w_ev = w_t
+            self.last_e = e
+            self.n_updates += 1
+            return True
+        w_new = self.w_a + self.alpha * (t - self.t_a) + k5 * e
         a_new = self.alpha
         if self.learn:
             amag = abs(self.alpha)

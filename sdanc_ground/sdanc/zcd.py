@@ -14,6 +14,11 @@ estimate is trusted only with enough nutation). Two protections against noise:
 
 Every crossing (both directions) is reported: successive crossings are half a nutation period
 apart, which is the p = 0.5 / sqrt(-A B) of eq. 36 used by the SRE.
+
+Continuity: after each reported crossing ``contiguous`` says whether it follows the previously
+reported one with nothing lost in between (the detector stayed armed, the hysteresis kept the
+directions alternating, no crossing was discarded by the minimum spacing). The controller
+pairs only contiguous crossings (their midpoints are the omega_x_hat extrema; see controller.py).
 Scalar Python, about 1 us per cycle.
 """
 
@@ -28,7 +33,8 @@ MIN_SPACING = 0.5
 class Zcd:
     """Zero-crossing detector state. ratio: sqrt(-A B)."""
 
-    __slots__ = ("ratio", "threshold", "sign", "prev_t", "prev_x", "candidate", "last", "count")
+    __slots__ = ("ratio", "threshold", "sign", "prev_t", "prev_x", "candidate", "last", "count",
+                 "broken", "contiguous")
 
     def __init__(self, ratio: float, threshold: float):
         self.ratio = ratio
@@ -39,6 +45,8 @@ class Zcd:
         self.candidate = None
         self.last = None
         self.count = 0
+        self.broken = True
+        self.contiguous = False
 
     def step(self, t: float, wx: float, wy: float, omega: float):
         """Feed one sample; return the time (s) of a newly confirmed crossing or None."""
@@ -48,6 +56,7 @@ class Zcd:
         self.prev_t = t
         wt = math.sqrt(wx * wx + wy * wy)
         if wt <= self.threshold:
+            self.broken = True
             self.sign = 0
             self.candidate = None
             self.prev_x = None
@@ -73,8 +82,11 @@ class Zcd:
             if self.last is not None and om > 0.0:
                 half = math.pi / (om * self.ratio)
                 if tc - self.last < MIN_SPACING * half:
+                    self.broken = True
                     return None
             self.last = tc
             self.count += 1
+            self.contiguous = not self.broken
+            self.broken = False
             return tc
         return None
