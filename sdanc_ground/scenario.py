@@ -191,6 +191,14 @@ BUILTINS: dict[str, dict[str, Any]] = {
         "controller": {"spin_down": False},
         "sun": {"eclipse_exit_s": 1e5},
     },
+    "dissipation-3w": {
+        "description": "60 rpm, 3 deg, 3 W at 3 deg: beyond the 2.5 W stability limit",
+        "duration_s": 150.0,
+        "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
+        "dissipation": {"power_w": 3.0, "reference_nutation_deg": 3.0},
+        "controller": {"spin_down": False},
+        "sun": {"eclipse_exit_s": 1e5},
+    },
     "acc-failure": {
         "description": "nominal spin-down; accelerometer 2 dies (count frozen, unflagged) at 300 s",
         "duration_s": 900.0,

@@ -27,7 +27,8 @@ class DetectorConfig:
 
     dissipation_limit_w: the stability limit on the dissipated power at the reference nutation.
     dissipation_reference_deg: the nutation at which the limit is stated (the paper: 3 deg).
-    termination_tolerance: allowed relative error of the final spin rate.
+    target_spin_rpm / termination_tolerance: where the spin-down must end, and the allowed
+    relative error of the final spin rate (the mission's, not the onboard parameter's).
     nutation_grace_s: how long the nutation may stay above the deadband before it is an anomaly
     (the controller removes about 1 mrad/s of nutation at 60 rpm; 2 deg take about 40 s).
     zcd_late_factor: a zero crossing is missed when none came within this many expected
@@ -36,6 +37,7 @@ class DetectorConfig:
     spread are an estimator divergence; innovation_window_s the window.
     """
 
+    target_spin_rpm: float = 1.0
     dissipation_limit_w: float = 2.5
     dissipation_reference_deg: float = 3.0
     termination_tolerance: float = 0.02
@@ -43,8 +45,7 @@ class DetectorConfig:
     zcd_late_factor: float = 1.6
     innovation_factor: float = 5.0
     innovation_window_s: float = 10.0
-    coast_window_s: float = 20.0
-    min_coast_s: float = 6.0
+    coast_window_s: float = 10.0
     thruster_window_s: float = 30.0
 
 
@@ -161,49 +162,49 @@ def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
 
 
 def dissipation_windows(view: PassView) -> pd.DataFrame:
-    """Dissipated power from the growth of the transverse momentum while no axial thruster fires.
+    """Dissipated power from the growth of the transverse momentum, window by window.
 
     The energy sink keeps |H| and moves momentum from the spin axis to the transverse plane: for
     a near-symmetric body d(H_t^2)/dt = 2 P It Iz / (It - Iz), whatever the spin-down torque about
-    z does. A straight-line fit of H_t^2 over each coast window gives P and its uncertainty;
-    P at the reference nutation scales with theta^2 (eq. 44).
+    z does. Between firings that is the whole change; a firing of impulse J about y adds
+    2 H_y J + J^2, which is known from the command and the smoothed omega_y and taken out. A
+    straight-line fit of what remains over each window gives P and its uncertainty; P at the
+    reference nutation scales with theta^2 (eq. 44).
     """
     cfg, p, t = view.config, view.params, view.t
     inertia = p.inertia
     it, iz = inertia.transverse, inertia.iz
     gain = (it - iz) / (2.0 * it * iz)
-    hx = inertia.ix * view.best["omega_x"].to_numpy()
-    hy = inertia.iy * view.best["omega_y"].to_numpy()
-    ht2 = hx * hx + hy * hy
+    wx = view.best["omega_x"].to_numpy()
+    wy = view.best["omega_y"].to_numpy()
+    ht2 = (inertia.ix * wx) ** 2 + (inertia.iy * wy) ** 2
     hz = iz * view.best["spin_rate"].to_numpy()
-    firing = view.cycles.axial_on_ms > 0
+    cyc = view.cycles
+    impulse = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm
+    firing = impulse * (2.0 * inertia.iy * wy + impulse)
+    # the impulse of cycle i shows from sample i + 1 on
+    residual = ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
     rows = []
     ref = math.radians(cfg.dissipation_reference_deg)
-    dt = t[1] - t[0] if len(t) > 1 else 1.0
-    for i, j in runs(~firing):
-        # skip the cycle after a firing ends: the impulse is still settling into the estimate
-        i = min(i + int(round(1.0 / dt)), j)
-        span = t[j - 1] - t[i] if j > i else 0.0
-        if span < cfg.min_coast_s:
+    n_win = max(int(round(cfg.coast_window_s / dt)), 8)
+    for a in range(0, len(t) - n_win + 1, n_win):
+        b = a + n_win
+        if cyc.filled[a:b].any():
             continue
-        pieces = max(1, int(span // cfg.coast_window_s))
-        edges = np.linspace(i, j, pieces + 1).astype(int)
-        for a, b in zip(edges[:-1], edges[1:], strict=True):
-            if t[b - 1] - t[a] < cfg.min_coast_s:
-                continue
-            tt = t[a:b] - t[a:b].mean()
-            yy = ht2[a:b]
-            slope, icpt = np.polyfit(tt, yy, 1)
-            resid = yy - (slope * tt + icpt)
-            # residuals are correlated (nutation ripple): inflate by the samples per second
-            dof = max(len(tt) - 2, 1)
-            s_slope = math.sqrt(float(resid @ resid) / dof / float(tt @ tt)) * math.sqrt(
-                max(1.0, 1.0 / dt))
-            theta = math.atan2(math.sqrt(max(icpt, 0.0)), float(np.mean(np.abs(hz[a:b]))))
-            power = gain * slope
-            scale = (ref / theta) ** 2 if theta > 1e-4 else float("nan")
-            rows.append((t[a], t[b - 1], power, gain * s_slope, math.degrees(theta),
-                         power * scale, gain * s_slope * scale))
+        tt = t[a:b] - t[a:b].mean()
+        slope, icpt = np.polyfit(tt, residual[a:b], 1)
+        resid = residual[a:b] - (slope * tt + icpt)
+        # residuals are correlated (nutation ripple, the estimate's own noise): inflate by the
+        # samples per second to count roughly one independent sample a second
+        s_slope = math.sqrt(float(resid @ resid) / max(len(tt) - 2, 1) / float(tt @ tt)) \
+            * math.sqrt(max(1.0, 1.0 / dt))
+        theta = math.atan2(math.sqrt(max(float(np.mean(ht2[a:b])), 0.0)),
+                           float(np.mean(np.abs(hz[a:b]))))
+        power = gain * slope
+        scale = (ref / theta) ** 2 if theta > 1e-4 else float("nan")
+        rows.append((t[a], t[b - 1], power, gain * s_slope, math.degrees(theta),
+                     power * scale, gain * s_slope * scale))
     return pd.DataFrame(rows, columns=["t_start", "t_end", "power_w", "sigma_w", "nutation_deg",
                                        "power_at_reference_w", "sigma_at_reference_w"])
 
@@ -428,14 +429,17 @@ def thruster_effect(view: PassView) -> pd.DataFrame:
         if (cyc.axial_on_ms[sl] > 0).sum() < 5:
             continue
         tt = t[sl] - t[sl].mean()
-        design = np.column_stack([np.cos(phase[sl]), np.sin(phase[sl]), np.ones(win), tt, tt * tt,
+        c, s = np.cos(phase[sl]), np.sin(phase[sl])
+        # free response: the nutation with a slowly changing amplitude (dissipation grows it),
+        # the bias and its drift; then the commanded response, last column
+        design = np.column_stack([c, s, tt * c, tt * s, np.ones(win), tt, tt * tt,
                                   resp[sl] - resp[start]])
         coef, *_ = np.linalg.lstsq(design, view.y[sl], rcond=None)
         res = view.y[sl] - design @ coef
-        cov = np.linalg.pinv(design.T @ design) * float(res @ res) / max(win - 6, 1)
+        cov = np.linalg.pinv(design.T @ design) * float(res @ res) / max(win - design.shape[1], 1)
         scale = float(np.std(resp[sl]))
-        rows.append((t[start], t[start + win - 1], float(coef[5]), math.sqrt(max(cov[5, 5], 0)),
-                     scale, int((cyc.axial_on_ms[sl] > 0).sum())))
+        rows.append((t[start], t[start + win - 1], float(coef[-1]),
+                     math.sqrt(max(cov[-1, -1], 0)), scale, int((cyc.axial_on_ms[sl] > 0).sum())))
     return pd.DataFrame(rows, columns=["t_start", "t_end", "gain", "sigma", "response_scale",
                                        "firings"])
 
@@ -468,7 +472,7 @@ def detect_thruster_anomaly(view: PassView) -> list[Anomaly]:
 
 def detect_spin_down_termination(view: PassView) -> list[Anomaly]:
     """spin_down_termination: the spin-down stopped off the target by more than the tolerance."""
-    cyc, t, p, cfg = view.cycles, view.t, view.params, view.config
+    cyc, t, cfg = view.cycles, view.t, view.config
     on = cyc.spin_on
     if not on.any() or on[-1]:
         return []
@@ -476,7 +480,7 @@ def detect_spin_down_termination(view: PassView) -> list[Anomaly]:
     # the final rate: best estimate averaged over a few seconds after the thrusters stop
     n = max(1, int(5.0 / (cyc.cycle_ms / 1000.0)))
     final = float(np.mean(view.best["spin_rate"].to_numpy()[stop:stop + n])) / RPM
-    target = p.final_spin_rpm
+    target = cfg.target_spin_rpm
     err = (final - target) / target if target else 0.0
     if abs(err) <= cfg.termination_tolerance:
         return []

@@ -50,6 +50,7 @@ class ReplayResult:
     out_dir: Path
     report_path: Path
     summary: list[tuple[str, str]]
+    view: PassView
     timings: dict[str, float] = field(default_factory=dict)
 
     def worst_severity(self) -> str | None:
@@ -240,7 +241,7 @@ def replay(
     )
     stage("report", t0)
     tell("done", 1.0)
-    return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, timings)
+    return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
 
 
 def _timed_rerun(cycles: PassCycles, params: ControllerParams) -> tuple[pd.DataFrame, float]:
