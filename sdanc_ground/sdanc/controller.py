@@ -16,7 +16,12 @@ Order inside one cycle (inputs at boundary t_k):
    GAIN COMP gains at that Omega and time;
 3. the ZCD looks for a crossing of omega_x_hat; AS READ checks the sun pulses of the cycle;
 4. the SRE takes either the sun pulses (once they are consistent) or, after the TRE settle time,
-   the zero crossings -- never both;
+   the zero crossings -- never both. A ZCD event is the midpoint of two contiguous crossings
+   (the omega_x_hat extremum between them, immune to an offset in omega_x_hat); intervals are
+   checked against the one before (``ZCD_CONSISTENCY`` confirms, ``ZCD_ACCEPT`` rejects), a
+   lost crossing restarts the chain, and so does a large correction (the TRE's phase lag changes
+   with its Omega error). Each SRE correction rescales the TRE's x4 so that the misalignment
+   drift Omega^2 x4 it has learnt is kept;
 5. spin-down logic, then NCL and TL decide the commands from t_k for the coming cycle.
 
 Mode code (``CycleOutput.mode``, 4 bits: the DBC's ``mode`` signal is 4 bits wide):
@@ -74,6 +79,9 @@ ZCD_CONSISTENCY = 0.10
 ZCD_ACCEPT = 0.25
 """A ZCD event interval further than this fraction from the one before corrects nothing (a
 crossing displaced by noise or a firing, or a half-lost one); the SRE is re-referenced."""
+ZCD_RESTART_JUMP = 0.02
+"""An SRE correction from the ZCD larger than this fraction of the rate restarts the crossing
+chain (see ``Sdanc._zcd_event``)."""
 X4_RESCALE_MAX = 2.0
 """Bound of the x4 rescale factor at an SRE correction (see ``Sdanc._correct``)."""
 SUN_CONSISTENCY = 0.05
@@ -253,9 +261,11 @@ class Sdanc:
             return
         prev = self.zcd_prev_time
         self.zcd_prev_time = tc
-        if prev is None or not contiguous:
+        if not contiguous:
             self._zcd_break()
             return
+        if prev is None:
+            return  # a chain restarted on purpose (after a large correction): keeps its interval
         mid = 0.5 * (prev + tc)
         pm = self.zcd_prev_mid
         self.zcd_prev_mid = mid
@@ -281,8 +291,18 @@ class Sdanc:
         if last > 0.0 and abs(ratio) >= ZCD_ACCEPT:
             sre.anchor(mid)
             return
+        w_before = sre.rate(tc)
         if self._correct(mid, self.p_zcd, agree):
             self.last_accept = tc
+            if abs(sre.rate(tc) - w_before) > ZCD_RESTART_JUMP * abs(w_before):
+                # the TRE's phase lag depends on its Omega error (eqs. 28-29): crossings after a
+                # large correction are shifted against those before it, so no interval may
+                # straddle it. The crossing at tc was seen before the correction. The last
+                # interval stays valid: the first one of the new chain is checked against it.
+                self.zcd_prev_time = None
+                d = self.zcd_last_interval
+                self._zcd_break()
+                self.zcd_last_interval = d
         else:
             self.zcd_consistent = 0
 

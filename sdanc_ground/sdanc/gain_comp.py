@@ -86,8 +86,8 @@ W4 = 1.0e-6
 """The paper's mu4 weight."""
 
 # --- calibration (reference configuration, 50 rpm -> k1 = 4.69, k2 = 3.40) --------------------
-C_TRANSVERSE = 0.00788305
-C_BIAS = 2.13376
+C_TRANSVERSE = 0.00788295
+C_BIAS = 2.13363
 REFERENCE_K1 = 4.69
 REFERENCE_K2 = 3.40
 REFERENCE_RPM = 50.0

@@ -24,9 +24,16 @@ Choices made here (the paper leaves them open):
   on, |alpha| in k6 is floored at half the nominal spin acceleration.
 * An event whose predicted rotation is not within half a step of 2 p pi (a missed pulse or
   crossing, a gap) is not used: the reference is moved to it (re-anchor) with no correction.
-* Before ``settle_s`` (the TRE transient, the paper's first ~10 s) ZCD events are ignored: only
-  the thruster on/off signal drives the estimate (alpha from the known spin torque), as in the
-  paper's Fig. 5.
+* Before ``tre_settle_s`` (the TRE transient, the paper's first ~10 s) the controller passes no
+  ZCD event: only the thruster on/off signal drives the estimate, as in the paper's Fig. 5.
+* Acquisition: the a-priori spin estimate may be 20-25% off, and k_s = 0.3 alone needs about
+  ten events (20 s at 40 rpm) to bring that below 1%. The first ``ACQUISITION_EVENTS``
+  confirmed events (interval agreeing with the one before; the controller decides) correct the
+  rate with max(k_s, 1 / (n + 1)), n the confirmed corrections so far: the first takes the
+  measured rate, the next two average with it (a growing-memory start), then k_s. alpha's k6
+  keeps k_s. ``restart_acquisition`` re-arms it when the estimate is lost.
+* Events may be older than the last spin-thruster switch (a ZCD event is the midpoint of two
+  crossings): ``anchor``/``update`` then work in the segment that holds the event.
 
 Scalar Python; about 1 us per event, nothing per cycle but the propagation.
 """

@@ -25,8 +25,8 @@ class Truth:
 
 class Plant:
     def __init__(self, spin_rpm=50.0, nutation_deg=3.0, phase_deg=0.0, ix=4980.0, iy=5020.0,
-                 iz=3000.0, r_y=1.0, m=0.012, res=0.002, bits=10, axial_torque=20.0,
-                 axial_thrust=10.0, mass=3500.0, spin_torque=27.0, cycle_ms=50, sclk0=1_000_000,
+                 iz=3000.0, r_y=1.0, m=0.012, res=0.002, bits=10, axial_torque=40.0,
+                 axial_thrust=20.0, mass=3500.0, spin_torque=27.0, cycle_ms=50, sclk0=1_000_000,
                  sun_from_s=math.inf, raw0=(517, 3), h=0.005):
         self.ix, self.iy, self.iz = ix, iy, iz
         wz = spin_rpm * RPM

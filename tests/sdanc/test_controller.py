@@ -77,9 +77,9 @@ def test_paper_fig4_5_large_nutation_and_spin_error():
     assert w_hat == pytest.approx(w, rel=0.01)
     # spin estimate flat before the TRE settles (thruster off, only on/off signal)
     assert all(e[1] == 50 * RPM for e in errs if e[0] < params.tre_settle_s)
-    # once the ZCD feeds the SRE and spin-down runs, better than 1% throughout
+    # the ZCD feeds the SRE from 10 s: better than 1% from 20 s on (paper's Fig. 5)
+    assert all(abs(e[1] / e[2] - 1) < 0.01 for e in errs if e[0] > 20.0)
     late = [e for e in errs if e[0] > 35.0]
-    assert all(abs(e[1] / e[2] - 1) < 0.01 for e in late)
     assert out.mode & ctl.MODE_SPIN_ON
     assert wt < math.hypot(*Plant(spin_rpm=40, nutation_deg=30).w[:2])  # nutation reduced
     assert max(abs(e[5]) for e in late) < 0.02 * wt
@@ -193,3 +193,82 @@ def test_low_spin_10_to_1_rpm_with_sun():
     assert outs[-1].mode & ctl.MODE_SPIN_DONE
     assert plant.w[2] == pytest.approx(1.0 * RPM, rel=0.02)
     assert math.hypot(*plant.w[:2]) < 0.0023
+
+
+# --- the ZCD-fed SRE: midpoints, chain restarts, x4 carried across corrections -------------
+
+
+def _feed_crossings(c, times, contiguous=None):
+    for i, tc in enumerate(times):
+        c._zcd_event(tc, True if contiguous is None else contiguous[i])
+
+
+def test_zcd_midpoints_cancel_an_offset_in_omega_x_hat():
+    """An offset in omega_x_hat makes crossing intervals alternate long/short (2.5 : 1 here);
+    the midpoints (the extrema) are still half a nutation period apart."""
+    w = 40 * RPM
+    half = math.pi / (w * ctl.Sdanc(ControllerParams()).ratio)
+    skew = 0.43 * half  # up-crossings late, down-crossings early
+    times = [1.0 + k * half + (skew / 2 if k % 2 else -skew / 2) for k in range(40)]
+    for est in (30.0, 50.0):
+        c = Sdanc(ControllerParams(initial_spin_rpm=est))
+        _feed_crossings(c, times)
+        assert c.sre_source == ctl.SRE_ZCD
+        assert c.sre.rate(times[-1]) == pytest.approx(w, rel=1e-3)
+        assert c.zcd_consistent >= ctl.SPIN_VALID_CROSSINGS
+    # the raw crossing intervals would have been 2.5 : 1 apart: no two in a row agree
+    d = [b - a for a, b in zip(times, times[1:], strict=False)]
+    assert max(d) / min(d) > 2.4
+
+
+def test_zcd_lost_crossing_restarts_the_chain_without_a_correction():
+    w = 40 * RPM
+    c = Sdanc(ControllerParams(initial_spin_rpm=40.0))
+    half = math.pi / (w * c.ratio)
+    times = [11.0 + k * half for k in range(12)]
+    _feed_crossings(c, times[:6])
+    n = c.sre.n_updates
+    # crossing 6 is lost (the detector disarmed): 7 arrives flagged as not contiguous
+    _feed_crossings(c, times[7:9], [False, True])
+    assert c.sre.n_updates == n and c.zcd_consistent == 0 and not c.zcd_ref
+    _feed_crossings(c, times[9:])  # 9: anchor on mid(7, 8), correct on mid(8, 9); 10, 11 correct
+    assert c.sre.n_updates == n + 3
+    assert c.sre.rate(times[-1]) == pytest.approx(w, rel=1e-9)
+
+
+def test_large_correction_rescales_x4_and_restarts_the_chain():
+    c = Sdanc(ControllerParams(initial_spin_rpm=50.0))
+    w = 40 * RPM
+    half = math.pi / (w * c.ratio)
+    x4 = c.tre.x4
+    times = [6.0 + k * half for k in range(4)]  # the first two midpoints before the settle time
+    _feed_crossings(c, times)
+    w1 = c.sre.rate(times[-1])
+    assert w1 == pytest.approx(w, rel=1e-9)  # acquisition gain 1 on a confirmed interval
+    assert c.tre.x4 == pytest.approx(x4 * (50 * RPM / w1) ** 2, rel=1e-12)
+    assert c.zcd_prev_time is None and c.zcd_prev_mid is None
+    assert c.zcd_last_interval == pytest.approx(half)  # the first new interval is checked against it
+
+
+def test_events_before_the_settle_time_correct_nothing():
+    c = Sdanc(ControllerParams(initial_spin_rpm=50.0))
+    half = math.pi / (40 * RPM * c.ratio)
+    times = [1.0 + k * half for k in range(5)]  # all midpoints before 10 s
+    assert times[-1] < c.params.tre_settle_s
+    _feed_crossings(c, times)
+    assert c.sre.n_updates == 0 and c.sre_source == ctl.SRE_NONE
+    assert c.sre.rate(times[-1]) == 50 * RPM
+
+
+@pytest.mark.parametrize("est_rpm", [30.0, 50.0])
+def test_small_nutation_with_a_10_rpm_spin_error_converges(est_rpm):
+    """The grid's 2 deg / +-10 rpm corners: the ZCD-fed SRE converges within 60 s."""
+    params = ControllerParams(initial_spin_rpm=est_rpm)
+    plant = Plant(spin_rpm=40, nutation_deg=2)
+    errs = []
+
+    def cb(i, pl, out):
+        errs.append((i * 0.05, out.spin_rate_hat / pl.w[2] - 1.0))
+
+    run(Sdanc(params), plant, 60.0, cb)
+    assert max(abs(e) for t, e in errs if t > 50.0) < 0.01

@@ -211,3 +211,60 @@ def test_sre_pause_keeps_learnt_alpha_and_a_priori_alpha_is_used():
     assert sre.rate(5.0) == pytest.approx(30 * RPM - 0.0085 * 1.0)  # coasting from t = 2
     sre.set_thrusting(6.0, True)
     assert sre.alpha == -0.0085
+
+
+# --- ZCD continuity, SRE events in the past, acquisition gain -------------------------------
+
+
+def test_zcd_reports_contiguity_and_a_disarm_breaks_it():
+    om = 40 * RPM
+    lam = om * RATIO
+    t = np.arange(0.0, 30.0, DT)
+    amp = np.where((t > 12.0) & (t < 14.0), 0.2 * P.zcd_threshold, 0.1)  # disarmed 12-14 s
+    wx, wy = amp * np.sin(lam * t), amp * np.cos(lam * t)
+    z = Zcd(RATIO, P.zcd_threshold)
+    flags = []
+    for i in range(len(t)):
+        c = z.step(float(t[i]), float(wx[i]), float(wy[i]), om)
+        if c is not None:
+            flags.append((c, z.contiguous))
+    assert flags[0][1] is False  # nothing before the first one
+    after = [f for c, f in flags if c > 14.0]
+    before = [f for c, f in flags if 0 < c < 12.0]
+    assert all(before[1:]) and after[0] is False and all(after[1:])
+
+
+def test_sre_event_before_a_thruster_switch_is_corrected_in_its_own_segment():
+    """A ZCD event (a midpoint) can be older than the last spin-thruster switch."""
+    w0 = 40 * RPM
+    a = -ALPHA_NOM
+    sre = Sre(w0, 0.0, P.k_s, P.alpha_bound, ALPHA_NOM)
+    sre.anchor(0.0)
+    t1 = 2 * math.pi * P_ZCD / w0  # exact next event, coasting
+    sre.set_thrusting(t1 + 0.5, True)  # the switch is seen before the (delayed) event
+    assert sre.update(t1, P_ZCD)
+    assert abs(sre.last_e) < 1e-9
+    assert sre.rate(t1 + 0.5) == pytest.approx(w0, rel=1e-12)
+    assert sre.rate(t1 + 1.5) == pytest.approx(w0 + a, rel=1e-12)
+    # the next exact event (0.5 s coasting after t1, then thrusting) has no error either
+    rem = 2 * math.pi * P_ZCD - w0 * 0.5
+    tau = (-w0 + math.sqrt(w0 * w0 + 2 * a * rem)) / a
+    assert sre.update(t1 + 0.5 + tau, P_ZCD)
+    assert abs(sre.last_e) < 1e-9
+
+
+def test_sre_acquisition_gain_only_on_confirmed_events():
+    w = 40 * RPM
+    times = crossing_times(w, 0.0, 6, P_ZCD)
+    plain = Sre(50 * RPM, 0.0, P.k_s, P.alpha_bound, ALPHA_NOM)
+    acq = Sre(50 * RPM, 0.0, P.k_s, P.alpha_bound, ALPHA_NOM)
+    for tk in times:
+        plain.update(tk, P_ZCD, confirmed=False)
+        acq.update(tk, P_ZCD, confirmed=True)
+    # k_s = 0.3 leaves 0.7^5 of the 10 rpm error; the acquisition gain (1, 1/2, 1/3, then k_s)
+    # takes the first exact measurement at face value
+    assert plain.rate(times[-1]) / w - 1 == pytest.approx(0.25 * 0.7**5, rel=1e-6)
+    assert acq.rate(times[-1]) == pytest.approx(w, rel=1e-9)
+    assert acq.n_acq == 3
+    acq.restart_acquisition()
+    assert acq.rate_gain(True) == 1.0 and acq.rate_gain(False) == P.k_s
