@@ -243,20 +243,39 @@ def detect_dissipation(view: PassView) -> list[Anomaly]:
 # --- accelerometers -----------------------------------------------------------------------------
 
 
+CM_OFFSET_MAX_M = 0.02
+"""The largest centre-of-mass offset the design allows (the paper: 2 cm), m."""
+
+ACC_MERGE_GAP_S = 15.0
+"""Accelerometer-fault windows closer than this are one event, s."""
+
+
+def _drift_slope(t: np.ndarray, v: np.ndarray, lam: float) -> float:
+    """Slope of v (m/s per s) under the nutation oscillation at lam (a growing one too)."""
+    tt = t - t.mean()
+    c, s = np.cos(lam * t), np.sin(lam * t)
+    design = np.column_stack([np.ones_like(tt), tt, c, s, tt * c, tt * s])
+    coef, *_ = np.linalg.lstsq(design, v, rcond=None)
+    return float(coef[1])
+
+
 def detect_acc_failure(view: PassView) -> list[Anomaly]:
     """acc_failure: an accelerometer dead, stuck or biased.
 
     Healthy, the two accelerometers' common mode (V1 + V2)/2 carries only the centre-of-mass
-    acceleration and slow centre-of-mass-offset terms; a frozen, stuck or biased accelerometer
-    pushes half of the other's signal (or its bias) into it. Per 1 s window the common-mode rate
-    is compared with a robust fit over the pass (a constant plus a term in spin rate squared);
-    a frozen counter and a flagged health bit are their own evidence.
+    acceleration (the axial thrust, known from the commands) and the terms of a centre-of-mass
+    offset d (at most m omega_z^2 d + 2 omega_z omega_t d). A frozen, stuck or biased
+    accelerometer pushes half of the other's signal, or half its bias, into it. Per 1 s window
+    the common-mode rate is tested against that bound, and against a robust fit over the pass
+    (a constant plus a term in spin rate squared) for smaller faults; a frozen counter and a
+    flagged health bit are their own evidence. Which accelerometer failed: the frozen or flagged
+    one; otherwise the one whose own signal, read alone, shows a misalignment drift that departs
+    from the pass's (a bias on accelerometer i tilts V_i, not the other).
     """
-    t, cyc = view.t, view.cycles
+    t, cyc, p = view.t, view.cycles, view.params
     dt = cyc.cycle_ms / 1000.0
-    q = view.params.acc_resolution_mps
-    bits = view.params.acc_counter_bits
-    period = 1 << bits
+    q = p.acc_resolution_mps
+    period = 1 << p.acc_counter_bits
     d = np.diff(cyc.acc_raw, axis=0, prepend=cyc.acc_raw[:1])
     d = np.mod(d + period // 2, period) - period // 2
     w = max(2, int(round(1.0 / dt)))
@@ -264,13 +283,21 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
     out: list[Anomaly] = []
     if n < 4 * w:
         return out
+    span = dt * (w - 1)
     moving = np.abs(d[:n]).reshape(-1, w, 2).sum(axis=1)  # counts moved per window
-    flagged = ~cyc.healthy
-    cm = np.diff(view.common_mode[:n].reshape(-1, w)[:, [0, -1]], axis=1)[:, 0] / (dt * (w - 1))
-    spin2 = view.best["spin_rate"].to_numpy()[:n].reshape(-1, w).mean(axis=1) ** 2
-    thrusting = (cyc.axial_on_ms[:n].reshape(-1, w) > 0).any(axis=1)
-    basis = np.column_stack([np.ones_like(spin2), spin2])
-    keep = ~thrusting
+    flagged = (~cyc.healthy[:n]).reshape(-1, w, 2).any(axis=1)
+    # the common mode less the known thrust acceleration (axial thrust along -z, nominal)
+    thrust_dv = np.cumsum(cyc.axial_on_ms / 1000.0) * (p.axial_torque_nm / p.axial_lever_arm_m
+                                                       / p.mass_kg)
+    cm_v = (view.common_mode + np.concatenate(([0.0], thrust_dv[:-1])))[:n].reshape(-1, w)
+    cm = (cm_v[:, -1] - cm_v[:, 0]) / span
+    spin = np.abs(view.best["spin_rate"].to_numpy()[:n]).reshape(-1, w).mean(axis=1)
+    wt = np.hypot(view.best["omega_x"], view.best["omega_y"]).to_numpy()[:n]
+    wt = wt.reshape(-1, w).max(axis=1)
+    quant = 2.0 * q / span
+    bound = 3.0 * quant + CM_OFFSET_MAX_M * (abs(p.misalignment_rad) * spin**2 + 2.0 * spin * wt)
+    basis = np.column_stack([np.ones_like(spin), spin**2])
+    keep = np.abs(cm) <= bound
     coef = np.zeros(2)
     for _ in range(5):  # robust: iteratively drop outliers (the failed stretch itself)
         if keep.sum() < 3:
@@ -278,38 +305,49 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
         coef, *_ = np.linalg.lstsq(basis[keep], cm[keep], rcond=None)
         resid = cm - basis @ coef
         mad = float(np.median(np.abs(resid[keep] - np.median(resid[keep])))) + 1e-12
-        keep = ~thrusting & (np.abs(resid) < max(6.0 * 1.4826 * mad, 2.0 * q))
+        keep = np.abs(resid) < max(6.0 * 1.4826 * mad, quant)
     resid = cm - basis @ coef
-    noise = max(2.0 * q / 1.0, 6.0 * 1.4826 * float(np.median(np.abs(resid[~thrusting]))))
-    bad_window = (np.abs(resid) > noise) & ~thrusting
+    noise = max(quant, 6.0 * 1.4826 * float(np.median(np.abs(resid[keep])))) if keep.any() \
+        else quant
+    frozen = (moving == 0) & (moving[:, ::-1] >= 2)
+    bad = (np.abs(cm) > bound) | (np.abs(resid) > noise)
     tw = t[:n].reshape(-1, w)[:, 0]
-    for acc in (0, 1):
-        other = 1 - acc
-        frozen_w = (moving[:, acc] == 0) & (moving[:, other] >= 2)
-        state_w = frozen_w | bad_window | flagged[:n, acc].reshape(-1, w).any(axis=1)
-        # attribute a common-mode excursion to this accelerometer only if it is the frozen one,
-        # or flagged, or (for bias) its own increments disagree more with the mirror of the other
-        dis = np.abs(moving[:, acc] - moving[:, other])
-        own = frozen_w | flagged[:n, acc].reshape(-1, w).any(axis=1)
-        other_own = ((moving[:, other] == 0) & (moving[:, acc] >= 2)) | \
-            flagged[:n, other].reshape(-1, w).any(axis=1)
-        state_w &= own | (~other_own & (dis > 0) & (acc == 1))
-        events = events_from_state(
-            tw, state_w, kind="acc_failure", severity="critical", persistence_s=3.0,
-            summary=lambda i, j, a=acc, fz=frozen_w: (
-                f"accelerometer {a + 1} "
-                + ("frozen" if fz[i:j].mean() > 0.5 else "inconsistent with the other and the "
-                   "dynamics (bias or stuck bits)")),
-            evidence=lambda i, j, a=acc, fz=frozen_w: {
-                "accelerometer": a + 1,
-                "frozen_fraction": round(float(fz[i:j].mean()), 3),
-                "common_mode_residual_mps2": round(float(np.median(resid[i:j])), 6),
-                "noise_mps2": round(noise, 6),
-                "health_bit_flagged": bool(flagged[i * w:j * w, a].any()),
-            },
-            merge_gap_s=5.0,
-        )
-        out.extend(events)
+    state = bad | frozen.any(axis=1) | flagged.any(axis=1)
+    counts = np.cumsum(d.astype(float), axis=0) * q
+    lam_ratio = p.inertia.nutation_ratio()
+    spans: list[list[int]] = []
+    for i, j in runs(state):  # a fault that comes and goes (stuck bits) is one event
+        if spans and tw[i] - tw[spans[-1][1] - 1] <= ACC_MERGE_GAP_S:
+            spans[-1][1] = j
+        else:
+            spans.append([i, j])
+    for i, j in spans:
+        if tw[j - 1] - tw[i] + 1.0 < 3.0:  # persistence: 3 s
+            continue
+        fz = frozen[i:j].mean(axis=0)
+        fl = flagged[i:j].any(axis=0)
+        evidence: dict = {"common_mode_residual_mps2": round(float(np.median(cm[i:j])), 6),
+                          "bound_mps2": round(float(np.median(bound[i:j])), 6)}
+        if fl.any() or fz.max() > 0.5:
+            acc = int(np.argmax(fl * 2.0 + fz))
+            how = "flagged by its health bit" if fl[acc] else "frozen"
+        else:
+            a, b = i * w, j * w
+            lam = float(np.median(spin[i:j])) * lam_ratio
+            rates = [_drift_slope(t[a:b], counts[a:b, 0], lam),
+                     _drift_slope(t[a:b], -counts[a:b, 1], lam)]
+            spin2 = float(np.mean(spin[i:j] ** 2))
+            before = view.best["misalignment"].to_numpy()[: max(a - w, 0)]
+            m_ok = float(np.median(before)) if len(before) > 10 * w else p.misalignment_rad
+            expected = -m_ok * spin2 * p.acc_radius_m
+            dev = [abs(r - expected) for r in rates]
+            acc = int(np.argmax(dev))
+            how = "inconsistent with the other and the dynamics (bias or stuck bits)"
+            evidence.update({"drift_departure_mps2": [round(x, 6) for x in dev]})
+        evidence.update({"accelerometer": acc + 1, "frozen_fraction": round(float(fz[acc]), 3),
+                         "health_bit_flagged": bool(fl[acc])})
+        out.append(Anomaly("acc_failure", "critical", float(tw[i]), float(tw[j - 1] + span),
+                           f"accelerometer {acc + 1} {how}", evidence))
     return out
 
 

@@ -80,10 +80,31 @@ def test_onboard_ground_mismatch_on_a_what_if(passes, nominal):
     assert "onboard_ground_mismatch" not in kinds(nominal)
 
 
-def test_estimator_divergence_when_the_inertia_is_wrong(passes):
-    passes.sim("badiz", "paper-fig8-9", ("spacecraft.iz_kgm2=3600", "dissipation.power_w=0",
-                                         "duration_s=90"))
-    assert "estimator_divergence" in kinds(passes.replay("badiz"), "warning")
+def _with_fault(scenario, overrides, fault):
+    from sdanc_ground.scenario import Scenario, load_scenario
+
+    data = dict(load_scenario(scenario, overrides).data)
+    data["faults"] = [fault]
+    return Scenario.from_dict(data)
+
+
+def test_acc_bias_and_stuck_bits(passes):
+    from sdanc_ground.simulate import save_run, simulate
+
+    base = ("dissipation.power_w=0", "duration_s=120")
+    bias = _with_fault("paper-fig8-9", base, {"kind": "acc_bias", "accelerometer": 2,
+                                              "t_s": 60.0, "bias_mps2": 0.3})
+    stuck = _with_fault("paper-fig8-9", base, {"kind": "acc_stuck_bits", "accelerometer": 1,
+                                               "t_s": 60.0, "mask": 64, "value": 64})
+    for key, sc, acc in (("bias", bias, 2), ("stuck", stuck, 1)):
+        save_run(simulate(sc), passes.root / key)
+        passes.sims[key] = passes.root / key
+        result = passes.replay(key)
+        failures = [a for a in result.anomalies if a.kind == "acc_failure"]
+        assert failures and all(a.evidence["accelerometer"] == acc for a in failures)
+        assert 59.0 <= failures[0].t_start <= 90.0
+    # stuck bits make the counts jump: the TRE innovations show it
+    assert "estimator_divergence" in kinds(passes.replay("stuck"), "warning")
 
 
 # --- damaged recordings --------------------------------------------------------------------------
