@@ -117,8 +117,28 @@ def detect_decode_damage(view: PassView) -> list[Anomaly]:
 # --- zero crossings -----------------------------------------------------------------------------
 
 
+GAP_SETTLE_S = 10.0
+"""After a telemetry gap the rerun needs this long to settle again, s (the TRE's settle time)."""
+
+
+def _after_gap(view: PassView) -> np.ndarray:
+    """Per cycle: inside a telemetry gap or within GAP_SETTLE_S after one."""
+    t, filled = view.t, view.cycles.filled
+    mask = filled.copy()
+    for i, j in runs(filled):
+        mask[i: int(np.searchsorted(t, t[j - 1] + GAP_SETTLE_S))] = True
+    return mask
+
+
 def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
-    """No crossing of omega_x where one was due, or the onboard counter not following the rerun."""
+    """No crossing of omega_x where one was due, or the onboard counter not following the rerun.
+
+    Due: the spin estimate gives the half nutation period; a crossing is missed when none came
+    within ``zcd_late_factor`` of them while the rerun's transverse rate was above the ZCD
+    threshold. Inside a telemetry gap and while the rerun settles after it, the rerun has no
+    data to see crossings in: such events are info, attributed to the gap. The onboard counter
+    is compared with the rerun's only where the two estimators agree (in sync).
+    """
     t, rr, p, cfg = view.t, view.rerun, view.params, view.config
     ratio = p.inertia.nutation_ratio()
     spin = np.abs(view.best["spin_rate"].to_numpy())
@@ -134,21 +154,27 @@ def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
             last = tl[i]
         elif tl[i] - last > cfg.zcd_late_factor * hl[i] and last > -np.inf:
             late[i] = True
-    out = events_from_state(
-        t, late, kind="missed_zero_crossing", severity="warning", persistence_s=0.0,
-        summary=lambda i, j: "no zero crossing of omega_x for "
-        f"{t[j - 1] - t[i] + cfg.zcd_late_factor * half_period[i]:.1f} s while the transverse "
-        "rate was above the ZCD threshold",
-        evidence=lambda i, j: {"expected_half_period_s": round(float(half_period[i]), 3),
-                               "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
-        merge_gap_s=1.0,
-    )
+    gap = _after_gap(view)
+    out = []
+    for sev, mask in (("warning", late & ~gap), ("info", late & gap)):
+        out += events_from_state(
+            t, mask, kind="missed_zero_crossing", severity=sev, persistence_s=0.0,
+            summary=lambda i, j: "no zero crossing of omega_x for "
+            f"{t[j - 1] - t[i] + cfg.zcd_late_factor * half_period[i]:.1f} s while the transverse "
+            "rate was above the ZCD threshold" + (" (in or after a telemetry gap)" if gap[i]
+                                                 else ""),
+            evidence=lambda i, j: {"expected_half_period_s": round(float(half_period[i]), 3),
+                                   "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
+            merge_gap_s=1.0,
+        )
     onboard = view.cycles.onboard["zcd_count"].to_numpy()
-    have = np.isfinite(onboard) & ~view.cycles.filled
-    if have.sum() > 1:
+    ob_wx = view.cycles.onboard["omega_x_hat"].to_numpy()
+    in_sync = np.isfinite(ob_wx) & (np.abs(ob_wx - rr["omega_x"].to_numpy()) < SYNC_TOLERANCE) \
+        & ~gap
+    if in_sync.sum() > 1:
         ob_step = _counter_steps(onboard, 16) > 0
         near = ob_step | np.roll(ob_step, 1) | np.roll(ob_step, -1)
-        silent = crossed & ~near & have
+        silent = crossed & ~near & in_sync
         out += events_from_state(
             t, silent, kind="missed_zero_crossing", severity="warning", persistence_s=0.0,
             summary=lambda i, j: "the onboard ZCD counter did not advance where the rerun saw a "
@@ -156,6 +182,10 @@ def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
             evidence=lambda i, j: {"sclk_ms": int(view.cycles.sclk_ms[i]), "cycles": int(j - i)},
         )
     return out
+
+
+SYNC_TOLERANCE = 1e-3
+"""The rerun and the onboard estimate are in sync while their omega_x agree to this, rad/s."""
 
 
 # --- dissipation --------------------------------------------------------------------------------
@@ -355,67 +385,69 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
 
 
 def detect_sun_pulses(view: PassView) -> list[Anomaly]:
-    """sun_sensor_dropout and spurious_sun_pulse: pulses against the best spin estimate."""
+    """sun_sensor_dropout and spurious_sun_pulse: pulses against the local pulse period.
+
+    The expected period is the median of the neighbouring intervals (robust to a dropout or an
+    extra pulse among them), checked against the best spin estimate. An interval of about n
+    periods has n - 1 pulses missing; a pulse that splits one period into two short intervals is
+    spurious. Pulses stop at eclipse entry and at the end of the pass: a last gap longer than
+    three periods is reported as a dropout too.
+    """
     cyc, t = view.cycles, view.t
     edges = (cyc.sun_edges_us - cyc.sclk_ms[0] * 1000) / 1e6
-    edges = edges[(edges >= t[0]) & (edges <= t[-1])]
+    edges = np.sort(edges[(edges >= t[0]) & (edges <= t[-1])])
     out: list[Anomaly] = []
-    if len(edges) < 3:
+    if len(edges) < 4:
         return out
     spin = np.abs(np.interp(edges, t, view.best["spin_rate"].to_numpy()))
-    phase_rate = np.interp(edges, t, np.cumsum(np.abs(view.best["spin_rate"].to_numpy())) *
-                           (t[1] - t[0]))
-    period = 2.0 * math.pi / np.maximum(spin, 1e-6)
-    # a pulse is spurious when its spin phase is off the others' by more than a fan width
-    turns = phase_rate / (2.0 * math.pi)
-    frac = np.angle(np.exp(2j * math.pi * turns))
-    ref = np.angle(np.median(np.exp(1j * frac[np.abs(frac - np.median(frac)) < 1.0]))
-                   if len(frac) else 0.0)
-    off = np.abs(np.angle(np.exp(1j * (frac - ref))))
-    spurious = off > math.radians(20.0)
-    for k in np.flatnonzero(spurious):
+    spin_period = 2.0 * math.pi / np.maximum(spin, 1e-6)
+    intervals = np.diff(edges)
+    local = np.array([np.median(intervals[max(0, k - 5): k + 6]) for k in range(len(intervals))])
+    # a median of intervals polluted by many dropouts is long: trust the spin there
+    period = np.where(np.abs(local / spin_period[:-1] - 1.0) < 0.2, local, spin_period[:-1])
+    ratio = intervals / period
+    k = 0
+    spurious = np.zeros(len(edges), dtype=bool)
+    while k < len(ratio) - 1:
+        # a pulse between two short intervals that add up to a whole number of periods
+        if ratio[k] < 0.8 and ratio[k + 1] < 0.8 or ratio[k] < 0.8 and \
+                abs(ratio[k] + ratio[k + 1] - round(ratio[k] + ratio[k + 1])) < 0.2:
+            spurious[k + 1] = True
+            k += 2
+            continue
+        k += 1
+    for j in np.flatnonzero(spurious):
         out.append(Anomaly(
-            "spurious_sun_pulse", "warning", float(edges[k]), float(edges[k]),
-            f"sun pulse {math.degrees(off[k]):.0f} deg of spin away from where the spin "
-            f"estimate puts the sun",
-            {"edge_s": round(float(edges[k]), 6), "phase_error_deg": round(math.degrees(off[k]), 2),
-             "expected_period_s": round(float(period[k]), 6)},
+            "spurious_sun_pulse", "warning", float(edges[j]), float(edges[j]),
+            f"sun pulse {intervals[j - 1]:.3f} s after the previous one where the period is "
+            f"{period[j - 1]:.3f} s",
+            {"edge_s": round(float(edges[j]), 6), "interval_before_s": round(float(
+                intervals[j - 1]), 6), "expected_period_s": round(float(period[j - 1]), 6)},
         ))
     good = edges[~spurious]
-    gperiod = period[~spurious]
-    for k in range(1, len(good)):
-        gap = good[k] - good[k - 1]
-        missing = int(round(gap / gperiod[k])) - 1
-        if missing >= 1:
-            out.append(Anomaly(
-                "sun_sensor_dropout", "warning", float(good[k - 1]), float(good[k]),
-                f"{missing} sun pulse(s) missing over {gap:.2f} s",
-                {"pulses_missing": missing, "expected_period_s": round(float(gperiod[k]), 6),
-                 "gap_s": round(float(gap), 6)},
-            ))
-    # merge consecutive dropouts into one event
-    merged: list[Anomaly] = []
-    for a in out:
-        if merged and a.kind == "sun_sensor_dropout" and merged[-1].kind == a.kind \
-                and a.t_start <= merged[-1].t_end + 1e-9:
-            prev = merged.pop()
-            n_missing = prev.evidence["pulses_missing"] + a.evidence["pulses_missing"]
-            merged.append(Anomaly(a.kind, a.severity, prev.t_start, a.t_end,
-                                  f"{n_missing} sun pulse(s) missing over "
-                                  f"{a.t_end - prev.t_start:.2f} s",
-                                  {**a.evidence, "pulses_missing": n_missing,
-                                   "gap_s": round(a.t_end - prev.t_start, 6)}))
-        else:
-            merged.append(a)
-    # pulses end at eclipse entry or at the end of the pass: a last gap is not a dropout
+    g_int = np.diff(good)
+    g_per = np.interp(good[:-1], edges[:-1], period)
+    missing = np.rint(g_int / g_per).astype(int) - 1
+    gap = view.cycles.filled
+    for i, j in runs(missing >= 1):
+        n_missing = int(missing[i:j].sum())
+        a, b = np.searchsorted(t, [good[i], good[j]])
+        lost = bool(gap[a:b + 1].any())  # the pulses may have been lost with the telemetry
+        out.append(Anomaly(
+            "sun_sensor_dropout", "info" if lost else "warning", float(good[i]), float(good[j]),
+            f"{n_missing} sun pulse(s) missing over {good[j] - good[i]:.2f} s"
+            + (" (during a telemetry gap)" if lost else ""),
+            {"pulses_missing": n_missing, "expected_period_s": round(float(g_per[i]), 6),
+             "gap_s": round(float(good[j] - good[i]), 6)},
+        ))
     last = t[-1] - good[-1]
-    if last > 3.0 * gperiod[-1]:
-        merged.append(Anomaly(
+    if last > 3.0 * g_per[-1]:
+        out.append(Anomaly(
             "sun_sensor_dropout", "warning", float(good[-1]), float(t[-1]),
             f"no sun pulse in the last {last:.1f} s of the pass",
-            {"pulses_missing": int(last // gperiod[-1]),
-             "expected_period_s": round(float(gperiod[-1]), 6)}))
-    return merged
+            {"pulses_missing": int(last // g_per[-1]),
+             "expected_period_s": round(float(g_per[-1]), 6)}))
+    return out
 
 
 # --- thrusters ----------------------------------------------------------------------------------

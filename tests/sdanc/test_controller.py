@@ -247,7 +247,7 @@ def test_large_correction_rescales_x4_and_restarts_the_chain():
     assert w1 == pytest.approx(w, rel=1e-9)  # acquisition gain 1 on a confirmed interval
     assert c.tre.x4 == pytest.approx(x4 * (50 * RPM / w1) ** 2, rel=1e-12)
     assert c.zcd_prev_time is None and c.zcd_prev_mid is None
-    assert c.zcd_last_interval == pytest.approx(half)  # the first new interval is checked against it
+    assert c.zcd_last_interval == pytest.approx(half)  # the next interval is checked against it
 
 
 def test_events_before_the_settle_time_correct_nothing():

@@ -13,8 +13,8 @@ from fixtures.regenerate import (
     DAMAGED,
     GOLDEN,
     MANIFEST,
-    frames_for_manifest,
     report_json,
+    simulated_frames,
     table_csv,
     write_fixture,
 )
@@ -46,7 +46,7 @@ def test_manifest_lists_every_file() -> None:
 def test_the_frame_source_still_reproduces_the_fixtures() -> None:
     """The simulator (or synthetic generator) named in the manifest still makes these frames.
     After an intended change of the simulator, run ``make fixtures`` and commit the result."""
-    table = frames_table(frames_for_manifest()).to_csv(index=False, lineterminator="\n")
+    table = frames_table(simulated_frames()).to_csv(index=False, lineterminator="\n")
     assert table == (GOLDEN / "frames.csv").read_text(), "fixtures are stale: make fixtures"
 
 
