@@ -6,10 +6,11 @@ accelerometer integrals are stages of the same RK4, so they are integrated to th
 
 Step policy. An interval is cut at the commanded thruster on/off instants (and at fault onsets
 that need a snapshot) into segments of constant actuator state; each segment of length L is split
-into n = ceil(L / h) equal steps with h = min(h_max, theta_step / |omega|), |omega| taken at the
-segment start. So a control cycle becomes an integer number of equal steps, pulse edges fall on
-step boundaries exactly, and the body turns by at most theta_step per step: the attitude
-(quaternion) is the fastest state, and RK4's error per step scales with (|omega| h)^5.
+into n = ceil(L / h) equal steps with h = min(h_max, theta_step / max(|omega|, |k|)), taken at the
+segment start (k: the energy sink's transverse growth rate, 1/s). So a control cycle becomes an
+integer number of equal steps, pulse edges fall on step boundaries exactly, and the body turns by
+at most theta_step per step: the attitude (quaternion) is normally the fastest state, and RK4's
+error per step scales with (|omega| h)^5; at low spin with a strong sink, k takes over.
 The quaternion is renormalised once per step.
 
 Accuracy study (``benchmarks/bench_plant.py --study``; 60 rpm, 3 deg nutation, 120 s torque-free,
@@ -46,26 +47,36 @@ H_MAX_S = 0.05
 """Default largest step, s."""
 
 
+H_MIN_S = 1e-4
+"""Default smallest step, s (reached only if the sink rate explodes, e.g. H_z -> 0)."""
+
+
 @dataclass(frozen=True)
 class StepPolicy:
-    """h = min(h_max_s, theta_step_rad / |omega|); a segment gets ceil(L / h) equal steps."""
+    """h = clip(theta_step_rad / rate, h_min_s, h_max_s); a segment gets ceil(L / h) equal steps.
+
+    ``rate`` (1/s) is the fastest rate of the state at the segment start: max(|omega|, |k|) with
+    k the energy sink's transverse growth rate (dynamics.sink_gain), which at a constant lambda
+    grows like 1/omega_z^2 and dominates at low spin (2.8 /s at 5 rpm for 2.5 W at 3 deg).
+    """
 
     theta_step_rad: float = THETA_STEP_RAD
     h_max_s: float = H_MAX_S
+    h_min_s: float = H_MIN_S
 
     def __post_init__(self) -> None:
-        if not (self.theta_step_rad > 0.0 and self.h_max_s > 0.0):
-            raise ValueError("step policy needs positive theta_step_rad and h_max_s")
+        if not (self.theta_step_rad > 0.0 and self.h_max_s >= self.h_min_s > 0.0):
+            raise ValueError("step policy needs theta_step_rad > 0 and h_max_s >= h_min_s > 0")
 
-    def target_step(self, omega_norm: float) -> float:
-        """The largest allowed step at body rate |omega| (rad/s), s."""
-        if omega_norm * self.h_max_s <= self.theta_step_rad:
-            return self.h_max_s
-        return self.theta_step_rad / omega_norm
+    def target_step(self, rate: float) -> float:
+        """The largest allowed step at rate ``rate`` (rad/s or 1/s), s."""
+        if not rate * self.h_max_s > self.theta_step_rad:  # (also catches a NaN rate)
+            return self.h_max_s if rate == rate else self.h_min_s
+        return max(self.h_min_s, self.theta_step_rad / rate)
 
-    def n_steps(self, length_s: float, omega_norm: float) -> int:
+    def n_steps(self, length_s: float, rate: float) -> int:
         """Number of equal steps for a segment of ``length_s`` seconds."""
-        ratio = length_s / self.target_step(omega_norm)
+        ratio = length_s / self.target_step(rate)
         return max(1, math.ceil(ratio * (1.0 - 1e-12)))
 
 

@@ -14,6 +14,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import SdancError
 from ..params import DEG, RPM, PlantParams
 from ..scenario import Scenario
 from . import dynamics as dyn
@@ -162,7 +163,15 @@ class Plant:
 
     def _segment(self, t_a: float, t_b: float, rhs) -> None:
         y = self._y
-        n = self.step_policy.n_steps(t_b - t_a, math.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2))
+        rate = math.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2)
+        if self.sink_lambda > 0.0:
+            if not y[2] > 0.0:
+                raise SdancError(
+                    f"energy-sink model left its domain at t = {t_a:.6f} s: omega_z = {y[2]!r} "
+                    "rad/s (eqs. 41-43 need H_z > 0, a nutation angle below 90 deg)"
+                )
+            rate = max(rate, abs(dyn.sink_gain(self.inertia, self.sink_lambda, y[0], y[1], y[2])))
+        n = self.step_policy.n_steps(t_b - t_a, rate)
         states = rk4_segment(rhs, y, (t_b - t_a) / n, n)
         self.sun_sensor.observe(step_times(t_a, t_b, n), states)
         self._y = states[-1]

@@ -43,7 +43,9 @@ def test_counts_are_floor_of_integrated_specific_force(
     inertia = params.inertia
     w0 = initial_omega(inertia, spin * RPM, nutation * DEG, phase)
     q0 = attitude_with_momentum_on_z(inertia, w0)
-    lam = power / (3.0 * DEG) ** 2
+    # lambda scaled with spin^2 keeps the sink's growth rate that of 2.5 W at 60 rpm (0.02 /s);
+    # a fixed lambda at 5 rpm grows the nutation at 2.8 /s, past 90 deg within these 2 s
+    lam = power / (3.0 * DEG) ** 2 * (spin / 60.0) ** 2
     plant = Plant(params, w0, q0, dissipation_lambda=lam)
     # the reference knows the geometry from params directly, not from the plant's helpers
     d = np.array(cm)

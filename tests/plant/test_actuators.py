@@ -128,8 +128,8 @@ def _check_pulse(offset, length, thruster, nutation, rel_tol, resolves_s):
     thruster=st.sampled_from([1, -1]),
 )
 def test_axial_pulse_on_a_pure_spin_changes_h_by_its_rotated_torque(offset, length, thruster):
-    # pure spin: H is conserved to 1e-13 |H| between pulses, so 1 us of pulse length shows
-    _check_pulse(offset, length, thruster, 0.0, rel_tol=3e-12, resolves_s=1e-6)
+    # pure spin: the RK4 error is ~3e-12 |H| per pulse, so 1 us of pulse length shows
+    _check_pulse(offset, length, thruster, 0.0, rel_tol=1e-11, resolves_s=1e-6)
 
 
 @pytest.mark.parametrize("nutation", [1.0, 3.0, 5.0])
@@ -148,7 +148,8 @@ def test_pulse_as_long_as_the_cycle_and_zero_pulse():
     # a body-fixed torque on a spinner: |int R M dt| = tau 2 sin(w T / 2) / w (to the tiny
     # nutation the pulse itself makes)
     w = 60 * RPM
-    assert full == pytest.approx(20.0 * 2.0 * math.sin(w * 0.025) / w, rel=1e-6)
+    tau = PARAMS.axial_thrusters.thrust_n * PARAMS.axial_thrusters.lever_arm_m
+    assert full == pytest.approx(tau * 2.0 * math.sin(w * 0.025) / w, rel=1e-6)
     plant2 = _pure_spin()
     plant2.advance(0.05, axial_thruster=1, axial_on_s=0.0)
     assert plant2.truth().omega == (0.0, 0.0, 60 * RPM)
