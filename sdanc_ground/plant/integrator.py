@@ -13,20 +13,26 @@ at most theta_step per step: the attitude (quaternion) is normally the fastest s
 error per step scales with (|omega| h)^5; at low spin with a strong sink, k takes over.
 The quaternion is renormalised once per step.
 
-Accuracy study (``benchmarks/bench_plant.py --study``; 60 rpm, 3 deg nutation, 120 s torque-free,
-reference Euler + quaternion by scipy DOP853 at rtol 1e-12, ``omega`` error over 50 ms samples):
+Accuracy study (``benchmarks/bench_plant.py --study``): 60 rpm, 3 deg nutation, 120 s
+torque-free, against Euler + quaternion by scipy DOP853 (rtol 1e-12, atol 1e-14), sampled every
+50 ms control cycle; attitude error = angle of q_ref* q; sun edges against root-finding on the
+reference's dense output (sun at 20 deg elevation, 120 pulses):
 
-    theta_step  h at 60 rpm   max|omega err|  attitude err  |H| drift  T drift   sun edge err
-    0.200 rad   31.8 ms       1.9e-06 rad/s   1.2e-03 rad   5e-10      9e-10     1.9e-04 s
-    0.126 rad   20.0 ms       2.0e-07         1.4e-04       1e-11      1e-10     2.3e-05
-    0.063 rad   10.0 ms       6.2e-09         4.4e-06       <1e-12     <1e-12    7.0e-07
-    0.031 rad    5.0 ms       2.1e-10         1.4e-07       <1e-12     <1e-12    2.2e-08
+    theta_step  h at 60 rpm  max|omega err|  attitude   |H| drift  T drift  sun edge err
+    0.2000 rad  31.8 ms      7.7e-06 rad/s   2.4e-04    5.6e-09    6.7e-09  3.8e-05 s
+    0.1260 rad  20.1 ms      1.5e-06         4.8e-05    7.4e-10    8.8e-10  7.5e-06
+    0.0630 rad  10.0 ms      2.0e-07         6.2e-06    5.7e-11    6.9e-11  9.8e-07
+    0.0315 rad   5.0 ms      1.2e-08         3.8e-07    1.8e-12    2.2e-12  6.1e-08
+    0.0157 rad   2.5 ms      6.4e-10         2.0e-08    4.3e-14    5.3e-14  3.1e-09
 
-(filled in from the study run; see the report). The chosen theta_step = 0.063 rad (10 ms at
-60 rpm, the step of the Basilisk comparison) keeps the omega error three orders below the
-2e-6 rad/s budget and the attitude error (hence sun-edge timing) below a microradian-level
-fraction of the accelerometer quantum's equivalent; h_max = 0.05 s (one control cycle) bounds the
-step at low spin, where the transverse dynamics (nutation frequency 0.4 omega_z) are slower still.
+The errors fall as h^4 (h^4.2 for the attitude). The chosen theta_step = 0.063 rad (10 ms at
+60 rpm, Basilisk's step in the benchmark comparison) keeps the rate error ten times under the
+2e-6 rad/s test budget and some 3000 times under what one accelerometer count means in rate
+(0.002 m/s / k_m ~ 6e-4 rad/s), and the sun edges within 1 us. The invariants' drift grows with
+the nutation amplitude, about like tan^2(theta): an uncontrolled 2.5 W sink taking 3 deg to 33 deg
+in 120 s drifts |H| by 1.6e-9 (1e-10 while below 10 deg); 0.0315 rad would cut that 20-fold at
+twice the cost. h_max = 0.05 s (one control cycle) bounds the step at low spin, where the
+transverse dynamics (nutation frequency 0.4 omega_z) are slower still; h_min = 0.1 ms is a floor.
 
 The stepping loop is hand-written in plain Python floats: it is the hot loop of every simulation,
 and per-scalar numpy calls would cost several times the arithmetic.
