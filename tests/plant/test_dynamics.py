@@ -214,3 +214,16 @@ def test_sink_refuses_an_intermediate_axis_spinner():
     body = PlantParams(inertia=Inertia(2000.0, 5000.0, 3000.0))
     with pytest.raises(ValueError, match="energy sink"):
         Plant(body, (0.0, 0.0, 1.0), dissipation_lambda=1.0)
+
+
+def test_sink_refuses_a_nutation_past_90_degrees():
+    from sdanc_ground.errors import SdancError
+
+    plant = Plant(PARAMS, (0.5, 0.0, -0.1), dissipation_lambda=LAM)
+    with pytest.raises(SdancError, match="H_z > 0"):
+        plant.advance(0.05)
+    # without the sink the same state is plain rigid-body motion
+    free = Plant(PARAMS, (0.5, 0.0, -0.1))
+    free.advance(0.05)
+    assert free.truth().momentum_nms == pytest.approx(PARAMS.inertia.ix * math.hypot(
+        0.5, 0.1 * PARAMS.inertia.iz / PARAMS.inertia.ix), rel=1e-12)
