@@ -30,8 +30,8 @@ The errors fall as h^4 (h^4.2 for the attitude). The chosen theta_step = 0.063 r
 2e-6 rad/s test budget and some 3000 times under what one accelerometer count means in rate
 (0.002 m/s / k_m ~ 6e-4 rad/s), and the sun edges within 1 us. The invariants' drift grows with
 the nutation amplitude, about like tan^2(theta): an uncontrolled 2.5 W sink taking 3 deg to 33 deg
-in 120 s drifts |H| by 1.6e-9 (1e-10 while below 10 deg); 0.0315 rad would cut that 20-fold at
-twice the cost. h_max = 0.05 s (one control cycle) bounds the step at low spin, where the
+in 120 s drifts |H| by 1.6e-9 (2e-10 over the first 60 s, to 10 deg); 0.0315 rad cuts that
+20-fold at twice the cost. h_max = 0.05 s (one control cycle) bounds the step at low spin, where the
 transverse dynamics (nutation frequency 0.4 omega_z) are slower still; h_min = 0.1 ms is a floor.
 
 The stepping loop is hand-written in plain Python floats: it is the hot loop of every simulation,
