@@ -161,6 +161,13 @@ def main() -> None:
     print(f"  wall {wall:.2f} s = {900.0 / wall:.0f} x real time; {steps} RK4 steps "
           f"({1e6 * wall / steps:.1f} us/step incl. sensors); final spin "
           f"{final.omega[2] / RPM:.2f} rpm, max nutation {max_nut:.2f} deg, {pulses} sun pulses")
+    import subprocess
+
+    code = ("import time; t = time.perf_counter(); import sdanc_ground.plant; "
+            "print(time.perf_counter() - t)")
+    imp = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               cwd=Path(__file__).resolve().parents[1], check=True).stdout)
+    print(f"  import of sdanc_ground.plant in a fresh interpreter: {imp:.2f} s")
     fixed = StepPolicy(theta_step_rad=1e9, h_max_s=0.01)
     wall_f, steps_f, *_ = spin_down_run(fixed)
     print(f"  fixed 10 ms RK4 (Basilisk's step, {steps_f} steps): wall {wall_f:.2f} s = "

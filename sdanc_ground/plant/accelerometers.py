@@ -84,8 +84,16 @@ class AccelerometerPair:
         vb = v + flt.bias_velocity(self.faults, index, t)
         return math.floor(vb / self.geometry.resolution_mps)
 
+    @property
+    def awaiting_capture(self) -> bool:
+        """Whether some dead fault has not been frozen yet."""
+        return any(f.kind == "acc_dead" and n not in self._frozen
+                   for n, f in enumerate(self.faults))
+
     def pending_captures(self, t_from: float, t_to: float) -> list[float]:
         """Onsets of dead faults not yet frozen with t_from < t_s < t_to (step split points)."""
+        if not self.faults:
+            return []
         return sorted(
             f.t_s for n, f in enumerate(self.faults)
             if f.kind == "acc_dead" and n not in self._frozen and t_from < f.t_s < t_to

@@ -96,6 +96,7 @@ class Plant:
         self._rhs_cache: dict[tuple[int, bool], Any] = {}
         self._last_segments: list[tuple[float, float, int]] = []
         self.accelerometers.capture(self._t, self.accelerometer_velocities())
+        self._awaiting_capture = self.accelerometers.awaiting_capture
 
     # --- time stepping ------------------------------------------------------------------------
     @property
@@ -177,7 +178,9 @@ class Plant:
         self._y = states[-1]
         self._t = t_b
         self._last_segments.append((t_a, t_b, n))
-        self.accelerometers.capture(t_b, self.accelerometer_velocities())
+        if self._awaiting_capture:
+            self.accelerometers.capture(t_b, self.accelerometer_velocities())
+            self._awaiting_capture = self.accelerometers.awaiting_capture
 
     def last_step_times(self) -> list[float]:
         """Every step boundary of the last ``advance`` (its start first), s: a test hook."""

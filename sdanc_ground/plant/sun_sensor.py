@@ -127,7 +127,7 @@ class SunSensor:
         """Take the step-end states ``states`` at ``times`` (increasing, after the last seen)."""
         sun = self.sun
         atan2 = math.atan2
-        wrap = _wrap
+        pi, two_pi = math.pi, TWO_PI
         start, width = self.start, self.width
         t_prev, st_prev, az_prev, fa_prev, fb_prev = (
             self._t, self._state, self._az, self._fa, self._fb
@@ -140,11 +140,11 @@ class SunSensor:
             by = 2.0 * (x * y - w * z) * sx + (1.0 - 2.0 * (x * x + z * z)) * sy \
                 + 2.0 * (y * z + w * x) * sz
             az = atan2(by, bx)
-            d = az - start
-            fa = wrap(d)
-            fb = wrap(d - width)
-            cross_a = (fa >= 0.0) != (fa_prev >= 0.0) and abs(fa - fa_prev) < math.pi
-            cross_b = (fb >= 0.0) != (fb_prev >= 0.0) and abs(fb - fb_prev) < math.pi
+            d = az - start + pi
+            fa = d % two_pi - pi  # _wrap(az - start), inlined
+            fb = (d - width) % two_pi - pi
+            cross_a = (fa >= 0.0) != (fa_prev >= 0.0) and abs(fa - fa_prev) < pi
+            cross_b = (fb >= 0.0) != (fb_prev >= 0.0) and abs(fb - fb_prev) < pi
             if cross_a or cross_b:
                 self._crossings(t_prev, st_prev, az_prev, fa_prev, fb_prev, t, st, az,
                                 cross_a, cross_b)
