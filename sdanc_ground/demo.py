@@ -1,23 +1,36 @@
-"""``make demo``: simulate the nominal spin-down and write its outputs under ``out/demo``."""
+"""``make demo``: simulate the nominal spin-down, replay its recording, print the report's path.
+
+Writes the simulator's outputs under ``out/demo/pass`` (truth.csv, onboard.csv, scenario.toml,
+telemetry.mcap and telemetry.blf) and the replay's under ``out/demo/replay``.
+"""
 
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
+from .ground.replay import replay
 from .scenario import load_scenario
 from .simulate import save_run, simulate
 
 
-def main(out_dir: Path = Path("out/demo")) -> int:
+def main(root: Path = Path("out/demo")) -> int:
     scenario = load_scenario("nominal")
-    print(f"simulating '{scenario.name}' ({scenario.duration_s:g} s) ...", file=sys.stderr)
-    result = simulate(scenario)
-    paths = save_run(result, out_dir, ("mcap", "blf"))
-    final = result.truth.iloc[-1]
-    print(f"final spin {final.spin_rpm:.3f} rpm, nutation {final.nutation_deg:.3f} deg")
-    for path in paths:
-        print(path)
+    spin = scenario.section("initial")["spin_rpm"]
+    print(f"simulating {scenario.name!r}: {spin:g} rpm spin-down,"
+          f" {scenario.duration_s:g} s of flight ...", file=sys.stderr)
+    t0 = time.perf_counter()
+    paths = save_run(simulate(scenario), root / "pass", ("mcap", "blf"))
+    print(f"  {time.perf_counter() - t0:.1f} s; recording: {paths[3]}", file=sys.stderr)
+    print("replaying the recording ...", file=sys.stderr)
+    t0 = time.perf_counter()
+    result = replay(paths[3], root / "replay")
+    print(f"  {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    width = max(len(k) for k, _ in result.summary)
+    for key, value in result.summary:
+        print(f"{key:<{width}}  {value}")
+    print(f"report: {result.report_path.resolve()}")
     return 0
 
 

@@ -42,8 +42,8 @@ The onboard form
 ----------------
 The paper flies simple functions of Omega and time (its Fig. 3). Here k1, k2, k3 are quadratics
 in Omega (rad/s), one below and one above the knee of the operating-point curve (34.4 rpm),
-fitted with relative weighting to the Riccati gains on 0.5-90 rpm (one set for two
-accelerometers, one for a single accelerometer; within 5% of the Riccati gains on 1-70 rpm,
+fitted with relative weighting to the Riccati gains on 1-90 rpm (one set for two
+accelerometers, one for a single accelerometer; within 6% of the Riccati gains on 1-70 rpm,
 within 0.4% at 50 rpm); k4 is its steady value sqrt(w4) = 1e-3 (the ARE gives exactly this at
 every Omega) plus the exponential term that speeds up the misalignment estimate at the start and
 then decays:
@@ -99,6 +99,7 @@ GRID_MIN_RPM = 0.5
 GRID_MAX_RPM = 90.0
 GRID_STEP_RPM = 0.5
 FIT_DEGREE = 2
+FIT_MIN_RPM = 1.0
 
 
 def nominal_transverse_rate(params: ControllerParams, omega: float) -> float:
@@ -230,8 +231,8 @@ def onboard_fit(key: tuple, single: bool):
     """The onboard functions: (knee, low-spin coefficients, high-spin coefficients, k4_ss).
 
     k1, k2, k3 are quadratics in Omega (rad/s), one below and one above the knee of the
-    operating-point curve (``knee_omega``), fitted on a 1 rpm grid (0.5 .. 89.5 rpm; each piece
-    on its side plus 2 rpm of overlap) with weights 1/k (relative error), rounded to 6
+    operating-point curve (``knee_omega``), fitted on the grid (1 .. 90 rpm; each piece on its
+    side plus 2 rpm of overlap) with weights 1/k (relative error), rounded to 6
     significant digits. k4_ss is the steady k4 (sqrt(w4) at every Omega).
     """
     import numpy as np
@@ -242,7 +243,9 @@ def onboard_fit(key: tuple, single: bool):
     rows = [riccati_gains(p, om, single) for om in grid]
     g = np.asarray(grid)
     pieces = []
-    for sel in (g <= knee + 2.0 * RPM, g >= knee - 2.0 * RPM):
+    # the low piece from 1 rpm up: the spin-down ends there, and the flat tail of the gains
+    # below it would cost the quadratic its accuracy where it flies (within 6% from 1 rpm on)
+    for sel in ((g >= FIT_MIN_RPM * RPM) & (g <= knee + 2.0 * RPM), g >= knee - 2.0 * RPM):
         coeffs = []
         for i in range(3):
             k = np.asarray([row[i] for row in rows])[sel]
