@@ -83,7 +83,9 @@ def test_nutation_frequency_matches_linear_theory():
     assert abs(measured / lam_mean - 1.0) <= 1e-6
 
 
-LAM = dissipation_lambda(2.5, 3.0 * DEG)
+LAM = dissipation_lambda(1.0, 3.0 * DEG)
+"""1 W at 3 deg: uncontrolled, the nutation grows from 3 to about 8 deg in 120 s."""
+LAM_VIOLENT = dissipation_lambda(2.5, 3.0 * DEG)
 
 
 @pytest.fixture(scope="module")
@@ -95,13 +97,20 @@ def dissipating():
 def test_sink_keeps_momentum(dissipating):
     h = np.array([s.momentum_nms for s in dissipating])
     theta = np.array([s.nutation_rad for s in dissipating])
+    assert theta[-1] > 6.0 * DEG
+    assert np.abs(h / h[0] - 1.0).max() <= 1e-9
+
+
+def test_violent_sink_keeps_momentum_nearly():
+    """2.5 W uncontrolled drives 3 deg to about 33 deg in 120 s, far outside the small-nutation
+    regime the model is for; RK4's drift of the quadratic invariant grows like tan^2(theta)
+    (1.6e-9 at the chosen step). Within 1e-9 while the nutation stays below 11 deg."""
+    samples = _run(_spinner(lam=LAM_VIOLENT), 120.0, 0.05)
+    h = np.array([s.momentum_nms for s in samples])
+    theta = np.array([s.nutation_rad for s in samples])
     drift = np.abs(h / h[0] - 1.0)
-    # 3 -> 10 deg in the first 60 s: the budget of 1e-9
-    first = slice(0, 6001)
-    assert theta[first].max() < 11.0 * DEG
-    assert drift[first].max() <= 1e-9
-    # the uncontrolled sink then drives the nutation to ~33 deg by 120 s; RK4's drift of the
-    # quadratic invariant grows like tan^2(theta) (1.6e-9 at theta_step = 0.063 rad)
+    small = theta < 11.0 * DEG
+    assert drift[small].max() <= 1e-9
     assert theta[-1] > 30.0 * DEG
     assert drift.max() <= 3e-9
 
@@ -110,7 +119,7 @@ def test_sink_dissipates_its_integral(dissipating):
     t = np.array([s.t for s in dissipating])
     energy = np.array([s.energy_j for s in dissipating])
     power = np.array([s.dissipation_w for s in dissipating])
-    assert power[0] == pytest.approx(2.5, rel=1e-12)
+    assert power[0] == pytest.approx(1.0, rel=1e-12)
     # composite Simpson over the 10 ms samples (an even number of intervals)
     n = len(t) - 1
     assert n % 2 == 0
