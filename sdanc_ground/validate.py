@@ -9,13 +9,13 @@ paper's Figs. 4-10 from the same runs.
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .parallel import fork_pool
 from .params import ControllerParams
 from .scenario import load_scenario
 from .simulate import SimulationResult, simulate
@@ -184,8 +184,9 @@ class Validation:
         cases = [GridCase(n, e) for n in (2.0, 9.0, 16.0, 23.0, 30.0)
                  for e in (-10.0, -5.0, 0.0, 5.0, 10.0)]
         self.progress(f"convergence grid: {len(cases)} runs")
-        if self.workers > 1:
-            with ProcessPoolExecutor(self.workers) as pool:
+        pool = fork_pool(self.workers) if self.workers > 1 else None
+        if pool is not None:
+            with pool:
                 self.grid = list(pool.map(_grid_run, cases))
         else:
             self.grid = [_grid_run(c) for c in cases]

@@ -10,13 +10,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 import tomllib
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +24,7 @@ import pyarrow.parquet as pq
 
 from .. import __version__
 from ..errors import UsageError
+from ..parallel import fork_pool
 from ..params import RPM, ControllerParams
 from ..scenario import Scenario, deep_update, parse_set
 from ..telemetry.can_codec import default_codec, grid_specs
@@ -196,11 +194,11 @@ def replay(
     tell("rerunning the SDANC and smoothing", 0.1)
     y, common = measurement(cycles, params)
     onboard_spin = cycles.onboard["spin_rate_hat"].to_numpy()
-    parallel = np.isfinite(onboard_spin).mean() > 0.5 and (os.cpu_count() or 1) > 1
-    if parallel:
+    pool = fork_pool(1) if np.isfinite(onboard_spin).mean() > 0.5 else None
+    if pool is not None:
         have = np.isfinite(onboard_spin)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have])
-        with ProcessPoolExecutor(1, mp_context=get_context("fork")) as pool:
+        with pool:
             job = pool.submit(_timed_rerun, cycles, params)
             t1 = time.perf_counter()
             best = best_estimate(cycles, prior, params, y)
