@@ -65,7 +65,8 @@ def inspect_cmd(input_path: Path, as_json: bool) -> None:
         click.echo(f"UTC             {span['utc_first']} .. {span['utc_last']}")
     else:
         click.echo("UTC             unknown (no clock correlation frame)")
-    click.echo(f"frames          {rep['frames_kept']} kept, {rep['frames_lost']} lost")
+    click.echo(f"frames          {rep['frames_kept']} kept, {rep['records_lost']} records "
+               f"unreadable, {rep['samples_missing']} accelerometer samples missing")
     for kind, n in info["frames_by_kind"].items():
         click.echo(f"  {kind:<18}{n:>9}")
     if info["metadata_keys"]:

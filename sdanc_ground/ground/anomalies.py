@@ -638,7 +638,7 @@ def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarr
         theirs = ob[ob_col].to_numpy()
         d = have & (mine != theirs)
         if d.any():
-            worst[ob_col] = float(np.nanmax(np.abs(mine - theirs)[d]))
+            worst[ob_col] = float(f"{np.nanmax(np.abs(mine - theirs)[d]):.3g}")
         diff |= d
     cmd = (rr["axial_on_ms"].to_numpy() != cyc.axial_on_ms) | \
         ((rr["axial_thruster"].to_numpy() != cyc.axial_thruster) & (cyc.axial_on_ms > 0))

@@ -262,7 +262,8 @@ def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
     return [
         ("input", f"{input_path} ({recording.format}, schema {recording.report.schema_version})"),
         ("pass length", f"{last.t:.1f} s, {len(rec)} control cycles"),
-        ("frames", f"{recording.report.frames_kept} kept, {recording.report.frames_lost} lost"),
+        ("frames", f"{recording.report.frames_kept} kept; {recording.report.records_lost} records "
+                   f"unreadable, {recording.report.samples_missing} accelerometer samples missing"),
         ("spin rate (best)", f"{first.best_spin_rpm:.3f} -> {last.best_spin_rpm:.3f} rpm "
                              f"(+- {last.sigma_spin_rpm:.4f} rpm at the end)"),
         ("nutation (best)", f"{first.best_nutation_deg:.3f} -> {last.best_nutation_deg:.3f} deg "

@@ -98,14 +98,28 @@ def make_figures(rec: pd.DataFrame, anomalies: Sequence[Anomaly], out_dir: Path)
     t = rec["t"].to_numpy()
     figs: dict[str, str] = {}
 
-    fig, ax = plt.subplots(figsize=(10, 3.6))
+    fig, (ax, dx) = plt.subplots(2, 1, figsize=(10, 5.4), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 2]})
     _lines(ax, t, rec, [("onboard_spin_rpm", "onboard (telemetered)"), ("spin_rpm", "rerun"),
                         ("best_spin_rpm", "ground best estimate")])
+    ax.set(ylabel="spin rate (rpm)", title="Spin rate")
     if "best_spin_rpm" in rec and "sigma_spin_rpm" in rec:
+        # the estimates agree to a small fraction of the rate: show them against the best one
         s = _decimate(len(t))
-        b, sg = rec["best_spin_rpm"].to_numpy()[s], rec["sigma_spin_rpm"].to_numpy()[s]
-        ax.fill_between(t[s], b - 3 * sg, b + 3 * sg, alpha=0.2, label="best +-3 sigma")
-    ax.set(xlabel="time since start of pass (s)", ylabel="spin rate (rpm)", title="Spin rate")
+        best = rec["best_spin_rpm"].to_numpy()
+        scale = 100.0 / np.maximum(np.abs(best), 1e-6)
+        sg = rec["sigma_spin_rpm"].to_numpy() * scale
+        dx.fill_between(t[s], -3 * sg[s], 3 * sg[s], alpha=0.25, color="#2ca02c",
+                        label="best estimate +-3 sigma")
+        for column, label in (("onboard_spin_rpm", "onboard - best"), ("spin_rpm", "rerun - best")):
+            if column in rec and np.isfinite(rec[column].to_numpy()).any():
+                diff = (rec[column].to_numpy() - best) * scale
+                dx.plot(t[s], diff[s], lw=1.0, label=label)
+        lim = float(np.nanpercentile(np.abs(np.concatenate([3 * sg, [0.05]])), 99)) * 3
+        dx.set_ylim(-lim, lim)
+        dx.grid(alpha=0.3)
+        dx.legend(loc="best", fontsize=8)
+    dx.set(xlabel="time since start of pass (s)", ylabel="difference (% of spin rate)")
     fig.tight_layout()
     figs["spin"] = _save(fig, out_dir / "spin_rate.png")
 
@@ -145,7 +159,7 @@ def make_figures(rec: pd.DataFrame, anomalies: Sequence[Anomaly], out_dir: Path)
     fig.tight_layout()
     figs["thrusters"] = _save(fig, out_dir / "thrusters.png")
 
-    fig, ax = plt.subplots(figsize=(10, 0.6 + 0.35 * max(1, len({a.kind for a in anomalies}))))
+    fig, ax = plt.subplots(figsize=(10, 1.8 + 0.3 * max(1, len({a.kind for a in anomalies}))))
     kinds = sorted({a.kind for a in anomalies})
     for a in anomalies:
         y = kinds.index(a.kind)
@@ -187,7 +201,8 @@ def write_report(
             ("format", decode.get("format")),
             ("schema version", decode.get("schema_version")),
             ("frames kept", decode.get("frames_kept")),
-            ("frames lost", decode.get("frames_lost")),
+            ("records unreadable", decode.get("records_lost")),
+            ("accelerometer samples missing (sequence counter)", decode.get("samples_missing")),
             ("frames by kind", decode.get("frames_by_kind")),
             ("issues by kind", decode.get("issue_counts")),
         ],

@@ -68,6 +68,17 @@ class DecodeReport:
     def frames_lost(self) -> int:
         return sum(issue.frames_lost for issue in self.issues)
 
+    @property
+    def records_lost(self) -> int:
+        """Records the decoder itself could not read (excludes gaps seen by the counter)."""
+        return sum(i.frames_lost for i in self.issues if i.kind != "sequence_gap")
+
+    @property
+    def samples_missing(self) -> int:
+        """Accelerometer samples the sequence counter says are missing, wherever they were lost
+        (upstream, or in damage already counted in ``records_lost``)."""
+        return sum(i.frames_lost for i in self.issues if i.kind == "sequence_gap")
+
     def counts(self) -> dict[str, int]:
         """Number of issues of each kind that occurred."""
         return dict(Counter(issue.kind for issue in self.issues))
@@ -91,6 +102,8 @@ class DecodeReport:
             "schema_version": self.schema_version,
             "frames_kept": self.frames_kept,
             "frames_lost": self.frames_lost,
+            "records_lost": self.records_lost,
+            "samples_missing": self.samples_missing,
             "frames_by_kind": dict(sorted(self.frames_by_kind.items())),
             "issue_counts": dict(sorted(self.counts().items())),
             "issues": [asdict(issue) for issue in self.issues],
