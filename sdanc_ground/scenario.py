@@ -139,6 +139,15 @@ FAULT_KEYS: dict[str, dict[str, Key]] = {
         "bias_mps2": Key(0.05, _NUM, -100.0, 100.0),
         "flagged": Key(False, bool),
     },
+    "axial_thruster": {
+        "thruster": Key(0, int, -1, 1, doc="+1, -1, or 0 for both"),
+        "t_s": Key(0.0, _NUM, 0.0, 1e6),
+        "mode": Key("dead", str, choices=("dead", "swapped")),
+    },
+    "sun_dropout": {
+        "t_s": Key(0.0, _NUM, 0.0, 1e6),
+        "t_end_s": Key(1e6, _NUM, 0.0, 1e6),
+    },
     "acc_stuck_bits": {
         "accelerometer": Key(2, int, 1, 2),
         "t_s": Key(0.0, _NUM, 0.0, 1e6),
@@ -205,6 +214,21 @@ BUILTINS: dict[str, dict[str, Any]] = {
         "initial": {"spin_rpm": 70.0, "nutation_deg": 3.5, "nutation_phase_deg": 30.0},
         "sun": {"elevation_deg": 20.0, "azimuth_deg": 40.0, "eclipse_exit_s": 240.0},
         "faults": [{"kind": "acc_dead", "accelerometer": 2, "t_s": 300.0}],
+    },
+    "sun-dropout": {
+        "description": "nominal spin-down; the sun sensor gives no pulse from 400 to 430 s",
+        "duration_s": 600.0,
+        "initial": {"spin_rpm": 70.0, "nutation_deg": 3.5, "nutation_phase_deg": 30.0},
+        "sun": {"elevation_deg": 20.0, "azimuth_deg": 40.0, "eclipse_exit_s": 240.0},
+        "faults": [{"kind": "sun_dropout", "t_s": 400.0, "t_end_s": 430.0}],
+    },
+    "thruster-failure": {
+        "description": "60 rpm, 3 deg; the axial thrusters' wiring is swapped from 20 s",
+        "duration_s": 90.0,
+        "initial": {"spin_rpm": 60.0, "nutation_deg": 3.0},
+        "controller": {"spin_down": False},
+        "sun": {"eclipse_exit_s": 1e5},
+        "faults": [{"kind": "axial_thruster", "thruster": 0, "t_s": 20.0, "mode": "swapped"}],
     },
     "fixture": {
         "description": "20 s at 60 rpm with sun pulses from 5 s: the golden telemetry fixtures",

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -46,7 +47,7 @@ class DetectorConfig:
     innovation_factor: float = 5.0
     innovation_window_s: float = 10.0
     coast_window_s: float = 10.0
-    thruster_window_s: float = 30.0
+    thruster_window_s: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,11 @@ class PassView:
     @property
     def t(self) -> np.ndarray:
         return self.cycles.t
+
+    @cached_property
+    def firing_effect(self) -> pd.DataFrame:
+        """``thruster_effect`` of this pass, computed once (two detectors read it)."""
+        return thruster_effect(self)
 
 
 Detector = Callable[[PassView], list[Anomaly]]
@@ -197,7 +203,8 @@ def dissipation_windows(view: PassView) -> pd.DataFrame:
     The energy sink keeps |H| and moves momentum from the spin axis to the transverse plane: for
     a near-symmetric body d(H_t^2)/dt = 2 P It Iz / (It - Iz), whatever the spin-down torque about
     z does. Between firings that is the whole change; a firing of impulse J about y adds
-    2 H_y J + J^2, which is known from the command and the smoothed omega_y and taken out. A
+    2 H_y J + J^2, which is known from the command (scaled by the measured effect ratio of
+    ``thruster_effect``) and the smoothed omega_y, and taken out. A
     straight-line fit of what remains over each window gives P and its uncertainty; P at the
     reference nutation scales with theta^2 (eq. 44).
     """
@@ -210,7 +217,10 @@ def dissipation_windows(view: PassView) -> pd.DataFrame:
     ht2 = (inertia.ix * wx) ** 2 + (inertia.iy * wy) ** 2
     hz = iz * view.best["spin_rate"].to_numpy()
     cyc = view.cycles
+    # the impulse the firings actually delivered: the commanded one times the measured effect
+    # ratio (a dead or swapped thruster must not read as dissipation)
     impulse = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm
+    impulse = impulse * effect_ratio_per_cycle(view)
     firing = impulse * (2.0 * inertia.iy * wy + impulse)
     # the impulse of cycle i shows from sample i + 1 on
     residual = ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
@@ -399,13 +409,20 @@ def detect_sun_pulses(view: PassView) -> list[Anomaly]:
     out: list[Anomaly] = []
     if len(edges) < 4:
         return out
-    spin = np.abs(np.interp(edges, t, view.best["spin_rate"].to_numpy()))
-    spin_period = 2.0 * math.pi / np.maximum(spin, 1e-6)
+    best_spin = np.abs(view.best["spin_rate"].to_numpy())
     intervals = np.diff(edges)
+    # revolutions between consecutive pulses from the best spin (exact while it changes), or,
+    # where the spin estimate disagrees with the pulses' own local period (a poor fit across a
+    # telemetry gap), from the median of the neighbouring intervals
+    phase = np.concatenate(([0.0], np.cumsum(0.5 * (best_spin[1:] + best_spin[:-1]) * np.diff(t))))
+    revs = np.diff(np.interp(edges, t, phase)) / (2.0 * math.pi)
     local = np.array([np.median(intervals[max(0, k - 5): k + 6]) for k in range(len(intervals))])
-    # a median of intervals polluted by many dropouts is long: trust the spin there
-    period = np.where(np.abs(local / spin_period[:-1] - 1.0) < 0.2, local, spin_period[:-1])
-    ratio = intervals / period
+    # the spin estimate is trusted where it puts the neighbouring pulses a whole number of
+    # revolutions apart
+    off = np.abs(revs - np.rint(revs))
+    trusted = np.array([np.median(off[max(0, k - 5): k + 6]) for k in range(len(off))]) < 0.1
+    ratio = np.where(trusted, revs, intervals / local)
+    period = intervals / np.maximum(ratio, 1e-9)
     k = 0
     spurious = np.zeros(len(edges), dtype=bool)
     while k < len(ratio) - 1:
@@ -427,7 +444,9 @@ def detect_sun_pulses(view: PassView) -> list[Anomaly]:
     good = edges[~spurious]
     g_int = np.diff(good)
     g_per = np.interp(good[:-1], edges[:-1], period)
-    missing = np.rint(g_int / g_per).astype(int) - 1
+    g_revs = np.diff(np.interp(good, t, phase)) / (2.0 * math.pi)
+    g_trusted = np.interp(good[:-1], edges[:-1], trusted.astype(float)) > 0.5
+    missing = np.rint(np.where(g_trusted, g_revs, g_int / g_per)).astype(int) - 1
     gap = view.cycles.filled
     for i, j in runs(missing >= 1):
         n_missing = int(missing[i:j].sum())
@@ -514,14 +533,29 @@ def thruster_effect(view: PassView) -> pd.DataFrame:
                                        "firings"])
 
 
+def _broken(eff: pd.DataFrame) -> np.ndarray:
+    """Windows whose firings clearly fall short of (or oppose) their command."""
+    return ((eff["gain"] + 3.0 * eff["sigma"] < 0.5) & (eff["sigma"] < 0.25)).to_numpy()
+
+
+def effect_ratio_per_cycle(view: PassView) -> np.ndarray:
+    """The measured effect ratio of the firings per cycle where the thrusters are broken (the
+    windows ``detect_thruster_anomaly`` reports), 1 elsewhere."""
+    ratio = np.ones(len(view.t))
+    eff = view.firing_effect
+    for row, bad in zip(eff.itertuples(), _broken(eff), strict=True):
+        if bad:
+            sel = (view.t >= row.t_start) & (view.t <= row.t_end)
+            ratio[sel] = float(np.clip(row.gain, -1.5, 1.5))
+    return ratio
+
+
 def detect_thruster_anomaly(view: PassView) -> list[Anomaly]:
     """thruster_anomaly: commanded firings whose effect is missing or has the wrong sign."""
-    eff = thruster_effect(view)
+    eff = view.firing_effect
     if eff.empty:
         return []
-    measurable = eff["response_scale"].to_numpy() > 0
-    bad = measurable & (eff["gain"].to_numpy() + 3 * eff["sigma"].to_numpy() < 0.5) & \
-        (eff["sigma"].to_numpy() < 0.25)
+    bad = (eff["response_scale"].to_numpy() > 0) & _broken(eff)
     out = []
     for i, j in runs(bad):
         sel = eff.iloc[i:j]

@@ -1,6 +1,6 @@
-"""Accelerometer failure modes, from the scenario's ``[[faults]]`` tables.
+"""Failure modes, from the scenario's ``[[faults]]`` tables.
 
-Kinds (each from time ``t_s``, s, on accelerometer 1 or 2):
+Accelerometer kinds (each from time ``t_s``, s, on accelerometer 1 or 2):
 
 * ``acc_dead``: the accumulator freezes at its count at t_s.
 * ``acc_bias``: a specific-force bias ``bias_mps2`` (m/s^2) is added from t_s and integrated with
@@ -9,10 +9,18 @@ Kinds (each from time ``t_s``, s, on accelerometer 1 or 2):
 
 ``flagged`` true makes the sensor's own health bit read False from t_s; unflagged failures are
 silent, as a real one may be.
+
+Other kinds:
+
+* ``axial_thruster``: from t_s, axial thruster ``thruster`` (+1, -1, or 0 for both) is ``dead``
+  (commanded, it does not fire) or ``swapped`` (the command fires the opposite thruster: the
+  torque has the wrong sign).
+* ``sun_dropout``: no sun pulse with a leading edge in [t_s, t_end_s).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -63,8 +71,38 @@ def fault_from_mapping(item: Mapping[str, Any]) -> AccFault:
 
 
 def normalise_faults(faults: Iterable[AccFault | Mapping[str, Any]]) -> tuple[AccFault, ...]:
-    """Accept AccFault records or scenario dicts; returns AccFaults in the given order."""
-    return tuple(f if isinstance(f, AccFault) else fault_from_mapping(f) for f in faults)
+    """Accept AccFault records or scenario dicts; returns the AccFaults in the given order (the
+    other kinds are ``thruster_faults`` and ``sun_dropouts``)."""
+    return tuple(f if isinstance(f, AccFault) else fault_from_mapping(f) for f in faults
+                 if isinstance(f, AccFault) or f.get("kind") in KINDS)
+
+
+@dataclass(frozen=True)
+class ThrusterFault:
+    """An axial thruster fault from t_s, s: thruster +1, -1 or 0 (both); mode dead or swapped."""
+
+    thruster: int
+    t_s: float
+    mode: str
+
+    def command(self, commanded: int, t: float) -> int:
+        """The thruster that actually fires at time t for the commanded one (0: none)."""
+        if t < self.t_s or commanded == 0 or self.thruster not in (0, commanded):
+            return commanded
+        return 0 if self.mode == "dead" else -commanded
+
+
+def thruster_faults(faults: Iterable[Any]) -> tuple[ThrusterFault, ...]:
+    """The axial-thruster faults among scenario ``[[faults]]`` dicts."""
+    return tuple(ThrusterFault(int(f.get("thruster", 0)), float(f.get("t_s", 0.0)),
+                               str(f.get("mode", "dead")))
+                 for f in faults if isinstance(f, Mapping) and f.get("kind") == "axial_thruster")
+
+
+def sun_dropouts(faults: Iterable[Any]) -> tuple[tuple[float, float], ...]:
+    """The [t_s, t_end_s) windows of the sun-sensor dropouts among scenario ``[[faults]]``."""
+    return tuple((float(f.get("t_s", 0.0)), float(f.get("t_end_s", math.inf)))
+                 for f in faults if isinstance(f, Mapping) and f.get("kind") == "sun_dropout")
 
 
 def bias_velocity(faults: Iterable[AccFault], index: int, t: float) -> float:

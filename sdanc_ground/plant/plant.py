@@ -20,7 +20,7 @@ from ..scenario import Scenario
 from . import dynamics as dyn
 from .accelerometers import AccelerometerGeometry, AccelerometerPair
 from .actuators import ActuatorSet
-from .faults import AccFault, normalise_faults
+from .faults import AccFault, normalise_faults, sun_dropouts, thruster_faults
 from .initial import attitude_with_momentum_on_z, dissipation_lambda, initial_omega, sun_direction
 from .integrator import StepPolicy, rk4_segment, step_times
 from .sun_sensor import SunSensor
@@ -53,7 +53,8 @@ class Plant:
     params: the true spacecraft. omega0: body rates, rad/s. q0: body -> inertial attitude.
     dissipation_lambda: lambda of eq. 44, W/rad^2 (0: no sink). sun_direction: unit vector,
     inertial. eclipse_exit_s: no sun pulse with an earlier leading edge. faults: AccFault records
-    or scenario ``[[faults]]`` dicts. thrusters_enabled: False ignores every command.
+    or scenario ``[[faults]]`` dicts (accelerometer, axial-thruster and sun-dropout kinds).
+    thrusters_enabled: False ignores every command.
     step_policy: the integrator's step (see ``integrator``).
     """
 
@@ -81,7 +82,10 @@ class Plant:
         self.step_policy = step_policy or StepPolicy()
         self.actuators = ActuatorSet.from_params(params)
         geo = AccelerometerGeometry.from_params(params)
+        faults = tuple(faults)
         self.accelerometers = AccelerometerPair(geo, normalise_faults(faults))
+        self._thruster_faults = thruster_faults(faults)
+        self._sun_dropouts = sun_dropouts(faults)
         self._acc_geometry = geo
 
         wx, wy, wz = (float(v) for v in omega0)
@@ -144,6 +148,8 @@ class Plant:
             return
         if not self.thrusters_enabled:
             axial_thruster, axial_on_s, spin_on = 0, 0.0, False
+        for fault in self._thruster_faults:
+            axial_thruster = fault.command(axial_thruster, self._t)
         spin_on = bool(spin_on)
         t_a = self._t
         t_end = t_a + duration_s
@@ -223,7 +229,11 @@ class Plant:
 
     def pop_sun_pulses(self) -> list[tuple[float, float]]:
         """(leading-edge time s, width s) of pulses ended since the previous call, oldest first."""
-        return self.sun_sensor.pop()
+        pulses = self.sun_sensor.pop()
+        if self._sun_dropouts:
+            pulses = [p for p in pulses
+                      if not any(a <= p[0] < b for a, b in self._sun_dropouts)]
+        return pulses
 
 
 def plant_from_scenario(scenario: Scenario) -> Plant:

@@ -186,3 +186,32 @@ def test_missed_zero_crossing_when_the_onboard_counter_stalls(passes, nominal):
 
     result = passes.replay("nominal", path=passes.doctored("nominal", "stall", stall), key="stall")
     assert "missed_zero_crossing" in kinds(result, "warning")
+
+
+def test_thruster_anomaly_when_the_thrusters_are_swapped(passes):
+    passes.sim("swapped", "thruster-failure")
+    result = passes.replay("swapped")
+    assert "thruster_anomaly" in kinds(result, "critical")
+    a = _first(result, "thruster_anomaly")
+    assert a.evidence["effect_ratio"] < -0.5
+    assert 19.0 <= a.t_start <= 31.0
+    # the wrong-sign firings pump the nutation, but that is not taken for dissipation
+    assert "dissipation_over_limit" not in kinds(result)
+
+
+def test_thrusters_that_work_raise_no_thruster_anomaly(passes, nominal):
+    from sdanc_ground.ground.anomalies import thruster_effect
+
+    eff = thruster_effect(nominal.view)
+    measured = eff[eff.sigma < 0.1]
+    assert len(measured) > 5
+    assert np.all(np.abs(measured.gain - 1.0) < 0.35)
+    assert "thruster_anomaly" not in kinds(nominal)
+
+
+def test_sun_dropout_scenario(passes):
+    passes.sim("sundrop", "sun-dropout")
+    result = passes.replay("sundrop")
+    drops = [a for a in result.anomalies if a.kind == "sun_sensor_dropout"]
+    assert len(drops) == 1 and drops[0].severity == "warning"
+    assert 398.0 <= drops[0].t_start <= 400.5 and 430.0 <= drops[0].t_end <= 432.0

@@ -107,3 +107,57 @@ def test_faults_from_scenario_tables():
     assert fault == AccFault("acc_dead", 2, 300.0)
     with pytest.raises(ValueError):
         AccFault("acc_gone", 1, 0.0)
+
+
+def test_axial_thruster_faults_dead_and_swapped():
+    from sdanc_ground.plant.faults import thruster_faults
+
+    dead, swapped = thruster_faults([
+        {"kind": "axial_thruster", "thruster": 1, "t_s": 5.0, "mode": "dead"},
+        {"kind": "axial_thruster", "thruster": 0, "t_s": 9.0, "mode": "swapped"},
+        {"kind": "acc_dead", "accelerometer": 2, "t_s": 1.0},
+    ])
+    assert [dead.command(c, 4.0) for c in (1, -1, 0)] == [1, -1, 0]
+    assert [dead.command(c, 5.0) for c in (1, -1, 0)] == [0, -1, 0]
+    assert [swapped.command(c, 9.5) for c in (1, -1, 0)] == [-1, 1, 0]
+
+
+def test_a_swapped_thruster_torques_the_other_way():
+    from sdanc_ground.plant import plant_from_scenario
+    from sdanc_ground.scenario import Scenario, load_scenario
+
+    def momentum_change(faults):
+        data = dict(load_scenario("torque-free", ["initial.nutation_deg=0",
+                                                  "actuators.thrusters_enabled=true"]).data)
+        data["faults"] = faults
+        plant = plant_from_scenario(Scenario.from_dict(data))
+        h0 = plant.inertial_momentum()
+        plant.advance(0.05, axial_thruster=1, axial_on_s=0.04)
+        return [b - a for a, b in zip(h0, plant.inertial_momentum(), strict=True)]
+
+    nominal = momentum_change([])
+    swapped = momentum_change([{"kind": "axial_thruster", "thruster": 0, "t_s": 0.0,
+                                "mode": "swapped"}])
+    dead = momentum_change([{"kind": "axial_thruster", "thruster": 1, "t_s": 0.0,
+                             "mode": "dead"}])
+    assert max(abs(v) for v in nominal) > 1.0  # 40 N m for 40 ms
+    # the transverse impulse flips; along z only a second-order rotation term remains
+    assert swapped[:2] == pytest.approx([-v for v in nominal[:2]], rel=1e-6)
+    assert abs(swapped[2]) < 1e-5 and abs(nominal[2]) < 1e-5
+    assert max(abs(v) for v in dead) < 1e-9
+
+
+def test_sun_dropout_suppresses_pulses_in_its_window():
+    from sdanc_ground.plant import plant_from_scenario
+    from sdanc_ground.scenario import Scenario, load_scenario
+
+    data = dict(load_scenario("torque-free", ["duration_s=30"]).data)
+    data["faults"] = [{"kind": "sun_dropout", "t_s": 10.0, "t_end_s": 20.0}]
+    plant = plant_from_scenario(Scenario.from_dict(data))
+    edges = []
+    while plant.t < 30.0:
+        plant.advance(0.05)
+        edges += [e for e, _ in plant.pop_sun_pulses()]
+    edges = sorted(edges)
+    assert not [e for e in edges if 10.0 <= e < 20.0]
+    assert len([e for e in edges if e < 10.0]) >= 9 and len([e for e in edges if e >= 20.0]) >= 9
