@@ -30,8 +30,9 @@ class DetectorConfig:
     dissipation_reference_deg: the nutation at which the limit is stated (the paper: 3 deg).
     target_spin_rpm / termination_tolerance: where the spin-down must end, and the allowed
     relative error of the final spin rate (the mission's, not the onboard parameter's).
-    nutation_grace_s: how long the nutation may stay above the deadband before it is an anomaly
-    (the controller removes about 1 mrad/s of nutation at 60 rpm; 2 deg take about 40 s).
+    nutation_grace_s / nutation_trend_s: how long the nutation may stay above the deadband at
+    all, and how long without coming down (the controller removes about 1 mrad/s of nutation at
+    60 rpm: 2 deg take about 40 s).
     zcd_late_factor: a zero crossing is missed when none came within this many expected
     half-periods.
     innovation_factor: TRE innovations whose windowed RMS exceeds this many times the expected
@@ -42,7 +43,8 @@ class DetectorConfig:
     dissipation_limit_w: float = 2.5
     dissipation_reference_deg: float = 3.0
     termination_tolerance: float = 0.02
-    nutation_grace_s: float = 120.0
+    nutation_grace_s: float = 300.0
+    nutation_trend_s: float = 30.0
     zcd_late_factor: float = 1.6
     innovation_factor: float = 5.0
     innovation_window_s: float = 10.0
@@ -527,26 +529,42 @@ def thruster_effect(view: PassView) -> pd.DataFrame:
         res = view.y[sl] - design @ coef
         cov = np.linalg.pinv(design.T @ design) * float(res @ res) / max(win - design.shape[1], 1)
         scale = float(np.std(resp[sl]))
+        firings = int((cyc.axial_on_ms[sl] > 0).sum())
         rows.append((t[start], t[start + win - 1], float(coef[-1]),
-                     math.sqrt(max(cov[-1, -1], 0)), scale, int((cyc.axial_on_ms[sl] > 0).sum())))
+                     math.sqrt(max(cov[-1, -1], 0)), scale, firings, firings / win))
     return pd.DataFrame(rows, columns=["t_start", "t_end", "gain", "sigma", "response_scale",
-                                       "firings"])
+                                       "firings", "duty"])
+
+
+MAX_DUTY_FOR_EFFECT = 0.6
+"""Above this firing duty the firings are phase-locked to the nutation and their effect cannot
+be told from a change of the nutation's own amplitude (dissipation): such windows are not used."""
 
 
 def _broken(eff: pd.DataFrame) -> np.ndarray:
-    """Windows whose firings clearly fall short of (or oppose) their command."""
-    return ((eff["gain"] + 3.0 * eff["sigma"] < 0.5) & (eff["sigma"] < 0.25)).to_numpy()
+    """Windows whose firings clearly fall short of (or oppose) their command, two in a row."""
+    one = ((eff["gain"] + 3.0 * eff["sigma"] < 0.5) & (eff["sigma"] < 0.25)
+           & (eff["duty"] <= MAX_DUTY_FOR_EFFECT)).to_numpy()
+    two = one & (np.roll(one, 1) | np.roll(one, -1))
+    if len(two):
+        two[0] = one[0] and len(one) > 1 and one[1]
+        two[-1] = one[-1] and len(one) > 1 and one[-2]
+    return two
 
 
 def effect_ratio_per_cycle(view: PassView) -> np.ndarray:
     """The measured effect ratio of the firings per cycle where the thrusters are broken (the
-    windows ``detect_thruster_anomaly`` reports), 1 elsewhere."""
+    windows ``detect_thruster_anomaly`` reports, and the unmeasurable ones after them), 1
+    elsewhere."""
     ratio = np.ones(len(view.t))
     eff = view.firing_effect
+    current = 1.0
     for row, bad in zip(eff.itertuples(), _broken(eff), strict=True):
-        if bad:
-            sel = (view.t >= row.t_start) & (view.t <= row.t_end)
-            ratio[sel] = float(np.clip(row.gain, -1.5, 1.5))
+        if row.duty <= MAX_DUTY_FOR_EFFECT and row.sigma < 0.25:
+            current = float(np.clip(row.gain, -1.5, 1.5)) if bad else 1.0
+        # a window that cannot be measured keeps the verdict of the last one that could
+        sel = (view.t >= row.t_start) & (view.t <= row.t_end)
+        ratio[sel] = current
     return ratio
 
 
@@ -597,7 +615,13 @@ def detect_spin_down_termination(view: PassView) -> list[Anomaly]:
 
 
 def detect_nutation_not_converging(view: PassView) -> list[Anomaly]:
-    """nutation_not_converging: the nutation above the deadband for longer than it should take."""
+    """nutation_not_converging: the nutation above the deadband and not coming down.
+
+    Per sample: above the deadband (or the angle the 2 mrad/s rate floor allows) and either not
+    decreasing over the last ``nutation_trend_s`` (least-squares slope >= 0), or above it for
+    longer than ``nutation_grace_s`` whatever the trend. Events need ``nutation_trend_s`` of
+    persistence.
+    """
     t, cfg = view.t, view.config
     nut = view.best["nutation_rad"].to_numpy()
     db = view.rerun["deadband_rad"].to_numpy()
@@ -605,22 +629,34 @@ def detect_nutation_not_converging(view: PassView) -> list[Anomaly]:
                                   view.params.inertia.iz * np.abs(view.best["spin_rate"]))
     limit = np.maximum(db, rate_floor_angle) * 1.25 + math.radians(0.05)
     above = nut > limit
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    n = max(2, int(round(cfg.nutation_trend_s / h)))
+    ts, ns = pd.Series(t), pd.Series(nut)
+    slope = (ns.rolling(n).cov(ts) / ts.rolling(n).var()).to_numpy()
+    not_falling = np.nan_to_num(slope, nan=-1.0) >= 0.0
+    since = np.zeros(len(t))
+    for i, j in runs(above):
+        since[i:j] = t[i:j] - t[i]
+    state = above & (not_falling | (since > cfg.nutation_grace_s))
     return events_from_state(
-        t, above, kind="nutation_not_converging", severity="critical",
-        persistence_s=cfg.nutation_grace_s,
-        summary=lambda i, j: f"nutation stayed above the deadband for {t[j - 1] - t[i]:.0f} s "
-        f"(from {math.degrees(nut[i]):.2f} to {math.degrees(nut[j - 1]):.2f} deg)",
+        t, state, kind="nutation_not_converging", severity="critical",
+        persistence_s=cfg.nutation_trend_s,
+        summary=lambda i, j: f"nutation above the deadband and not coming down for "
+        f"{t[j - 1] - t[i]:.0f} s (from {math.degrees(nut[i]):.2f} to "
+        f"{math.degrees(nut[j - 1]):.2f} deg)",
         evidence=lambda i, j: {"duration_s": round(float(t[j - 1] - t[i]), 2),
                                "nutation_start_deg": round(math.degrees(nut[i]), 4),
                                "nutation_end_deg": round(math.degrees(nut[j - 1]), 4),
                                "nutation_max_deg": round(math.degrees(nut[i:j].max()), 4),
-                               "grace_s": cfg.nutation_grace_s},
+                               "trend_deg_per_min": round(math.degrees(float(np.nanmean(
+                                   slope[i:j]))) * 60.0, 4)},
         merge_gap_s=10.0,
     )
 
 
 def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
-    """estimator_divergence: TRE innovations beyond their expected spread (windowed RMS)."""
+    """estimator_divergence: TRE innovations beyond their expected spread (windowed RMS), and
+    rising: more than three times what they had settled to over the previous 30 s."""
     t, rr, p, cfg = view.t, view.rerun, view.params, view.config
     nu = rr["innovation"].to_numpy()
     km = p.inertia.km(p.acc_radius_m)
@@ -630,12 +666,16 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     w = max(2, int(cfg.innovation_window_s / h))
     power = np.convolve(nu * nu, np.ones(w) / w, mode="same")
     rms = np.sqrt(power)
-    # the TRE's own transient after start or a gap is not divergence
+    # The TRE's own transient after the start or a gap decays: that is convergence. Divergence
+    # is innovations that rise well above the level they had settled to in the last 30 s.
     settle = np.ones(len(t), dtype=bool)
     settle[: 2 * w] = False
     for i, j in runs(view.cycles.filled):
         settle[i: j + 2 * w] = False
-    state = settle & (rms > cfg.innovation_factor * expected * 4.0)
+    back = max(1, int(30.0 / h))
+    past_min = pd.Series(rms).rolling(back, min_periods=1).min().shift(1).bfill().to_numpy()
+    rising = rms > 3.0 * np.maximum(past_min, expected)
+    state = settle & rising & (rms > cfg.innovation_factor * expected * 4.0)
     return events_from_state(
         t, state, kind="estimator_divergence", severity="warning", persistence_s=5.0,
         summary=lambda i, j: f"TRE innovations {rms[i:j].max() / expected:.0f} times their "

@@ -23,6 +23,9 @@ from .spin_fit import fit_spin
 
 ITERATIONS = 2
 
+SINK_MODEL_MAX_NUTATION = math.radians(10.0)
+"""Above this nutation the sink's effect on the spin is not modelled (expected zero), rad."""
+
 SUN_JITTER_PER_RAD = 0.5
 """One-sigma wobble of a sun pulse's spin phase per rad of nutation: the sun's body azimuth
 wobbles by about theta * tan(sun elevation); 0.5 covers elevations up to about 25 deg."""
@@ -41,11 +44,14 @@ def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray
     d = np.mod(d + period // 2, period) - period // 2
     counts = np.cumsum(d, axis=0).astype(float) * params.acc_resolution_mps
     half = 0.5 * (counts[:, 0] - counts[:, 1])
-    if source is not None:
-        # a single accelerometer sees the differential signal at half amplitude... doubled here
+    if source is not None and np.any(source != 0):
+        # one accelerometer alone: V_i = C +- D, with the common mode C taken as the commanded
+        # axial thrust's velocity change (as ACC READ does onboard): D = V1 - C or C - V2
+        thrust = params.axial_torque_nm / params.axial_lever_arm_m / params.mass_kg
+        dc = -thrust * np.concatenate(([0.0], cycles.axial_on_ms[:-1] / 1000.0))
         inc = np.diff(half, prepend=half[:1])
-        inc = np.where(source == 1, np.diff(counts[:, 0], prepend=0.0), inc)
-        inc = np.where(source == 2, -np.diff(counts[:, 1], prepend=0.0), inc)
+        inc = np.where(source == 1, np.diff(counts[:, 0], prepend=0.0) - dc, inc)
+        inc = np.where(source == 2, dc - np.diff(counts[:, 1], prepend=0.0), inc)
         inc[0] = 0.0
         half = np.cumsum(inc)
     km = params.inertia.km(params.acc_radius_m)
@@ -100,6 +106,29 @@ def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
     return np.cumsum(jump)
 
 
+def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray,
+                   inertia) -> np.ndarray:
+    """The spin acceleration the energy sink causes, rad/s^2, on the cycle grid.
+
+    The sink keeps |H| and grows H_t^2, so H_z = sqrt(|H|^2 - H_t^2) falls: omega_z' =
+    -d(H_t^2)/dt / (2 Iz^2 omega_z). The axial firings' own change of H_t^2 (2 H_y J + J^2)
+    is taken out first. The derivative is a least-squares slope over 10 s.
+    """
+    ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
+    impulse = u * inertia.iy
+    firing = impulse * (2.0 * inertia.iy * x[:, 1] + impulse)
+    g = ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    n = max(3, int(round(10.0 / h)))
+    ts, gs = pd.Series(t), pd.Series(g)
+    slope = (gs.rolling(n, center=True, min_periods=3).cov(ts)
+             / ts.rolling(n, center=True, min_periods=3).var()).to_numpy()
+    alpha = -np.nan_to_num(slope) / (2.0 * inertia.iz**2 * np.maximum(np.abs(spin), 1e-3))
+    # far from small nutation the firing terms above no longer hold: expect no change there
+    nutation = np.arctan2(np.sqrt(ht2), inertia.iz * np.abs(spin))
+    return np.where(nutation < SINK_MODEL_MAX_NUTATION, alpha, 0.0)
+
+
 def smoother_model(params: ControllerParams) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
     km = params.inertia.km(params.acc_radius_m)
@@ -146,7 +175,8 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         jitter = SUN_JITTER_PER_RAD * np.arctan2(np.sqrt(ht2), hz)
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
-                       firing_phase=firing_phase(sm.x, u, inertia))
+                       firing_phase=firing_phase(sm.x, u, inertia),
+                       coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia))
         spin = np.abs(fit.spin).clip(1e-3)
     assert fit is not None
     wx, wy = sm.x[:, 0], sm.x[:, 1]

@@ -209,6 +209,13 @@ def replay(
         t1 = time.perf_counter()
         best = best_estimate(cycles, rr["spin_rate"].to_numpy(), params, y)
         timings["smoothing"] = time.perf_counter() - t1
+    source = rr["acc_source"].to_numpy()
+    if np.any(source != 0):
+        # the rerun fell back to one accelerometer: smooth again on what it trusted
+        t1 = time.perf_counter()
+        y, common = measurement(cycles, params, source)
+        best = best_estimate(cycles, rr["spin_rate"].to_numpy(), params, y)
+        timings["smoothing"] += time.perf_counter() - t1
     t0 = time.perf_counter()
 
     tell("detecting anomalies", 0.75)

@@ -143,6 +143,7 @@ def fit_spin(
     sun_rate_offset: np.ndarray | None = None,
     sun_jitter_rad: np.ndarray | None = None,
     firing_phase: np.ndarray | None = None,
+    coast_alpha: np.ndarray | None = None,
     knot_spacing_s: float = 10.0,
     alpha_sigma: float = ALPHA_CHANGE_SIGMA,
 ) -> SpinFit:
@@ -155,7 +156,9 @@ def fit_spin(
     (rad/s); sun_jitter_rad: on the grid, one-sigma wobble of a pulse's spin phase from
     nutation (rad). firing_phase: on the grid, the cumulative nutation phase that the axial
     firings added (rad): between two crossings the nutation phase turns by pi, less what the
-    firings contributed, at lambda = omega_z sqrt(-A B). alpha_sigma: how much the spin
+    firings contributed, at lambda = omega_z sqrt(-A B). coast_alpha: on the grid, the spin
+    acceleration expected while the spin thrusters are off (the energy sink moves momentum from
+    the spin axis to the transverse plane), rad/s^2; None for zero. alpha_sigma: how much the spin
     acceleration may change from one knot interval to the next while the thrust is constant,
     rad/s^2 (and stay off zero while coasting).
     """
@@ -228,14 +231,21 @@ def fit_spin(
         r = np.zeros(n)
         r[i - 1], r[i], r[i + 1] = 1.0 / h[i - 1], -1.0 / h[i - 1] - 1.0 / h[i], 1.0 / h[i]
         slope_rows.append(r / alpha_sigma)
-    mid_on = np.interp(0.5 * (knots[:-1] + knots[1:]), t, thrusting.astype(float)) > 0.5
+    slope_rhs = [0.0] * len(slope_rows)
+    mids = 0.5 * (knots[:-1] + knots[1:])
+    mid_on = np.interp(mids, t, thrusting.astype(float)) > 0.5
     for i in np.flatnonzero(~mid_on):
         r = np.zeros(n)
         r[i], r[i + 1] = -1.0 / h[i], 1.0 / h[i]
         slope_rows.append(r / alpha_sigma)
+        expected = 0.0
+        if coast_alpha is not None:  # what the energy sink takes from the spin while coasting
+            sel = (t >= knots[i]) & (t <= knots[i + 1])
+            expected = float(np.mean(coast_alpha[sel])) if sel.any() else 0.0
+        slope_rhs.append(expected / alpha_sigma)
     if slope_rows:
         reg_rows.append(np.array(slope_rows))
-        reg_y.append(np.zeros(len(slope_rows)))
+        reg_y.append(np.array(slope_rhs))
     reg = np.vstack(reg_rows)
     reg_rhs = np.concatenate(reg_y)
     if rows:

@@ -85,3 +85,29 @@ def test_blf_with_its_scenario_replays_exactly_like_mcap(passes, nominal):
     cols = ["spin_rpm", "omega_x", "omega_y", "axial_on_ms", "best_spin_rpm", "best_nutation_deg"]
     pd.testing.assert_frame_equal(blf.reconstruction[cols], nominal.reconstruction[cols])
     assert kinds(blf, "warning") == set()
+
+
+PAPER = {"paper-fig4-5": 25.0, "paper-fig6-7": 30.0, "paper-fig8-9": 30.0, "paper-fig10": 30.0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", sorted(PAPER))
+def test_accuracy_on_the_paper_scenarios(passes, scenario):
+    passes.sim(scenario, scenario)
+    result = passes.replay(scenario)
+    truth = passes.truth(scenario)
+    rec = result.reconstruction
+    conv = rec.t > PAPER[scenario]
+    spin = truth.spin_rpm[conv]
+    rerun_err = np.abs(rec.spin_rpm[conv] - spin) / spin
+    best_err = np.abs(rec.best_spin_rpm[conv] - spin) / spin
+    assert rerun_err.max() < 0.005
+    assert best_err.max() < 0.001
+    nut = truth.nutation_deg[conv]
+    best_nut = np.abs(rec.best_nutation_deg[conv] - nut)
+    rerun_nut = np.abs(rec.nutation_deg[conv] - nut)
+    assert (best_nut <= np.maximum(0.1 * nut, 0.1)).all()
+    assert np.sqrt(np.mean(best_nut**2)) <= np.sqrt(np.mean(rerun_nut**2))
+    expected = {"dissipation_over_limit", "nutation_not_converging"} \
+        if scenario == "paper-fig10" else set()
+    assert kinds(result, "warning") == expected
