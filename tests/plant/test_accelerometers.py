@@ -22,7 +22,9 @@ plant's V agrees with the reference to ~1e-8 m/s = 5e-6 counts)."""
 @settings(max_examples=20, deadline=None)
 @given(
     spin=st.floats(5.0, 70.0),
-    nutation=st.floats(0.0, 15.0),
+    # from 0.5 deg: near zero nutation the reference's literal eqs. 41-43 are 0/0 and its DOP853
+    # crawls (the plant's limit there is tested in test_dynamics)
+    nutation=st.floats(0.5, 15.0),
     phase=st.floats(0.0, 2 * math.pi),
     cm=st.tuples(*[st.floats(-0.0115, 0.0115)] * 3),
     misalignment=st.floats(-0.02, 0.02),
