@@ -18,7 +18,7 @@ import pandas as pd
 
 from ..params import ControllerParams
 from .cycles import PassCycles
-from .smoother import SmootherModel, smooth
+from .smoother import GainTable, SmootherModel, smooth
 from .spin_fit import fit_spin
 
 ITERATIONS = 2
@@ -158,9 +158,11 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
+    # one gain table for every pass: the spin fit moves the rate by far less than this margin
+    table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
     fit = None
     for _ in range(ITERATIONS + 1):
-        sm = smooth(y, u, spin, inertia, h, model, initial_state(t, y, spin, params))
+        sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
         if fit is not None and _ == ITERATIONS:
             break
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])

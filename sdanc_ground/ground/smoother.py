@@ -6,10 +6,11 @@ taken from the ground's spin fit instead of the onboard estimate. The ground see
 so it runs a Kalman filter forward and a Rauch-Tung-Striebel pass backward.
 
 Speed: the gains are the steady-state ones for the local Omega (tabulated on a log-spaced Omega
-grid from ``scipy.linalg.solve_discrete_are`` and interpolated), so the two passes only move four
-states per cycle. Omega changes slowly against the filter's time constants (less than 1 deg/s^2
-against seconds), which is what makes the steady-state gains the right ones. The per-cycle passes
-are hand-written scalar loops: a numpy call per cycle would cost more than the arithmetic.
+grid from ``scipy.linalg.solve_discrete_are``, the nearest point taken), so the two passes only
+move four states per cycle. Omega changes slowly against the filter's time constants (less than
+1 deg/s^2 against seconds), which is what makes the steady-state gains the right ones. The
+per-cycle passes are hand-written scalar loops: a numpy call per cycle would cost more than the
+arithmetic.
 """
 
 from __future__ import annotations
@@ -64,7 +65,10 @@ class GainTable:
 
     @classmethod
     def build(cls, inertia: Inertia, model: SmootherModel, h: float, omega_min: float,
-              omega_max: float, points: int = 48) -> GainTable:
+              omega_max: float, points: int = 96) -> GainTable:
+        """The gains on ``points`` log-spaced Omega from omega_min to omega_max (rad/s); the
+        smoother takes each cycle's gains from the nearest point (neighbours differ by a few
+        per cent, far less than the gains' sensitivity matters)."""
         a, b = inertia.a, inertia.b
         grid = np.geomspace(max(omega_min, 1e-3), max(omega_max, omega_min * 1.01), points)
         hm = np.array([[1.0, 0.0, 1.0, 0.0]])
@@ -86,15 +90,11 @@ class GainTable:
             ps.append(np.clip(np.diag(p_s), 0.0, None))
         return cls(np.log(grid), np.array(ks), np.array(cs), np.array(ps))
 
-    def at(self, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """K (n, 4), C (n, 16) and smoothed variances (n, 4) interpolated at each Omega."""
+    def nearest(self, omega: np.ndarray) -> np.ndarray:
+        """Index of the grid point nearest (in log) to each Omega."""
         x = np.log(np.clip(np.abs(omega), 1e-3, None))
-        k = np.column_stack([np.interp(x, self.log_omega, self.k[:, i]) for i in range(4)])
-        flat = self.c.reshape(len(self.log_omega), 16)
-        c = np.column_stack([np.interp(x, self.log_omega, flat[:, i]) for i in range(16)])
-        p = np.column_stack([np.interp(x, self.log_omega, self.p_smooth_diag[:, i])
-                             for i in range(4)])
-        return k, c, p
+        pos = np.interp(x, self.log_omega, np.arange(len(self.log_omega)))
+        return np.rint(pos).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -112,33 +112,42 @@ def smooth(
     omega: np.ndarray,
     inertia: Inertia,
     h: float,
-    model: SmootherModel,
+    table: GainTable,
     x0: tuple[float, float, float, float],
 ) -> Smoothed:
     """Forward steady-state Kalman filter and backward RTS pass.
 
     y: measurements V/k_m per cycle (rad/s); u: alpha_y impulse over the cycle that starts at
     each sample (rad/s, i.e. the change of omega_y the axial firing makes); omega: spin rate per
-    cycle (rad/s); h: cycle (s); x0: prior state at the first sample.
+    cycle (rad/s); h: cycle (s); table: the steady-state gains (``GainTable.build``) over the
+    range of omega; x0: prior state at the first sample.
     """
     n = len(y)
     a, b = inertia.a, inertia.b
-    table = GainTable.build(inertia, model, h, float(np.min(np.abs(omega))),
-                            float(np.max(np.abs(omega))))
-    k_all, c_all, p_all = table.at(omega)
-    ys, us, om = y.tolist(), u.tolist(), omega.tolist()
-    ks, cs = k_all.tolist(), c_all.tolist()
+    idx = table.nearest(omega).tolist()
+    ks = table.k.tolist()
+    cs = table.c.reshape(len(table.log_omega), 16).tolist()
+    # the transition of every cycle at once (exp(F h) in closed form, as ``transition``)
+    om = np.abs(omega)
+    lam = np.maximum(om * math.sqrt(-a * b), 1e-12)
+    cos, sin = np.cos(lam * h), np.sin(lam * h)
+    p11 = cos.tolist()
+    p12 = (a * om * sin / lam).tolist()
+    p21 = (b * om * sin / lam).tolist()
+    p34 = (om * om * h).tolist()
+    ys, us = y.tolist(), u.tolist()
     prior: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
     post: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
     innov = [0.0] * n
     x1, x2, x3, x4 = x0
     for i in range(n):
         if i:
-            p11, p12, p21, p22, p34 = transition(a, b, om[i - 1], h)
-            x1, x2, x3 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2 + us[i - 1], x3 + p34 * x4
+            j = i - 1
+            x1, x2, x3 = (p11[j] * x1 + p12[j] * x2, p21[j] * x1 + p11[j] * x2 + us[j],
+                          x3 + p34[j] * x4)
         prior[i] = (x1, x2, x3, x4)
         nu = ys[i] - x1 - x3
-        k = ks[i]
+        k = ks[idx[i]]
         x1 += k[0] * nu
         x2 += k[1] * nu
         x3 += k[2] * nu
@@ -148,7 +157,7 @@ def smooth(
     out = [post[-1]] * n
     s1, s2, s3, s4 = post[-1]
     for i in range(n - 2, -1, -1):
-        c = cs[i]
+        c = cs[idx[i]]
         q1, q2, q3, q4 = prior[i + 1]
         d1, d2, d3, d4 = s1 - q1, s2 - q2, s3 - q3, s4 - q4
         f1, f2, f3, f4 = post[i]
@@ -157,4 +166,5 @@ def smooth(
         s3 = f3 + c[8] * d1 + c[9] * d2 + c[10] * d3 + c[11] * d4
         s4 = f4 + c[12] * d1 + c[13] * d2 + c[14] * d3 + c[15] * d4
         out[i] = (s1, s2, s3, s4)
-    return Smoothed(np.array(out), np.sqrt(p_all), np.array(innov))
+    sigma = np.sqrt(table.p_smooth_diag[np.asarray(idx)])
+    return Smoothed(np.array(out), sigma, np.array(innov))

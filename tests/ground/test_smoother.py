@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from sdanc_ground.ground.smoother import SmootherModel, smooth, transition
+from sdanc_ground.ground.smoother import GainTable, SmootherModel, smooth, transition
 from sdanc_ground.params import RPM, Inertia
 from tests.ground.synthetic import nutating_pass
 
@@ -31,7 +31,8 @@ def test_smoother_tracks_the_true_rates(spin_rpm, wt):
     km = INERTIA.km(1.0)
     model = SmootherModel(rate_psd=2e-8, bias_psd=1e-12, misalign_psd=1e-16, quantum=0.002 / km)
     x0 = (wx[0], wy[0], -wx[0], -0.012 / km)
-    sm = smooth(y, np.zeros(n), spin, INERTIA, h, model, x0)
+    table = GainTable.build(INERTIA, model, h, spin.min(), spin.max())
+    sm = smooth(y, np.zeros(n), spin, INERTIA, h, table, x0)
     err = np.hypot(sm.x[:, 0] - wx, sm.x[:, 1] - wy)
     # quantization is 0.58 mrad/s in y: the smoother must do far better than one quantum
     assert np.sqrt(np.mean(err**2)) < 0.1 * model.quantum * 3
@@ -53,7 +54,8 @@ def test_smoother_input_moves_omega_y():
         ys.append(x[0])
         p11, p12, p21, p22, _ = transition(INERTIA.a, INERTIA.b, spin[i], h)
         x = np.array([p11 * x[0] + p12 * x[1], p21 * x[0] + p22 * x[1] + u[i]])
-    sm = smooth(np.array(ys), u, spin, INERTIA, h, model, (0.0, 0.0, 0.0, 0.0))
+    table = GainTable.build(INERTIA, model, h, spin.min(), spin.max())
+    sm = smooth(np.array(ys), u, spin, INERTIA, h, table, (0.0, 0.0, 0.0, 0.0))
     assert np.abs(sm.x[:95]).max() < 1e-5  # nothing before the firing
     amplitude = np.hypot(sm.x[200:, 0], sm.x[200:, 1] * math.sqrt(INERTIA.a / -INERTIA.b))
     assert amplitude.max() == pytest.approx(1e-3, rel=0.05)
