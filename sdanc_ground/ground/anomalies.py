@@ -16,7 +16,9 @@ import numpy as np
 import pandas as pd
 
 from ..params import RPM, ControllerParams
+from ..sdanc.gain_comp import axial_acceleration
 from ..telemetry.report import DecodeReport
+from .best_estimate import sink_residual
 from .cycles import PassCycles
 from .events import Anomaly, events_from_state, runs
 from .smoother import transition
@@ -222,10 +224,7 @@ def dissipation_windows(view: PassView) -> pd.DataFrame:
     # the impulse the firings actually delivered: the commanded one times the measured effect
     # ratio (a dead or swapped thruster must not read as dissipation)
     impulse = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm
-    impulse = impulse * effect_ratio_per_cycle(view)
-    firing = impulse * (2.0 * inertia.iy * wy + impulse)
-    # the impulse of cycle i shows from sample i + 1 on
-    residual = ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
+    residual = sink_residual(wx, wy, impulse * effect_ratio_per_cycle(view), inertia)
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     rows = []
     ref = math.radians(cfg.dissipation_reference_deg)
@@ -329,8 +328,7 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
     moving = np.abs(d[:n]).reshape(-1, w, 2).sum(axis=1)  # counts moved per window
     flagged = (~cyc.healthy[:n]).reshape(-1, w, 2).any(axis=1)
     # the common mode less the known thrust acceleration (axial thrust along -z, nominal)
-    thrust_dv = np.cumsum(cyc.axial_on_ms / 1000.0) * (p.axial_torque_nm / p.axial_lever_arm_m
-                                                       / p.mass_kg)
+    thrust_dv = np.cumsum(cyc.axial_on_ms / 1000.0) * axial_acceleration(p)
     cm_v = (view.common_mode + np.concatenate(([0.0], thrust_dv[:-1])))[:n].reshape(-1, w)
     cm = (cm_v[:, -1] - cm_v[:, 0]) / span
     spin = np.abs(view.best["spin_rate"].to_numpy()[:n]).reshape(-1, w).mean(axis=1)

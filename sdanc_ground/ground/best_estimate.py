@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..params import ControllerParams
+from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
 from .smoother import GainTable, SmootherModel, smooth
 from .spin_fit import fit_spin
@@ -47,8 +48,7 @@ def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray
     if source is not None and np.any(source != 0):
         # one accelerometer alone: V_i = C +- D, with the common mode C taken as the commanded
         # axial thrust's velocity change (as ACC READ does onboard): D = V1 - C or C - V2
-        thrust = params.axial_torque_nm / params.axial_lever_arm_m / params.mass_kg
-        dc = -thrust * np.concatenate(([0.0], cycles.axial_on_ms[:-1] / 1000.0))
+        dc = -axial_acceleration(params) * np.concatenate(([0.0], cycles.axial_on_ms[:-1] / 1000.0))
         inc = np.diff(half, prepend=half[:1])
         inc = np.where(source == 1, np.diff(counts[:, 0], prepend=0.0) - dc, inc)
         inc = np.where(source == 2, dc - np.diff(counts[:, 1], prepend=0.0), inc)
@@ -106,6 +106,17 @@ def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
     return np.cumsum(jump)
 
 
+def sink_residual(wx: np.ndarray, wy: np.ndarray, impulse: np.ndarray, inertia) -> np.ndarray:
+    """H_t^2 less what the axial firings did to it, (N m s)^2 per cycle: what the sink grew.
+
+    A firing of impulse J (N m s) about y in cycle i adds 2 H_y J + J^2 to H_t^2 (H_y before
+    it); its effect shows from sample i + 1 on.
+    """
+    ht2 = (inertia.ix * wx) ** 2 + (inertia.iy * wy) ** 2
+    firing = impulse * (2.0 * inertia.iy * wy + impulse)
+    return ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
+
+
 def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray,
                    inertia) -> np.ndarray:
     """The spin acceleration the energy sink causes, rad/s^2, on the cycle grid.
@@ -114,10 +125,8 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
     -d(H_t^2)/dt / (2 Iz^2 omega_z). The axial firings' own change of H_t^2 (2 H_y J + J^2)
     is taken out first. The derivative is a least-squares slope over 10 s.
     """
+    g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
     ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
-    impulse = u * inertia.iy
-    firing = impulse * (2.0 * inertia.iy * x[:, 1] + impulse)
-    g = ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0
     n = max(3, int(round(10.0 / h)))
     ts, gs = pd.Series(t), pd.Series(g)
