@@ -336,8 +336,10 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
     wt = wt.reshape(-1, w).max(axis=1)
     quant = 2.0 * q / span
     bound = 3.0 * quant + CM_OFFSET_MAX_M * (abs(p.misalignment_rad) * spin**2 + 2.0 * spin * wt)
+    # interpolated counts across a telemetry gap (and the settle after it) prove nothing
+    gapw = _after_gap(view)[:n].reshape(-1, w).any(axis=1)
     basis = np.column_stack([np.ones_like(spin), spin**2])
-    keep = np.abs(cm) <= bound
+    keep = (np.abs(cm) <= bound) & ~gapw
     coef = np.zeros(2)
     for _ in range(5):  # robust: iteratively drop outliers (the failed stretch itself)
         if keep.sum() < 3:
@@ -352,7 +354,7 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
     frozen = (moving == 0) & (moving[:, ::-1] >= 2)
     bad = (np.abs(cm) > bound) | (np.abs(resid) > noise)
     tw = t[:n].reshape(-1, w)[:, 0]
-    state = bad | frozen.any(axis=1) | flagged.any(axis=1)
+    state = (bad | frozen.any(axis=1) | flagged.any(axis=1)) & ~gapw
     counts = np.cumsum(d.astype(float), axis=0) * q
     lam_ratio = p.inertia.nutation_ratio()
     spans: list[list[int]] = []
@@ -559,7 +561,10 @@ def effect_ratio_per_cycle(view: PassView) -> np.ndarray:
     current = 1.0
     for row, bad in zip(eff.itertuples(), _broken(eff), strict=True):
         if row.duty <= MAX_DUTY_FOR_EFFECT and row.sigma < 0.25:
-            current = float(np.clip(row.gain, -1.5, 1.5)) if bad else 1.0
+            if bad:
+                current = float(np.clip(row.gain, -1.5, 1.5))
+            elif row.gain - 3.0 * row.sigma > 0.5:  # back to health only when clearly so
+                current = 1.0
         # a window that cannot be measured keeps the verdict of the last one that could
         sel = (view.t >= row.t_start) & (view.t <= row.t_end)
         ratio[sel] = current
@@ -662,6 +667,8 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     expected = p.acc_resolution_mps / km / math.sqrt(6.0)
     h = view.cycles.cycle_ms / 1000.0
     w = max(2, int(cfg.innovation_window_s / h))
+    if len(t) < 3 * w:  # too short to tell a settled level from a rise
+        return []
     power = np.convolve(nu * nu, np.ones(w) / w, mode="same")
     rms = np.sqrt(power)
     # The TRE's own transient after the start or a gap decays: that is convergence. Divergence

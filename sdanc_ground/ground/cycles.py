@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputUnreadableError
+from ..sdanc.controller import MODE_SPIN_ON
 from ..sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
 from ..telemetry.frames import (
     AccSample,
@@ -158,7 +159,11 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
             thruster[j] = cmd.thruster
             on_ms[j] = cmd.on_ms
     spin_on = np.zeros(len(grid), dtype=bool)
-    state = False
+    # the state is sent on change only: before the first change frame of the recording, take
+    # the housekeeping mode's "spin-down thrusters on" bit (2) of the first cycle that has one
+    modes = onboard["mode"].to_numpy()
+    first = np.flatnonzero(np.isfinite(modes))
+    state = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
     changes = sorted(spin_changes.items())
     ci = 0
     for j, s in enumerate(grid.tolist()):

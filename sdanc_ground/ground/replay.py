@@ -193,21 +193,26 @@ def replay(
     # onboard spin), so on two cores they run side by side: the rerun in a forked worker.
     tell("rerunning the SDANC and smoothing", 0.1)
     y, common = measurement(cycles, params)
+    # The prior is the same whether or not a worker is available, so results do not depend on
+    # the machine: the telemetered spin where housekeeping covers the pass, else the rerun's.
     onboard_spin = cycles.onboard["spin_rate_hat"].to_numpy()
-    pool = fork_pool(1) if np.isfinite(onboard_spin).mean() > 0.5 else None
+    have = np.isfinite(onboard_spin)
+    telemetered = have.mean() > 0.5
+    pool = fork_pool(1) if telemetered else None
     if pool is not None:
-        have = np.isfinite(onboard_spin)
-        prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have])
         with pool:
             job = pool.submit(_timed_rerun, cycles, params)
             t1 = time.perf_counter()
-            best = best_estimate(cycles, prior, params, y)
+            best = best_estimate(cycles, np.interp(cycles.t, cycles.t[have], onboard_spin[have]),
+                                 params, y)
             timings["smoothing"] = time.perf_counter() - t1
             rr, timings["estimation"] = job.result()
     else:
         rr, timings["estimation"] = _timed_rerun(cycles, params)
+        prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
+            else rr["spin_rate"].to_numpy()
         t1 = time.perf_counter()
-        best = best_estimate(cycles, rr["spin_rate"].to_numpy(), params, y)
+        best = best_estimate(cycles, prior, params, y)
         timings["smoothing"] = time.perf_counter() - t1
     source = rr["acc_source"].to_numpy()
     if np.any(source != 0):

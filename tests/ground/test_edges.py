@@ -1,0 +1,81 @@
+"""Awkward passes found in review: very short, thrusters that never fire, gaps, cut recordings,
+and the same answer with or without a worker process."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sdanc_ground.ground import replay as replay_module
+from sdanc_ground.ground.replay import replay
+from sdanc_ground.telemetry.frames import AccSample, SpinThrusterState
+from tests.ground.conftest import kinds
+
+
+def test_a_two_second_pass_replays(passes, tmp_path):
+    path = passes.sim("short", "fixture", ("duration_s=2",))
+    result = replay(path / "telemetry.mcap", tmp_path)
+    assert len(result.reconstruction) == 41
+
+
+def test_thrusters_that_never_fire_are_not_dissipation(passes):
+    # the plant ignores every command: the firings do nothing, and nothing dissipates
+    passes.sim("nothrust", "torque-free")
+    result = passes.replay("nothrust")
+    found = kinds(result)
+    assert "thruster_anomaly" in found
+    assert "dissipation_over_limit" not in found
+
+
+def test_a_gap_is_not_an_accelerometer_failure(passes):
+    passes.sim("fix", "fixture")
+
+    def gap(frames):
+        s0 = next(f.sclk_ms for f in frames if isinstance(f, AccSample))
+        return [f for f in frames if not (isinstance(f, AccSample)
+                                          and s0 + 4000 <= f.sclk_ms < s0 + 12000)]
+
+    result = passes.replay("fix", path=passes.doctored("fix", "fixgap", gap), key="fixgap")
+    assert "telemetry_gap" in kinds(result)
+    assert "acc_failure" not in kinds(result)
+
+
+def test_spin_thruster_state_before_its_first_frame_comes_from_the_mode(passes):
+    passes.sim("nominal", "nominal")
+
+    def cut(frames):
+        # a recording that starts after the thrusters came on, with the change frame lost
+        s0 = next(f.sclk_ms for f in frames if isinstance(f, AccSample))
+        return [f for f in frames if getattr(f, "sclk_ms", s0 + 60_000) >= s0 + 60_000
+                and not (isinstance(f, SpinThrusterState) and f.on)]
+
+    result = passes.replay("nominal", path=passes.doctored("nominal", "late", cut), key="late")
+    assert result.reconstruction.onboard_spin_thrusters_on.iloc[0]
+
+
+def test_results_do_not_depend_on_the_worker(passes, monkeypatch, tmp_path):
+    path = passes.sim("fix", "fixture") / "telemetry.mcap"
+    with_pool = replay(path, tmp_path / "pool").reconstruction
+    monkeypatch.setattr(replay_module, "fork_pool", lambda workers: None)
+    alone = replay(path, tmp_path / "alone").reconstruction
+    pd.testing.assert_frame_equal(with_pool, alone)
+    assert np.isfinite(alone.best_spin_rpm).all()
+
+
+@pytest.mark.parametrize("fraction", [0.3, 0.6, 0.9])
+def test_a_cut_recording_gives_a_result_or_a_one_line_error(passes, tmp_path, fraction):
+    from click.testing import CliRunner
+
+    from sdanc_ground.cli.main import cli
+
+    src = passes.sim("fix", "fixture") / "telemetry.blf"
+    from sdanc_ground.telemetry.stream import open_stream, write_stream
+
+    write_stream(open_stream(passes.sims["fix"] / "telemetry.mcap").frames, src, "blf")
+    data = src.read_bytes()
+    cut = tmp_path / "cut.blf"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    out = CliRunner().invoke(cli, ["replay", str(cut), "--out", str(tmp_path / "r"), "--quiet"])
+    assert out.exit_code in (0, 1, 3), out.output
+    assert "Traceback" not in out.output
