@@ -38,7 +38,8 @@ class DetectorConfig:
     zcd_late_factor: a zero crossing is missed when none came within this many expected
     half-periods.
     innovation_factor: TRE innovations whose windowed RMS exceeds this many times the expected
-    spread are an estimator divergence; innovation_window_s the window.
+    spread (the quantization spread times 8, for the TRE's own modelling error), and rising,
+    are an estimator divergence; innovation_window_s the window.
     """
 
     target_spin_rpm: float = 1.0
@@ -663,8 +664,9 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     t, rr, p, cfg = view.t, view.rerun, view.params, view.config
     nu = rr["innovation"].to_numpy()
     km = p.inertia.km(p.acc_radius_m)
-    # quantization of the half-difference of two floor-quantized counters, in y units
-    expected = p.acc_resolution_mps / km / math.sqrt(6.0)
+    # quantization of the half-difference of two floor-quantized counters, in y units:
+    # 2 (q^2 / 12) / 4 = q^2 / 24
+    expected = p.acc_resolution_mps / km / math.sqrt(24.0)
     h = view.cycles.cycle_ms / 1000.0
     w = max(2, int(cfg.innovation_window_s / h))
     if len(t) < 3 * w:  # too short to tell a settled level from a rise
@@ -680,7 +682,9 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     back = max(1, int(30.0 / h))
     past_min = pd.Series(rms).rolling(back, min_periods=1).min().shift(1).bfill().to_numpy()
     rising = rms > 3.0 * np.maximum(past_min, expected)
-    state = settle & rising & (rms > cfg.innovation_factor * expected * 4.0)
+    # the TRE's own modelling error keeps its innovations well above pure quantization: the
+    # threshold is innovation_factor x 8 x the quantization spread (40 x by default)
+    state = settle & rising & (rms > cfg.innovation_factor * expected * 8.0)
     return events_from_state(
         t, state, kind="estimator_divergence", severity="warning", persistence_s=5.0,
         summary=lambda i, j: f"TRE innovations {rms[i:j].max() / expected:.0f} times their "

@@ -72,7 +72,8 @@ class GainTable:
         a, b = inertia.a, inertia.b
         grid = np.geomspace(max(omega_min, 1e-3), max(omega_max, omega_min * 1.01), points)
         hm = np.array([[1.0, 0.0, 1.0, 0.0]])
-        r = np.array([[model.quantum**2 / 6.0]])
+        # y is half the difference of two floor-quantised counters: 2 (q^2/12) / 4 = q^2/24
+        r = np.array([[model.quantum**2 / 24.0]])
         ks, cs, ps = [], [], []
         for om in grid:
             phi = _phi(a, b, float(om), h)
