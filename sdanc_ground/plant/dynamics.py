@@ -126,6 +126,8 @@ def make_rhs(terms: RhsTerms) -> Callable[..., tuple[float, ...]]:
     ca1, ca2 = terms.acc_ca0
     lam = terms.sink_lambda
 
+    # Two closures on purpose: this is the integrator's innermost call (four per RK4 step), and
+    # without an energy sink the sink terms and their branch are left out altogether.
     if lam == 0.0:
 
         def rhs(wx, wy, wz, q0, q1, q2, q3):
