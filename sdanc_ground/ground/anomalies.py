@@ -224,7 +224,7 @@ def dissipation_windows(view: PassView) -> pd.DataFrame:
     cyc = view.cycles
     # the impulse the firings actually delivered: the commanded one times the measured effect
     # ratio (a dead or swapped thruster must not read as dissipation)
-    impulse = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm
+    impulse = cyc.axial_impulse(p.axial_torque_nm)
     residual = sink_residual(wx, wy, impulse * effect_ratio_per_cycle(view), inertia)
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     rows = []
@@ -503,7 +503,7 @@ def thruster_effect(view: PassView) -> pd.DataFrame:
     a, b = p.inertia.a, p.inertia.b
     h = cyc.cycle_ms / 1000.0
     spin = view.best["spin_rate"].to_numpy()
-    du = cyc.axial_thruster * cyc.axial_on_ms / 1000.0 * p.axial_torque_nm / p.inertia.iy
+    du = cyc.axial_impulse(p.axial_torque_nm) / p.inertia.iy
     # response of x1 (omega_x) to the commanded impulses alone, from zero
     resp = np.zeros(len(t))
     x1 = x2 = 0.0

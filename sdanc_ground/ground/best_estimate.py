@@ -162,18 +162,15 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     h = cycles.cycle_ms / 1000.0
     inertia = params.inertia
     km = inertia.km(params.acc_radius_m)
-    u = cycles.axial_thruster * (cycles.axial_on_ms / 1000.0) * params.axial_torque_nm / inertia.iy
+    u = cycles.axial_impulse(params.axial_torque_nm) / inertia.iy
     model = smoother_model(params)
     spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
-    fit = None
-    for _ in range(ITERATIONS + 1):
+    for _ in range(ITERATIONS):
         sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
-        if fit is not None and _ == ITERATIONS:
-            break
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
         gate = wt > 6.0 * model.quantum
         cross = crossings(t, sm.x[:, 0], gate)
@@ -189,7 +186,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                        firing_phase=firing_phase(sm.x, u, inertia),
                        coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia))
         spin = np.abs(fit.spin).clip(1e-3)
-    assert fit is not None
+    sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
     hz = inertia.iz * spin

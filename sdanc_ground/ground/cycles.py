@@ -66,6 +66,10 @@ class PassCycles:
     def n(self) -> int:
         return len(self.sclk_ms)
 
+    def axial_impulse(self, torque_nm: float) -> np.ndarray:
+        """The commanded axial impulse of each cycle about body y, N*m*s (signed)."""
+        return self.axial_thruster * (self.axial_on_ms / 1000.0) * torque_nm
+
     def inputs(self) -> list[CycleInput]:
         """The CycleInput of every cycle, as the onboard SDANC saw them."""
         raw = self.acc_raw.tolist()
