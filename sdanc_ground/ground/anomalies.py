@@ -18,9 +18,10 @@ import pandas as pd
 from ..params import RPM, ControllerParams
 from ..sdanc.gain_comp import axial_acceleration
 from ..telemetry.report import DecodeReport
-from .best_estimate import sink_residual
+from .best_estimate import BestEstimate, sink_residual
 from .cycles import PassCycles
 from .events import Anomaly, events_from_state, runs
+from .rerun import RerunTrack
 from .smoother import transition
 
 
@@ -62,8 +63,8 @@ class PassView:
     ``y`` the TRE measurement V/k_m (rad/s); ``common_mode`` (V1 + V2)/2 (m/s)."""
 
     cycles: PassCycles
-    rerun: pd.DataFrame
-    best: pd.DataFrame
+    rerun: RerunTrack
+    best: BestEstimate
     params: ControllerParams
     decode: DecodeReport
     y: np.ndarray
@@ -152,10 +153,10 @@ def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
     """
     t, rr, p, cfg = view.t, view.rerun, view.params, view.config
     ratio = p.inertia.nutation_ratio()
-    spin = np.abs(view.best["spin_rate"].to_numpy())
+    spin = np.abs(view.best.spin_rate)
     half_period = math.pi / np.maximum(spin * ratio, 1e-6)
-    crossed = _counter_steps(rr["zcd_count"].to_numpy(), 16) > 0
-    omega_t = np.hypot(rr["omega_x"].to_numpy(), rr["omega_y"].to_numpy())
+    crossed = _counter_steps(rr.zcd_count, 16) > 0
+    omega_t = np.hypot(rr.omega_x, rr.omega_y)
     gated = omega_t > p.zcd_threshold
     last = -np.inf
     late = np.zeros(len(t), dtype=bool)
@@ -178,9 +179,9 @@ def detect_missed_zero_crossing(view: PassView) -> list[Anomaly]:
                                    "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
             merge_gap_s=1.0,
         )
-    onboard = view.cycles.onboard["zcd_count"].to_numpy()
-    ob_wx = view.cycles.onboard["omega_x_hat"].to_numpy()
-    in_sync = np.isfinite(ob_wx) & (np.abs(ob_wx - rr["omega_x"].to_numpy()) < SYNC_TOLERANCE) \
+    onboard = view.cycles.onboard.zcd_count
+    ob_wx = view.cycles.onboard.omega_x_hat
+    in_sync = np.isfinite(ob_wx) & (np.abs(ob_wx - rr.omega_x) < SYNC_TOLERANCE) \
         & ~gap
     if in_sync.sum() > 1:
         ob_step = _counter_steps(onboard, 16) > 0
@@ -217,10 +218,10 @@ def dissipation_windows(view: PassView) -> pd.DataFrame:
     inertia = p.inertia
     it, iz = inertia.transverse, inertia.iz
     gain = (it - iz) / (2.0 * it * iz)
-    wx = view.best["omega_x"].to_numpy()
-    wy = view.best["omega_y"].to_numpy()
+    wx = view.best.omega_x
+    wy = view.best.omega_y
     ht2 = (inertia.ix * wx) ** 2 + (inertia.iy * wy) ** 2
-    hz = iz * view.best["spin_rate"].to_numpy()
+    hz = iz * view.best.spin_rate
     cyc = view.cycles
     # the impulse the firings actually delivered: the commanded one times the measured effect
     # ratio (a dead or swapped thruster must not read as dissipation)
@@ -332,8 +333,8 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
     thrust_dv = np.cumsum(cyc.axial_on_ms / 1000.0) * axial_acceleration(p)
     cm_v = (view.common_mode + np.concatenate(([0.0], thrust_dv[:-1])))[:n].reshape(-1, w)
     cm = (cm_v[:, -1] - cm_v[:, 0]) / span
-    spin = np.abs(view.best["spin_rate"].to_numpy()[:n]).reshape(-1, w).mean(axis=1)
-    wt = np.hypot(view.best["omega_x"], view.best["omega_y"]).to_numpy()[:n]
+    spin = np.abs(view.best.spin_rate[:n]).reshape(-1, w).mean(axis=1)
+    wt = np.hypot(view.best.omega_x, view.best.omega_y)[:n]
     wt = wt.reshape(-1, w).max(axis=1)
     quant = 2.0 * q / span
     bound = 3.0 * quant + CM_OFFSET_MAX_M * (abs(p.misalignment_rad) * spin**2 + 2.0 * spin * wt)
@@ -380,7 +381,7 @@ def detect_acc_failure(view: PassView) -> list[Anomaly]:
             rates = [_drift_slope(t[a:b], counts[a:b, 0], lam),
                      _drift_slope(t[a:b], -counts[a:b, 1], lam)]
             spin2 = float(np.mean(spin[i:j] ** 2))
-            before = view.best["misalignment"].to_numpy()[: max(a - w, 0)]
+            before = view.best.misalignment[: max(a - w, 0)]
             m_ok = float(np.median(before)) if len(before) > 10 * w else p.misalignment_rad
             expected = -m_ok * spin2 * p.acc_radius_m
             dev = [abs(r - expected) for r in rates]
@@ -412,7 +413,7 @@ def detect_sun_pulses(view: PassView) -> list[Anomaly]:
     out: list[Anomaly] = []
     if len(edges) < 4:
         return out
-    best_spin = np.abs(view.best["spin_rate"].to_numpy())
+    best_spin = np.abs(view.best.spin_rate)
     intervals = np.diff(edges)
     # revolutions between consecutive pulses from the best spin (exact while it changes), or,
     # where the spin estimate disagrees with the pulses' own local period (a poor fit across a
@@ -502,7 +503,7 @@ def thruster_effect(view: PassView) -> pd.DataFrame:
     cfg, p, cyc, t = view.config, view.params, view.cycles, view.t
     a, b = p.inertia.a, p.inertia.b
     h = cyc.cycle_ms / 1000.0
-    spin = view.best["spin_rate"].to_numpy()
+    spin = view.best.spin_rate
     du = cyc.axial_impulse(p.axial_torque_nm) / p.inertia.iy
     # response of x1 (omega_x) to the commanded impulses alone, from zero
     resp = np.zeros(len(t))
@@ -605,7 +606,7 @@ def detect_spin_down_termination(view: PassView) -> list[Anomaly]:
     stop = int(np.flatnonzero(on)[-1]) + 1
     # the final rate: best estimate averaged over a few seconds after the thrusters stop
     n = max(1, int(5.0 / (cyc.cycle_ms / 1000.0)))
-    final = float(np.mean(view.best["spin_rate"].to_numpy()[stop:stop + n])) / RPM
+    final = float(np.mean(view.best.spin_rate[stop:stop + n])) / RPM
     target = cfg.target_spin_rpm
     err = (final - target) / target if target else 0.0
     if abs(err) <= cfg.termination_tolerance:
@@ -627,10 +628,10 @@ def detect_nutation_not_converging(view: PassView) -> list[Anomaly]:
     persistence.
     """
     t, cfg = view.t, view.config
-    nut = view.best["nutation_rad"].to_numpy()
-    db = view.rerun["deadband_rad"].to_numpy()
+    nut = view.best.nutation_rad
+    db = view.rerun.deadband_rad
     rate_floor_angle = np.arctan2(view.params.rate_floor * view.params.inertia.transverse,
-                                  view.params.inertia.iz * np.abs(view.best["spin_rate"]))
+                                  view.params.inertia.iz * np.abs(view.best.spin_rate))
     limit = np.maximum(db, rate_floor_angle) * 1.25 + math.radians(0.05)
     above = nut > limit
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0
@@ -662,7 +663,7 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     """estimator_divergence: TRE innovations beyond their expected spread (windowed RMS), and
     rising: more than three times what they had settled to over the previous 30 s."""
     t, rr, p, cfg = view.t, view.rerun, view.params, view.config
-    nu = rr["innovation"].to_numpy()
+    nu = rr.innovation
     km = p.inertia.km(p.acc_radius_m)
     # quantization of the half-difference of two floor-quantized counters, in y units:
     # 2 (q^2 / 12) / 4 = q^2 / 24
@@ -713,20 +714,20 @@ def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarr
     """
     cyc, rr, t = view.cycles, view.rerun, view.t
     ob = cyc.onboard
-    have = np.isfinite(ob["spin_rate_hat"].to_numpy()) & ~cyc.filled
+    have = np.isfinite(ob.spin_rate_hat) & ~cyc.filled
     diff = np.zeros(len(t), dtype=bool)
     worst: dict[str, float] = {}
     for ob_col, rr_col, scale in MISMATCH_COLUMNS:
-        mine = grid(ob_col, rr[rr_col].to_numpy() * scale)
-        theirs = ob[ob_col].to_numpy()
+        mine = grid(ob_col, getattr(rr, rr_col) * scale)
+        theirs = getattr(ob, ob_col)
         d = have & (mine != theirs)
         if d.any():
             worst[ob_col] = float(f"{np.nanmax(np.abs(mine - theirs)[d]):.3g}")
         diff |= d
-    cmd = (rr["axial_on_ms"].to_numpy() != cyc.axial_on_ms) | \
-        ((rr["axial_thruster"].to_numpy() != cyc.axial_thruster) & (cyc.axial_on_ms > 0))
+    cmd = (rr.axial_on_ms != cyc.axial_on_ms) | \
+        ((rr.axial_thruster != cyc.axial_thruster) & (cyc.axial_on_ms > 0))
     cmd &= ~cyc.filled
-    spin_cmd = rr["spin_thrusters_on"].to_numpy() != cyc.spin_on
+    spin_cmd = rr.spin_thrusters_on != cyc.spin_on
     cmd |= spin_cmd & ~cyc.filled
     diff |= cmd
     after_gap = np.zeros(len(t), dtype=bool)

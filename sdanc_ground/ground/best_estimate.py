@@ -12,6 +12,7 @@ Loosely coupled, like the onboard estimators, but with the whole pass in view:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -19,17 +20,35 @@ import pandas as pd
 from ..params import ControllerParams
 from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
+from .estimator_settings import SmootherSettings, SpinFitSettings
 from .smoother import GainTable, SmootherModel, smooth
 from .spin_fit import fit_spin
 
-ITERATIONS = 2
 
-SINK_MODEL_MAX_NUTATION = math.radians(10.0)
-"""Above this nutation the sink's effect on the spin is not modelled (expected zero), rad."""
+@dataclass(frozen=True)
+class BestEstimate:
+    """The ground best estimate per cycle (SI) with one-sigma uncertainties.
 
-SUN_JITTER_PER_RAD = 0.5
-"""One-sigma wobble of a sun pulse's spin phase per rad of nutation: the sun's body azimuth
-wobbles by about theta * tan(sun elevation); 0.5 covers elevations up to about 25 deg."""
+    omega_x, omega_y: rad/s; spin_rate: rad/s; alpha_z: rad/s^2; misalignment: rad;
+    nutation_rad: rad; sigma_*: the one-sigma of each; innovation: the smoother's forward
+    residual, rad/s. sun_intervals, crossing_intervals, rejected_events: what the spin fit used.
+    """
+
+    omega_x: np.ndarray
+    omega_y: np.ndarray
+    spin_rate: np.ndarray
+    alpha_z: np.ndarray
+    misalignment: np.ndarray
+    nutation_rad: np.ndarray
+    sigma_omega_x: np.ndarray
+    sigma_omega_y: np.ndarray
+    sigma_spin_rate: np.ndarray
+    sigma_nutation_rad: np.ndarray
+    sigma_misalignment: np.ndarray
+    innovation: np.ndarray
+    sun_intervals: int
+    crossing_intervals: int
+    rejected_events: int
 
 
 def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
@@ -118,12 +137,13 @@ def sink_residual(wx: np.ndarray, wy: np.ndarray, impulse: np.ndarray, inertia) 
 
 
 def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray,
-                   inertia) -> np.ndarray:
+                   inertia, max_nutation_rad: float) -> np.ndarray:
     """The spin acceleration the energy sink causes, rad/s^2, on the cycle grid.
 
     The sink keeps |H| and grows H_t^2, so H_z = sqrt(|H|^2 - H_t^2) falls: omega_z' =
     -d(H_t^2)/dt / (2 Iz^2 omega_z). The axial firings' own change of H_t^2 (2 H_y J + J^2)
-    is taken out first. The derivative is a least-squares slope over 10 s.
+    is taken out first. The derivative is a least-squares slope over 10 s. Above
+    ``max_nutation_rad`` (rad) the firing terms no longer hold and no change is expected.
     """
     g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
     ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
@@ -135,10 +155,11 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
     alpha = -np.nan_to_num(slope) / (2.0 * inertia.iz**2 * np.maximum(np.abs(spin), 1e-3))
     # far from small nutation the firing terms above no longer hold: expect no change there
     nutation = np.arctan2(np.sqrt(ht2), inertia.iz * np.abs(spin))
-    return np.where(nutation < SINK_MODEL_MAX_NUTATION, alpha, 0.0)
+    return np.where(nutation < max_nutation_rad, alpha, 0.0)
 
 
-def smoother_model(params: ControllerParams) -> SmootherModel:
+def smoother_model(params: ControllerParams,
+                   settings: SmootherSettings = SmootherSettings()) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
     km = params.inertia.km(params.acc_radius_m)
     # Tuned on the nominal spin-down against the simulator's truth (nutation RMS error 0.002 deg
@@ -146,30 +167,30 @@ def smoother_model(params: ControllerParams) -> SmootherModel:
     # misalignment errors feeding x3' = Omega^2 x4), which otherwise leaks into omega_x at low
     # spin rates where one nutation period lasts minutes.
     return SmootherModel(
-        rate_psd=2e-8,
-        bias_psd=1e-7,
-        misalign_psd=1e-16,
+        rate_psd=settings.rate_psd,
+        bias_psd=settings.bias_psd,
+        misalign_psd=settings.misalign_psd,
         quantum=params.acc_resolution_mps / km,
     )
 
 
 def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: ControllerParams,
-                  y: np.ndarray) -> pd.DataFrame:
-    """Per-cycle best estimate (SI) from ``prior_spin`` (rad/s per cycle, to start from): omega_x,
-    omega_y, spin_rate, alpha_z, misalignment,
-    nutation_rad and their one-sigma ``sigma_*``; plus the fit's bookkeeping in ``attrs``."""
+                  y: np.ndarray, smoother: SmootherSettings = SmootherSettings(),
+                  spin_fit: SpinFitSettings = SpinFitSettings()) -> BestEstimate:
+    """The best estimate from ``prior_spin`` (rad/s per cycle, to start from) and the TRE
+    measurement ``y`` (rad/s per cycle)."""
     t = cycles.t
     h = cycles.cycle_ms / 1000.0
     inertia = params.inertia
     km = inertia.km(params.acc_radius_m)
     u = cycles.axial_impulse(params.axial_torque_nm) / inertia.iy
-    model = smoother_model(params)
+    model = smoother_model(params, smoother)
     spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
-    for _ in range(ITERATIONS):
+    for _ in range(smoother.iterations):
         sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
         gate = wt > 6.0 * model.quantum
@@ -180,11 +201,13 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         ht2 = (inertia.ix * sm.x[:, 0]) ** 2 + (inertia.iy * sm.x[:, 1]) ** 2
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
-        jitter = SUN_JITTER_PER_RAD * np.arctan2(np.sqrt(ht2), hz)
+        jitter = smoother.sun_jitter_per_rad * np.arctan2(np.sqrt(ht2), hz)
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
                        firing_phase=firing_phase(sm.x, u, inertia),
-                       coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia))
+                       coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
+                                                  math.radians(smoother.sink_model_max_nutation_deg)),
+                       settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
@@ -194,14 +217,12 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     sig_ht = np.hypot(inertia.ix * sm.sigma[:, 0], inertia.iy * sm.sigma[:, 1]) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
                        nut * fit.sigma / spin)  # ht error, and the spin error in Iz * omega_z
-    out = pd.DataFrame({
-        "omega_x": wx, "omega_y": wy, "spin_rate": spin, "alpha_z": fit.alpha,
-        "misalignment": -sm.x[:, 3] * km / params.acc_radius_m, "nutation_rad": nut,
-        "sigma_omega_x": sm.sigma[:, 0], "sigma_omega_y": sm.sigma[:, 1],
-        "sigma_spin_rate": fit.sigma, "sigma_nutation_rad": sig_nut,
-        "sigma_misalignment": sm.sigma[:, 3] * km / params.acc_radius_m,
-        "innovation": sm.innovation,
-    })
-    out.attrs.update({"sun_intervals": fit.n_sun, "crossing_intervals": fit.n_crossings,
-                      "rejected_events": fit.rejected})
-    return out
+    return BestEstimate(
+        omega_x=wx, omega_y=wy, spin_rate=spin, alpha_z=fit.alpha,
+        misalignment=-sm.x[:, 3] * km / params.acc_radius_m, nutation_rad=nut,
+        sigma_omega_x=sm.sigma[:, 0], sigma_omega_y=sm.sigma[:, 1],
+        sigma_spin_rate=fit.sigma, sigma_nutation_rad=sig_nut,
+        sigma_misalignment=sm.sigma[:, 3] * km / params.acc_radius_m,
+        innovation=sm.innovation, sun_intervals=fit.n_sun, crossing_intervals=fit.n_crossings,
+        rejected_events=fit.rejected,
+    )

@@ -10,10 +10,9 @@ row is flagged ``filled``; everything computed on a filled cycle is treated as u
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
-import pandas as pd
 
 from ..errors import InputUnreadableError
 from ..sdanc.controller import MODE_SPIN_ON
@@ -28,10 +27,28 @@ from ..telemetry.frames import (
     SunPulse,
 )
 
-HK_FIELDS = (
-    "spin_rate_hat", "alpha_z_hat", "omega_x_hat", "omega_y_hat", "misalignment_hat",
-    "deadband_mrad", "mode", "zcd_count", "sun_count",
-)
+
+@dataclass(frozen=True)
+class OnboardTrack:
+    """The telemetered onboard housekeeping on the cycle grid, NaN where a cycle has none.
+
+    spin_rate_hat: rad/s; alpha_z_hat: rad/s^2; omega_x_hat, omega_y_hat: rad/s;
+    misalignment_hat: rad; deadband_mrad: mrad; mode: mode bits; zcd_count, sun_count: the
+    wrapping onboard event counters (as telemetered).
+    """
+
+    spin_rate_hat: np.ndarray
+    alpha_z_hat: np.ndarray
+    omega_x_hat: np.ndarray
+    omega_y_hat: np.ndarray
+    misalignment_hat: np.ndarray
+    deadband_mrad: np.ndarray
+    mode: np.ndarray
+    zcd_count: np.ndarray
+    sun_count: np.ndarray
+
+
+HK_FIELDS = tuple(f.name for f in fields(OnboardTrack))
 
 
 @dataclass(frozen=True)
@@ -42,7 +59,7 @@ class PassCycles:
     acc_raw: (n, 2) int64 wrapping counts; healthy: (n, 2) bool; filled: (n,) bool, True where
     the cycle was missing from the recording and its counts were interpolated.
     pulses: (n,) tuples of the SunPulseEdge each cycle consumed; sun_edges_us: every pulse.
-    onboard: housekeeping per cycle (NaN where absent), columns HK_FIELDS.
+    onboard: the telemetered housekeeping per cycle (NaN where absent).
     axial_thruster / axial_on_ms: (n,) onboard axial commands (0 where none).
     spin_on: (n,) onboard spin-thruster state; utc0_ns: UTC of the first cycle or None.
     """
@@ -56,7 +73,7 @@ class PassCycles:
     pulses: tuple[tuple[SunPulseEdge, ...], ...]
     sun_edges_us: np.ndarray
     sun_widths_us: np.ndarray
-    onboard: pd.DataFrame
+    onboard: OnboardTrack
     axial_thruster: np.ndarray
     axial_on_ms: np.ndarray
     spin_on: np.ndarray
@@ -147,13 +164,14 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
         due.append(tuple(edges[start:stop]))
         start = stop
 
-    onboard = pd.DataFrame(np.nan, index=np.arange(len(grid)), columns=list(HK_FIELDS))
+    hk_table = np.full((len(grid), len(HK_FIELDS)), np.nan)
     if hk:
         hk_clock = np.array(sorted(hk), dtype=np.int64)
         rows = np.searchsorted(grid, hk_clock)
         ok = (rows < len(grid)) & (grid[np.minimum(rows, len(grid) - 1)] == hk_clock)
         values = [[getattr(hk[int(c)], f) for f in HK_FIELDS] for c in hk_clock[ok]]
-        onboard.iloc[rows[ok]] = np.array(values, dtype=float)
+        hk_table[rows[ok]] = np.array(values, dtype=float).reshape(-1, len(HK_FIELDS))
+    onboard = OnboardTrack(*(hk_table[:, k].copy() for k in range(len(HK_FIELDS))))
 
     thruster = np.zeros(len(grid), dtype=np.int64)
     on_ms = np.zeros(len(grid), dtype=np.int64)
@@ -165,7 +183,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
     spin_on = np.zeros(len(grid), dtype=bool)
     # the state is sent on change only: before the first change frame of the recording, take
     # the housekeeping mode's "spin-down thrusters on" bit (2) of the first cycle that has one
-    modes = onboard["mode"].to_numpy()
+    modes = onboard.mode
     first = np.flatnonzero(np.isfinite(modes))
     state = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
     changes = sorted(spin_changes.items())

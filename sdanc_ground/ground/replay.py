@@ -24,18 +24,19 @@ import pyarrow.parquet as pq
 
 from .. import __version__
 from ..errors import UsageError
-from ..parallel import fork_pool
 from ..params import RPM, ControllerParams
 from ..scenario import Scenario, deep_update, parse_set
 from ..telemetry.can_codec import default_codec, grid_specs
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
 from .anomalies import DetectorConfig, PassView, run_detectors
-from .best_estimate import best_estimate, measurement
+from .best_estimate import BestEstimate
 from .cycles import PassCycles, assemble
+from .estimate import estimate
+from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
 from .report import write_report
-from .rerun import rerun
+from .rerun import RerunTrack
 
 
 @dataclass
@@ -58,13 +59,15 @@ class ReplayResult:
 
 
 def replay_parameters(recording: Recording, params_file: Path | None,
-                      overrides: Sequence[str]) -> tuple[ControllerParams, DetectorConfig]:
-    """Controller parameters for the rerun, and the detector configuration.
+                      overrides: Sequence[str]
+                      ) -> tuple[ControllerParams, DetectorConfig, EstimatorSettings]:
+    """Controller parameters for the rerun, the detector configuration and the estimators'.
 
     Start from the scenario the recording carries in its metadata (MCAP), else the reference
     configuration; then a ``--params`` TOML file (scenario format: its ``[controller]``,
     ``[sensors]`` and ``[actuators]`` matter), then ``--set`` overrides. Keys under
-    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``).
+    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``);
+    keys under ``smoother.`` and ``spin_fit.`` set the ground estimators' tunables.
     """
     data: dict = {}
     text = recording.metadata.get("scenario")
@@ -80,6 +83,8 @@ def replay_parameters(recording: Recording, params_file: Path | None,
             raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
     given = parse_set(overrides)
     det = given.pop("detectors", {})
+    estimators = estimator_settings({k: given.pop(k) for k in ("smoother", "spin_fit")
+                                     if k in given})
     deep_update(data, given)
     for key in ("faults", "dispersion"):
         data.pop(key, None)  # truth-side keys: the rerun never sees them
@@ -94,7 +99,7 @@ def replay_parameters(recording: Recording, params_file: Path | None,
     if bad:
         raise UsageError(f"unknown detector key 'detectors.{bad[0]}'; known: {', '.join(known)}")
     config = DetectorConfig(**{k: float(v) for k, v in det.items()})
-    return params, config
+    return params, config, estimators
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
@@ -110,50 +115,53 @@ def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
     return grid
 
 
-def reconstruction_table(cycles: PassCycles, rr: pd.DataFrame, best: pd.DataFrame,
-                         params: ControllerParams) -> pd.DataFrame:
-    """The per-cycle table of reconstruction.csv: rerun, best_*, sigma_*, onboard_* columns."""
+def reconstruction_table(cycles: PassCycles, rr: RerunTrack, best: BestEstimate,
+                         params: ControllerParams,
+                         knot_spacing_s: float = SpinFitSettings().knot_spacing_s
+                         ) -> pd.DataFrame:
+    """The per-cycle table of reconstruction.csv: rerun, best_*, sigma_*, onboard_* columns.
+
+    knot_spacing_s: the spin fit's knot spacing (s), which sets the sigma of alpha_z."""
     inertia = params.inertia
-    spin = rr["spin_rate"].to_numpy()
-    ht = np.hypot(inertia.ix * rr["omega_x"].to_numpy(), inertia.iy * rr["omega_y"].to_numpy())
+    spin = rr.spin_rate
+    ht = np.hypot(inertia.ix * rr.omega_x, inertia.iy * rr.omega_y)
     ob = cycles.onboard
-    spacing = 10.0  # the spin fit's knot spacing, s
     table = {
         "t": cycles.t,
         "sclk_ms": cycles.sclk_ms,
         "spin_rpm": spin / RPM,
-        "omega_x": rr["omega_x"].to_numpy(),
-        "omega_y": rr["omega_y"].to_numpy(),
+        "omega_x": rr.omega_x,
+        "omega_y": rr.omega_y,
         "nutation_deg": np.degrees(np.arctan2(ht, inertia.iz * np.abs(spin))),
-        "alpha_z": rr["alpha_z"].to_numpy(),
-        "misalignment": rr["misalignment"].to_numpy(),
-        "deadband_mrad": rr["deadband_rad"].to_numpy() * 1000.0,
-        "axial_thruster": rr["axial_thruster"].to_numpy(),
-        "axial_on_ms": rr["axial_on_ms"].to_numpy(),
-        "spin_thrusters_on": rr["spin_thrusters_on"].to_numpy(),
-        "mode": rr["mode"].to_numpy(),
-        "best_spin_rpm": best["spin_rate"].to_numpy() / RPM,
-        "best_omega_x": best["omega_x"].to_numpy(),
-        "best_omega_y": best["omega_y"].to_numpy(),
-        "best_nutation_deg": np.degrees(best["nutation_rad"].to_numpy()),
-        "best_alpha_z": best["alpha_z"].to_numpy(),
-        "best_misalignment": best["misalignment"].to_numpy(),
-        "sigma_spin_rpm": best["sigma_spin_rate"].to_numpy() / RPM,
-        "sigma_omega_x": best["sigma_omega_x"].to_numpy(),
-        "sigma_omega_y": best["sigma_omega_y"].to_numpy(),
-        "sigma_nutation_deg": np.degrees(best["sigma_nutation_rad"].to_numpy()),
-        # the spin fit's knots are ~10 s apart: a slope between two knots of independent error
-        "sigma_alpha_z": best["sigma_spin_rate"].to_numpy() * math.sqrt(2.0) / spacing,
-        "sigma_misalignment": best["sigma_misalignment"].to_numpy(),
-        "onboard_spin_rpm": ob["spin_rate_hat"].to_numpy() / RPM,
-        "onboard_omega_x": ob["omega_x_hat"].to_numpy(),
-        "onboard_omega_y": ob["omega_y_hat"].to_numpy(),
-        "onboard_alpha_z": ob["alpha_z_hat"].to_numpy(),
-        "onboard_misalignment": ob["misalignment_hat"].to_numpy(),
-        "onboard_deadband_mrad": ob["deadband_mrad"].to_numpy(),
-        "onboard_mode": ob["mode"].to_numpy(),
-        "onboard_zcd_count": ob["zcd_count"].to_numpy(),
-        "onboard_sun_count": ob["sun_count"].to_numpy(),
+        "alpha_z": rr.alpha_z,
+        "misalignment": rr.misalignment,
+        "deadband_mrad": rr.deadband_rad * 1000.0,
+        "axial_thruster": rr.axial_thruster,
+        "axial_on_ms": rr.axial_on_ms,
+        "spin_thrusters_on": rr.spin_thrusters_on,
+        "mode": rr.mode,
+        "best_spin_rpm": best.spin_rate / RPM,
+        "best_omega_x": best.omega_x,
+        "best_omega_y": best.omega_y,
+        "best_nutation_deg": np.degrees(best.nutation_rad),
+        "best_alpha_z": best.alpha_z,
+        "best_misalignment": best.misalignment,
+        "sigma_spin_rpm": best.sigma_spin_rate / RPM,
+        "sigma_omega_x": best.sigma_omega_x,
+        "sigma_omega_y": best.sigma_omega_y,
+        "sigma_nutation_deg": np.degrees(best.sigma_nutation_rad),
+        # a slope between two knots of independent error
+        "sigma_alpha_z": best.sigma_spin_rate * math.sqrt(2.0) / knot_spacing_s,
+        "sigma_misalignment": best.sigma_misalignment,
+        "onboard_spin_rpm": ob.spin_rate_hat / RPM,
+        "onboard_omega_x": ob.omega_x_hat,
+        "onboard_omega_y": ob.omega_y_hat,
+        "onboard_alpha_z": ob.alpha_z_hat,
+        "onboard_misalignment": ob.misalignment_hat,
+        "onboard_deadband_mrad": ob.deadband_mrad,
+        "onboard_mode": ob.mode,
+        "onboard_zcd_count": ob.zcd_count,
+        "onboard_sun_count": ob.sun_count,
         "onboard_axial_thruster": cycles.axial_thruster,
         "onboard_axial_on_ms": cycles.axial_on_ms,
         "onboard_spin_thrusters_on": cycles.spin_on,
@@ -170,67 +178,34 @@ def replay(
     overrides: Sequence[str] = (),
     progress: Callable[[str, float], None] | None = None,
 ) -> ReplayResult:
-    """Run the whole replay of ``input_path`` into ``out_dir``. ``progress(stage, fraction)``."""
+    """Replay ``input_path`` into ``out_dir``: decode -> configure -> assemble -> estimate ->
+    detect -> write. ``progress(stage, fraction)`` is told as each stage starts."""
     timings: dict[str, float] = {}
 
-    def stage(name: str, t0: float) -> float:
-        now = time.perf_counter()
-        timings[name] = timings.get(name, 0.0) + now - t0
-        return now
-
-    def tell(name: str, fraction: float) -> None:
+    def tell(name: str, fraction: float) -> float:
         if progress is not None:
             progress(name, fraction)
+        return time.perf_counter()
 
-    t0 = time.perf_counter()
-    tell("decoding", 0.0)
+    t0 = tell("decoding", 0.0)
     recording = open_stream(input_path)
-    params, config = replay_parameters(recording, params_file, overrides)
+    params, config, estimators = replay_parameters(recording, params_file, overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
-    t0 = stage("decoding", t0)
+    timings["decoding"] = time.perf_counter() - t0
 
-    # The rerun and the best estimate are independent (the smoother starts from the telemetered
-    # onboard spin), so on two cores they run side by side: the rerun in a forked worker.
     tell("rerunning the SDANC and smoothing", 0.1)
-    y, common = measurement(cycles, params)
-    # The prior is the same whether or not a worker is available, so results do not depend on
-    # the machine: the telemetered spin where housekeeping covers the pass, else the rerun's.
-    onboard_spin = cycles.onboard["spin_rate_hat"].to_numpy()
-    have = np.isfinite(onboard_spin)
-    telemetered = have.mean() > 0.5
-    pool = fork_pool(1) if telemetered else None
-    if pool is not None:
-        with pool:
-            job = pool.submit(_timed_rerun, cycles, params)
-            t1 = time.perf_counter()
-            best = best_estimate(cycles, np.interp(cycles.t, cycles.t[have], onboard_spin[have]),
-                                 params, y)
-            timings["smoothing"] = time.perf_counter() - t1
-            rr, timings["estimation"] = job.result()
-    else:
-        rr, timings["estimation"] = _timed_rerun(cycles, params)
-        prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
-            else rr["spin_rate"].to_numpy()
-        t1 = time.perf_counter()
-        best = best_estimate(cycles, prior, params, y)
-        timings["smoothing"] = time.perf_counter() - t1
-    source = rr["acc_source"].to_numpy()
-    if np.any(source != 0):
-        # the rerun fell back to one accelerometer: smooth again on what it trusted
-        t1 = time.perf_counter()
-        y, common = measurement(cycles, params, source)
-        best = best_estimate(cycles, rr["spin_rate"].to_numpy(), params, y)
-        timings["smoothing"] += time.perf_counter() - t1
-    t0 = time.perf_counter()
+    est = estimate(cycles, params, estimators)
+    timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
 
-    tell("detecting anomalies", 0.75)
-    view = PassView(cycles, rr, best, params, recording.report, y, common, config)
+    t0 = tell("detecting anomalies", 0.75)
+    view = PassView(cycles, est.rerun, est.best, params, recording.report, est.y,
+                    est.common_mode, config)
     anomalies = run_detectors(view, housekeeping_grid())
-    t0 = stage("detection", t0)
+    timings["detection"] = time.perf_counter() - t0
 
-    tell("writing the report", 0.85)
+    t0 = tell("writing the report", 0.85)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rec = reconstruction_table(cycles, rr, best, params)
+    rec = reconstruction_table(cycles, est.rerun, est.best, params)
     table = pa.Table.from_pandas(rec, preserve_index=False)
     pa_csv.write_csv(table, out_dir / "reconstruction.csv")  # pandas' writer is 10x slower
     pq.write_table(table, out_dir / "reconstruction.parquet")
@@ -244,19 +219,14 @@ def replay(
     }
     (out_dir / "anomalies.json").write_text(json.dumps(doc, indent=2, default=_json_default),
                                             encoding="utf-8")
-    summary = summary_rows(input_path, recording, rec, anomalies, best)
+    summary = summary_rows(input_path, recording, rec, anomalies, est.best)
     report_path = write_report(
         out_dir, title=input_path.name, rec=rec, anomalies=anomalies, decode=decode,
         metadata={k: v for k, v in recording.metadata.items()}, summary=summary,
     )
-    stage("report", t0)
+    timings["report"] = time.perf_counter() - t0
     tell("done", 1.0)
     return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
-
-
-def _timed_rerun(cycles: PassCycles, params: ControllerParams) -> tuple[pd.DataFrame, float]:
-    t0 = time.perf_counter()
-    return rerun(cycles, params), time.perf_counter() - t0
 
 
 def _json_default(value):
@@ -266,7 +236,7 @@ def _json_default(value):
 
 
 def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
-                 anomalies: Sequence[Anomaly], best: pd.DataFrame) -> list[tuple[str, str]]:
+                 anomalies: Sequence[Anomaly], best: BestEstimate) -> list[tuple[str, str]]:
     """The short summary shown on stdout and at the top of the report."""
     counts = {s: sum(a.severity == s for a in anomalies) for s in ("critical", "warning", "info")}
     last = rec.iloc[-1]
@@ -284,8 +254,7 @@ def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
                           f"{int((rec.axial_on_ms > 0).sum())} rerun"),
         ("anomalies", f"{counts['critical']} critical, {counts['warning']} warning, "
                       f"{counts['info']} info"),
-        ("events used by the spin fit", f"{best.attrs.get('sun_intervals', 0)} sun intervals, "
-                                        f"{best.attrs.get('crossing_intervals', 0)} crossing "
-                                        f"intervals, {best.attrs.get('rejected_events', 0)} "
-                                        "rejected"),
+        ("events used by the spin fit", f"{best.sun_intervals} sun intervals, "
+                                        f"{best.crossing_intervals} crossing intervals, "
+                                        f"{best.rejected_events} rejected"),
     ]

@@ -8,25 +8,50 @@ rerun answers what-if questions.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
 import numpy as np
-import pandas as pd
 
 from ..params import ControllerParams
 from ..sdanc.controller import Sdanc
 from .cycles import PassCycles
 
-RERUN_COLUMNS = (
-    "omega_x", "omega_y", "spin_rate", "alpha_z", "misalignment", "deadband_rad", "mode",
-    "axial_thruster", "axial_on_ms", "spin_thrusters_on", "zcd_count", "sun_count", "innovation",
-    "acc_source",
-)
 
+@dataclass(frozen=True)
+class RerunTrack:
+    """The rerun SDANC's outputs and debug record, one element per control cycle (SI).
 
-def rerun(cycles: PassCycles, params: ControllerParams) -> pd.DataFrame:
-    """Step the SDANC through every cycle; one row per cycle, SI (columns RERUN_COLUMNS).
-
-    ``innovation`` is the TRE measurement residual y - (x1 + x3) of each cycle, rad/s.
+    omega_x, omega_y: TRE transverse rates, rad/s; spin_rate: SRE spin rate, rad/s; alpha_z:
+    SRE spin acceleration, rad/s^2; misalignment: the accelerometer misalignment estimate, rad;
+    deadband_rad: the NCL deadband, rad; mode: the mode bits; axial_thruster (0, 1, 2) and
+    axial_on_ms: the axial command; spin_thrusters_on: bool; zcd_count, sun_count: the event
+    counters; innovation: the TRE residual y - (x1 + x3), rad/s; acc_source: 0 both
+    accelerometers, 1 or 2 the one ACC READ trusted; filled: the cycle was not in the recording.
     """
+
+    omega_x: np.ndarray
+    omega_y: np.ndarray
+    spin_rate: np.ndarray
+    alpha_z: np.ndarray
+    misalignment: np.ndarray
+    deadband_rad: np.ndarray
+    mode: np.ndarray
+    axial_thruster: np.ndarray
+    axial_on_ms: np.ndarray
+    spin_thrusters_on: np.ndarray
+    zcd_count: np.ndarray
+    sun_count: np.ndarray
+    innovation: np.ndarray
+    acc_source: np.ndarray
+    filled: np.ndarray
+
+
+RERUN_COLUMNS = tuple(f.name for f in fields(RerunTrack))[:-1]
+"""The per-cycle values the controller gives (every field but ``filled``)."""
+
+
+def rerun(cycles: PassCycles, params: ControllerParams) -> RerunTrack:
+    """Step the SDANC through every cycle, as the onboard software did."""
     controller = Sdanc(params)
     rows = []
     append = rows.append
@@ -38,7 +63,7 @@ def rerun(cycles: PassCycles, params: ControllerParams) -> pd.DataFrame:
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
             controller.last_debug.residual, controller.last_debug.acc_source,
         ))
-    frame = pd.DataFrame(rows, columns=list(RERUN_COLUMNS))
-    frame["spin_thrusters_on"] = frame["spin_thrusters_on"].astype(bool)
-    frame["filled"] = np.asarray(cycles.filled)
-    return frame
+    columns = list(zip(*rows, strict=True)) if rows else [()] * len(RERUN_COLUMNS)
+    arrays = {name: np.asarray(col) for name, col in zip(RERUN_COLUMNS, columns, strict=True)}
+    arrays["spin_thrusters_on"] = arrays["spin_thrusters_on"].astype(bool)
+    return RerunTrack(**arrays, filled=np.asarray(cycles.filled))

@@ -25,21 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SUN_TIMING_SIGMA_S = 20e-6
-"""One-sigma timing error of a sun-pulse leading edge (us quantization and edge jitter), s."""
-
-CROSSING_SYSTEMATIC = 1e-4
-"""Relative one-sigma floor of a spin fitted to zero crossings only (firing phase residue)."""
-
-SUN_SYSTEMATIC = 2e-5
-"""Relative one-sigma floor of a spin fitted to sun pulses (the nutation term of their rate)."""
-
-MIN_EVENTS_FOR_SCATTER = 20
-"""Events of one kind needed before their observed scatter replaces their a-priori sigma."""
-
-ALPHA_CHANGE_SIGMA = 2e-6
-"""How much the spin acceleration may wander between knots at constant thrust, rad/s^2 (the
-omega_x omega_y term of eq. 31 and the energy sink average out over a knot interval)."""
+from .estimator_settings import SpinFitSettings
 
 
 @dataclass(frozen=True)
@@ -144,8 +130,7 @@ def fit_spin(
     sun_jitter_rad: np.ndarray | None = None,
     firing_phase: np.ndarray | None = None,
     coast_alpha: np.ndarray | None = None,
-    knot_spacing_s: float = 10.0,
-    alpha_sigma: float = ALPHA_CHANGE_SIGMA,
+    settings: SpinFitSettings = SpinFitSettings(),
 ) -> SpinFit:
     """Fit omega_z(t) on the grid ``t`` (s) to sun edges and omega_x zero crossings (s).
 
@@ -158,12 +143,12 @@ def fit_spin(
     firings added (rad): between two crossings the nutation phase turns by pi, less what the
     firings contributed, at lambda = omega_z sqrt(-A B). coast_alpha: on the grid, the spin
     acceleration expected while the spin thrusters are off (the energy sink moves momentum from
-    the spin axis to the transverse plane), rad/s^2; None for zero. alpha_sigma: how much the spin
-    acceleration may change from one knot interval to the next while the thrust is constant,
-    rad/s^2 (and stay off zero while coasting).
+    the spin axis to the transverse plane), rad/s^2; None for zero. settings: the weights,
+    floors, knot spacing and outlier rejection.
     """
-    knots = make_knots(float(t[0]), float(t[-1]), switches_s, knot_spacing_s,
-                       np.concatenate([sun_edges_s, crossings_s]))
+    knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
+                       np.concatenate([sun_edges_s, crossings_s]),
+                       max_spacing_s=settings.max_knot_spacing_s)
     rows: list[np.ndarray] = []
     rhs: list[np.ndarray] = []
     sig: list[np.ndarray] = []
@@ -190,7 +175,7 @@ def fit_spin(
             dt = np.diff(t, prepend=t[0])
             area = np.cumsum(0.5 * (sun_rate_offset + np.roll(sun_rate_offset, 1)) * dt)
             turn -= np.interp(b, t, area) - np.interp(a, t, area)
-        timing = np.abs(mean_prior) * SUN_TIMING_SIGMA_S
+        timing = np.abs(mean_prior) * settings.sun_timing_sigma_s
         jitter = np.interp(0.5 * (a + b), t, sun_jitter_rad) if sun_jitter_rad is not None \
             else 0.0 * timing
         sigma = math.sqrt(2.0) * np.hypot(timing, jitter)
@@ -230,19 +215,19 @@ def fit_spin(
             continue
         r = np.zeros(n)
         r[i - 1], r[i], r[i + 1] = 1.0 / h[i - 1], -1.0 / h[i - 1] - 1.0 / h[i], 1.0 / h[i]
-        slope_rows.append(r / alpha_sigma)
+        slope_rows.append(r / settings.alpha_change_sigma)
     slope_rhs = [0.0] * len(slope_rows)
     mids = 0.5 * (knots[:-1] + knots[1:])
     mid_on = np.interp(mids, t, thrusting.astype(float)) > 0.5
     for i in np.flatnonzero(~mid_on):
         r = np.zeros(n)
         r[i], r[i + 1] = -1.0 / h[i], 1.0 / h[i]
-        slope_rows.append(r / alpha_sigma)
+        slope_rows.append(r / settings.alpha_change_sigma)
         expected = 0.0
         if coast_alpha is not None:  # what the energy sink takes from the spin while coasting
             sel = (t >= knots[i]) & (t <= knots[i + 1])
             expected = float(np.mean(coast_alpha[sel])) if sel.any() else 0.0
-        slope_rhs.append(expected / alpha_sigma)
+        slope_rhs.append(expected / settings.alpha_change_sigma)
     if slope_rows:
         reg_rows.append(np.array(slope_rows))
         reg_y.append(np.array(slope_rhs))
@@ -273,11 +258,11 @@ def fit_spin(
         new_inflate = inflate.copy()
         for k in (0, 1):
             mine = (kind == k) & keep
-            if mine.sum() >= MIN_EVENTS_FOR_SCATTER:  # enough to measure the scatter: use it
+            if mine.sum() >= settings.min_events_for_scatter:  # enough to measure the scatter
                 new_inflate[kind == k] = max(0.05, float(np.sqrt(np.mean(resid[mine] ** 2))))
             elif mine.any():
                 new_inflate[kind == k] = max(1.0, float(np.sqrt(np.mean(resid[mine] ** 2))))
-        new_keep = np.abs(resid / new_inflate) < 5.0
+        new_keep = np.abs(resid / new_inflate) < settings.outlier_sigmas
         if np.array_equal(new_keep, keep) and np.allclose(new_inflate, inflate, rtol=0.05):
             break
         keep, inflate = new_keep, new_inflate
@@ -290,12 +275,12 @@ def fit_spin(
            + w1 * w1 * cov[seg + 1, seg + 1])
     # systematic floors: what the scatter cannot show (the firing phase jumps left in the
     # crossings, the nutation model of the sun-pulse rate), relative to the spin rate
-    floor = np.full(len(t), CROSSING_SYSTEMATIC)
+    floor = np.full(len(t), settings.crossing_systematic)
     if len(edges) > 1 and keep_sun.any():
         sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
         i = np.searchsorted(sa, t, side="right") - 1
         in_sun = (i >= 0) & (t <= sb[np.maximum(i, 0)])
-        floor[in_sun] = SUN_SYSTEMATIC
+        floor[in_sun] = settings.sun_systematic
     sigma = np.hypot(np.sqrt(np.maximum(var, 0.0)), floor * np.abs(spin))
     slopes = np.diff(coef) / h
     alpha = slopes[seg]

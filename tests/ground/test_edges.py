@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sdanc_ground.ground import replay as replay_module
+from sdanc_ground.ground import estimate as estimate_module
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.telemetry.frames import AccSample, SpinThrusterState
 from tests.ground.conftest import kinds
@@ -57,7 +57,7 @@ def test_spin_thruster_state_before_its_first_frame_comes_from_the_mode(passes):
 def test_results_do_not_depend_on_the_worker(passes, monkeypatch, tmp_path):
     path = passes.sim("fix", "fixture") / "telemetry.mcap"
     with_pool = replay(path, tmp_path / "pool").reconstruction
-    monkeypatch.setattr(replay_module, "fork_pool", lambda workers: None)
+    monkeypatch.setattr(estimate_module, "fork_pool", lambda workers: None)
     alone = replay(path, tmp_path / "alone").reconstruction
     pd.testing.assert_frame_equal(with_pool, alone)
     assert np.isfinite(alone.best_spin_rpm).all()

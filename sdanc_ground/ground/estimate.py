@@ -1,0 +1,80 @@
+"""The estimate stage: the SDANC rerun and the ground best estimate of a pass.
+
+This stage owns every choice that links the two: the smoother's prior spin, the worker process
+that runs the rerun beside the smoother, and the second smoothing on the accelerometer the rerun
+trusted after a failure. Nothing later in the pipeline goes back to it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..parallel import fork_pool
+from ..params import ControllerParams
+from .best_estimate import BestEstimate, best_estimate, measurement
+from .cycles import PassCycles
+from .estimator_settings import EstimatorSettings
+from .rerun import RerunTrack, rerun
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """What the estimate stage gives the detectors and the products.
+
+    y: the TRE measurement V/k_m per cycle, rad/s (on the accelerometers the rerun trusted);
+    common_mode: (V1 + V2)/2 per cycle, m/s; rerun_s, smoothing_s: wall time of each, s.
+    """
+
+    rerun: RerunTrack
+    best: BestEstimate
+    y: np.ndarray
+    common_mode: np.ndarray
+    rerun_s: float
+    smoothing_s: float
+
+
+def _timed_rerun(cycles: PassCycles, params: ControllerParams) -> tuple[RerunTrack, float]:
+    t0 = time.perf_counter()
+    return rerun(cycles, params), time.perf_counter() - t0
+
+
+def estimate(cycles: PassCycles, params: ControllerParams,
+             settings: EstimatorSettings = EstimatorSettings()) -> Estimates:
+    """Rerun the SDANC and smooth the pass.
+
+    The smoother's prior is the telemetered onboard spin where housekeeping covers more than
+    half of the pass, else the rerun's; the choice does not depend on the machine. With the
+    telemetered prior the two are independent, so on two cores the rerun runs in a forked
+    worker beside the smoother. Where the rerun fell back to one accelerometer the pass is
+    smoothed again on what it trusted.
+    """
+    y, common = measurement(cycles, params)
+    onboard_spin = cycles.onboard.spin_rate_hat
+    have = np.isfinite(onboard_spin)
+    telemetered = have.mean() > 0.5
+
+    def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
+        t0 = time.perf_counter()
+        best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
+        return best, time.perf_counter() - t0
+
+    pool = fork_pool(1) if telemetered else None
+    if pool is not None:
+        with pool:
+            job = pool.submit(_timed_rerun, cycles, params)
+            best, smoothing_s = smooth_from(
+                np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
+            track, rerun_s = job.result()
+    else:
+        track, rerun_s = _timed_rerun(cycles, params)
+        prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
+            else track.spin_rate
+        best, smoothing_s = smooth_from(prior, y)
+    if np.any(track.acc_source != 0):
+        y, common = measurement(cycles, params, track.acc_source)
+        best, again_s = smooth_from(track.spin_rate, y)
+        smoothing_s += again_s
+    return Estimates(track, best, y, common, rerun_s, smoothing_s)

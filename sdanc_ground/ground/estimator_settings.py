@@ -1,0 +1,91 @@
+"""Tunables of the ground estimators, reachable by ``--set smoother.<field>`` and
+``--set spin_fit.<field>``. Defaults are the values the estimators were tuned with on the
+nominal spin-down against the simulator's truth; each field says why it has its value."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+
+from ..errors import UsageError
+from ..settings import override, setting
+
+
+@dataclass(frozen=True)
+class SmootherSettings:
+    """The fixed-interval smoother's noise model and its iterations with the spin fit."""
+
+    rate_psd: float = setting(
+        2e-8, "process noise on omega_x, omega_y per unit spin rate: unmodelled torques and "
+        "inertia error grow with the spin", unit="(rad/s)^2/s per rad/s", lo=0.0)
+    bias_psd: float = setting(
+        1e-7, "room for the slow unmodelled drift of the bias state (spin and misalignment "
+        "errors feeding x3' = Omega^2 x4) that would otherwise leak into omega_x at low spin",
+        unit="(rad/s)^2/s", lo=0.0)
+    misalign_psd: float = setting(
+        1e-16, "the misalignment state is nearly constant over a pass", unit="1/s^3", lo=0.0)
+    iterations: int = setting(
+        2, "smooth / fit rounds before the last smoothing: the second round moves the spin by "
+        "far less than its sigma", lo=1, hi=10)
+    sink_model_max_nutation_deg: float = setting(
+        10.0, "above this nutation the sink's effect on the spin is not modelled (zero "
+        "expected): the firing terms of H_t^2 hold only at small angles", unit="deg", lo=0.0,
+        hi=90.0)
+    sun_jitter_per_rad: float = setting(
+        0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "
+        "tan(elevation)): 0.5 covers sun elevations up to about 25 deg", unit="rad/rad", lo=0.0)
+
+
+@dataclass(frozen=True)
+class SpinFitSettings:
+    """The spin fit's weights, floors, knots and outlier rejection."""
+
+    sun_timing_sigma_s: float = setting(
+        20e-6, "one-sigma timing error of a sun-pulse leading edge (us quantization and edge "
+        "jitter)", unit="s", lo=0.0)
+    crossing_systematic: float = setting(
+        1e-4, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
+        "phase residue)", lo=0.0)
+    sun_systematic: float = setting(
+        2e-5, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
+        "their rate)", lo=0.0)
+    min_events_for_scatter: int = setting(
+        20, "events of one kind needed before their observed scatter replaces their a-priori "
+        "sigma", lo=2)
+    alpha_change_sigma: float = setting(
+        2e-6, "how much the spin acceleration may wander between knots at constant thrust (the "
+        "omega_x omega_y term of eq. 31 and the sink average out over a knot)", unit="rad/s^2",
+        lo=0.0)
+    knot_spacing_s: float = setting(
+        10.0, "longest knot interval where events are dense: a constant thrust is exact between "
+        "switches, 10 s follows the sink's slow change", unit="s", lo=0.1)
+    max_knot_spacing_s: float = setting(
+        120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
+        unit="s", lo=1.0)
+    outlier_sigmas: float = setting(
+        5.0, "an event whose residual exceeds this many sigmas is rejected (a spurious or "
+        "missed event)", lo=1.0)
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Every ground estimator's tunables, as the estimate stage takes them."""
+
+    smoother: SmootherSettings = SmootherSettings()
+    spin_fit: SpinFitSettings = SpinFitSettings()
+
+
+def estimator_settings(overrides: Mapping[str, Mapping[str, object]]) -> EstimatorSettings:
+    """EstimatorSettings with ``--set smoother.<field>`` / ``spin_fit.<field>`` values applied.
+
+    ``overrides`` maps a section name to its field values; an unknown section or field, or a
+    value of the wrong type or range, raises UsageError naming the key.
+    """
+    base = EstimatorSettings()
+    known = {f.name: f for f in fields(EstimatorSettings)}
+    changes = {}
+    for section, values in overrides.items():
+        if section not in known:
+            raise UsageError(f"unknown estimator '{section}'; known: {', '.join(known)}")
+        changes[section] = override(getattr(base, section), values, section)
+    return replace(base, **changes)
