@@ -96,7 +96,7 @@ def simulate(
         due = tuple(p for p in pending if pulse_due(p, sclk))
         pending = [p for p in pending if not pulse_due(p, sclk)]
         raw, healthy = plant.accelerometer_counts()
-        out = controller.step(CycleInput(sclk, raw, healthy, due))
+        out, _ = controller.step(CycleInput(sclk, raw, healthy, due))
 
         frames.append(AccSample(k % 256, sclk, raw[0], raw[1], healthy[0], healthy[1]))
         frames.extend(SunPulse(p.edge_us, p.width_us) for p in due)

@@ -31,12 +31,12 @@ def rerun(cycles: PassCycles, params: ControllerParams) -> pd.DataFrame:
     rows = []
     append = rows.append
     for inp in cycles.inputs():
-        out = controller.step(inp)
+        out, debug = controller.step(inp)
         append((
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
-            controller.last_debug.residual, controller.last_debug.acc_source,
+            debug.residual, debug.acc_source,
         ))
     frame = pd.DataFrame(rows, columns=list(RERUN_COLUMNS))
     frame["spin_thrusters_on"] = frame["spin_thrusters_on"].astype(bool)

@@ -17,31 +17,28 @@ All three forms share the same zero, so switching form does not step V.
 Fault detection (a fault is latched: a sensor once dropped is not taken back):
 
 * health bit False -> dropped at once;
-* frozen: the sensor has not moved while the other has moved by ``FROZEN_COUNTS`` counts
+* frozen: the sensor has not moved while the other has moved by ``acc_frozen_counts`` counts
   (healthy sensors move by equal and opposite amounts, plus a small common mode);
 * disagreement: the common mode (V1 + V2 - 2 A0) changes over a 1 s window by more than the
-  dynamics allow (``DISAGREE_COUNTS`` plus ``DISAGREE_FRACTION`` of the differential motion in
-  the window: a centre-of-mass offset r_x gives a common mode of about r_x / r_y of the
-  differential motion, 2% for 2 cm) on ``DISAGREE_PERSIST`` consecutive cycles. The sensor
+  dynamics allow (``acc_disagree_counts`` plus ``acc_disagree_fraction`` of the differential
+  motion in the window: a centre-of-mass offset r_x gives a common mode of about r_x / r_y of the
+  differential motion, 2% for 2 cm) on ``acc_disagree_persist`` consecutive cycles. The sensor
   blamed is the one whose own window motion departs more from the motion the TRE predicts
   (k_m * change of omega_x_hat plus the a-priori misalignment drift).
 
 Source codes: 0 both, 1 accelerometer 1 alone, 2 accelerometer 2 alone, 3 none (TRE open loop).
+The thresholds are fields of ``SdancTunables`` (``acc_*``).
 Scalar Python, integer counts, no numpy: about 2 us per cycle.
 """
 
 from __future__ import annotations
 
+from .tunables import SdancTunables
+
 SOURCE_BOTH = 0
 SOURCE_ACC1 = 1
 SOURCE_ACC2 = 2
 SOURCE_NONE = 3
-
-FROZEN_COUNTS = 16
-DISAGREE_WINDOW = 20
-DISAGREE_COUNTS = 10
-DISAGREE_FRACTION = 0.05
-DISAGREE_PERSIST = 10
 
 
 class AccRead:
@@ -50,27 +47,34 @@ class AccRead:
     counter_bits / resolution_mps: accumulator width and quantum. axial_dv_per_ms: magnitude of
     the centre-of-mass velocity change per ms of axial firing, m/s. km: k_m of eq. 9, m.
     drift_per_omega2: expected V drift per unit Omega^2 from the a-priori misalignment
-    (-m r_y), m.
+    (-m r_y), m. tunables: the fault-detection thresholds (``acc_*``).
     """
 
-    __slots__ = ("mask", "half", "res", "dv_ms", "km", "drift", "prev", "count", "fired_ms",
+    __slots__ = ("mask", "half", "res", "dv_ms", "km", "drift", "frozen_counts", "window",
+                 "disagree_counts", "disagree_fraction", "persist", "prev", "count", "fired_ms",
                  "good", "frozen_path", "hist", "hist_i", "over", "source", "reason",
                  "_init")
 
     def __init__(self, counter_bits: int, resolution_mps: float, axial_dv_per_ms: float,
-                 km: float, drift_per_omega2: float):
+                 km: float, drift_per_omega2: float, tunables: SdancTunables | None = None):
+        tun = tunables or SdancTunables()
         self.mask = (1 << counter_bits) - 1
         self.half = 1 << (counter_bits - 1)
         self.res = resolution_mps
         self.dv_ms = axial_dv_per_ms
         self.km = km
         self.drift = drift_per_omega2
+        self.frozen_counts = tun.acc_frozen_counts
+        self.window = tun.acc_disagree_window
+        self.disagree_counts = tun.acc_disagree_counts
+        self.disagree_fraction = tun.acc_disagree_fraction
+        self.persist = tun.acc_disagree_persist
         self.prev = [0, 0]
         self.count = [0, 0]
         self.fired_ms = 0
         self.good = [True, True]
         self.frozen_path = [0, 0]
-        self.hist: list = [None] * DISAGREE_WINDOW
+        self.hist: list = [None] * self.window
         self.hist_i = 0
         self.over = 0
         self.source = SOURCE_BOTH
@@ -156,9 +160,9 @@ class AccRead:
             fp[1] = 0
         else:
             fp[1] += abs(d0)
-        if fp[0] >= FROZEN_COUNTS:
+        if fp[0] >= self.frozen_counts:
             self._drop(0, "frozen while the other moves")
-        elif fp[1] >= FROZEN_COUNTS:
+        elif fp[1] >= self.frozen_counts:
             self._drop(1, "frozen while the other moves")
 
     def _check_disagree(self, omega_x_hat: float, omega_sq_dt: float) -> None:
@@ -174,16 +178,16 @@ class AccRead:
         path = prev_path + abs(diff - prev_diff) * 0.5
         drift = prev_drift + self.drift * omega_sq_dt
         self.hist[i] = (cm, diff, omega_x_hat, path, drift, c[0], c[1], self.fired_ms)
-        self.hist_i = (i + 1) % DISAGREE_WINDOW
+        self.hist_i = (i + 1) % self.window
         if old is None:
             return
         dcm = abs(cm - old[0])
-        tol = DISAGREE_COUNTS + DISAGREE_FRACTION * (path - old[3])
+        tol = self.disagree_counts + self.disagree_fraction * (path - old[3])
         if dcm > tol:
             self.over += 1
         else:
             self.over = 0
-        if self.over >= DISAGREE_PERSIST:
+        if self.over >= self.persist:
             res = self.res
             expected = self.km * (omega_x_hat - old[2]) + (drift - old[4])
             da0 = -self.dv_ms * (self.fired_ms - old[7])

@@ -48,10 +48,10 @@ within 0.4% at 50 rpm); k4 is its steady value sqrt(w4) = 1e-3 (the ARE gives ex
 every Omega) plus the exponential term that speeds up the misalignment estimate at the start and
 then decays:
 
-    k4(Omega, t) = k4_ss + K4_BOOST * k3(Omega)^2 / (4 Omega^2) * exp(-t / k4_tau_s)
+    k4(Omega, t) = k4_ss + k4_boost * k3(Omega)^2 / (4 Omega^2) * exp(-t / k4_tau_s)
 
 k3^2 / (4 Omega^2) is the k4 that critically damps the x3-x4 pair (s^2 + k3 s + Omega^2 k4), so
-the boosted pair stays well damped at every spin rate; with K4_BOOST = 0.5 the misalignment mode
+the boosted pair stays well damped at every spin rate; with k4_boost = 0.5 the misalignment mode
 at 50 rpm is at 0.21 /s instead of 0.03 /s. The fitted coefficients and the Riccati table are
 rounded to 6 and 10 significant digits, as a flight table would be, which also makes the hot loop
 independent of the last bits LAPACK returns on a given machine.
@@ -61,6 +61,11 @@ it is the pure steady state (no time term). Omega is clamped to the grid, 0.5-90
 
 Everything here that calls numpy/scipy runs once per parameter set (cached); the per-cycle call
 ``GainSchedule.gains`` is scalar Python.
+
+Constants, not tunables: the Q-weighting assumptions are the paper's own list of modelling errors
+and the calibration (C_TRANSVERSE, C_BIAS) is solved against them and the paper's k1, k2, so
+they move together or not at all; the grid and the polynomial degree are the flight table's
+format. The one design choice, ``k4_boost``, is a field of ``SdancTunables``.
 """
 
 from __future__ import annotations
@@ -70,6 +75,7 @@ import math
 from functools import lru_cache
 
 from ..params import DEG, RPM, ControllerParams, Inertia
+from .tunables import SdancTunables
 
 # --- assumptions of the Q weighting (the paper's list) --------------------------------------------
 INERTIA_ERROR = 0.03
@@ -91,9 +97,6 @@ C_BIAS = 2.13363
 REFERENCE_K1 = 4.69
 REFERENCE_K2 = 3.40
 REFERENCE_RPM = 50.0
-
-K4_BOOST = 0.5
-"""Fraction of the critically damping k4 added at t = 0 by the exponential term."""
 
 GRID_MIN_RPM = 0.5
 GRID_MAX_RPM = 90.0
@@ -260,11 +263,13 @@ class GainSchedule:
     """k(Omega, t) in the configured form. Build once; ``gains`` is the per-cycle scalar call.
 
     The single-accelerometer set is computed the first time it is asked for (a one-off ~50 ms).
+    tunables: ``k4_boost``.
     """
 
-    __slots__ = ("form", "_key", "_sets", "_om0", "_dom", "_omin", "_omax", "_tau")
+    __slots__ = ("form", "_key", "_sets", "_om0", "_dom", "_omin", "_omax", "_tau", "_boost")
 
-    def __init__(self, params: ControllerParams, form: str | None = None):
+    def __init__(self, params: ControllerParams, form: str | None = None,
+                 tunables: SdancTunables | None = None):
         self.form = form or params.gain_form
         if self.form not in ("onboard", "riccati"):
             raise ValueError(f"gain_form must be 'onboard' or 'riccati', not {self.form!r}")
@@ -275,6 +280,7 @@ class GainSchedule:
         self._omin = GRID_MIN_RPM * RPM
         self._omax = GRID_MAX_RPM * RPM
         self._tau = params.k4_tau_s
+        self._boost = (tunables or SdancTunables()).k4_boost
         self._load(0)
 
     def _load(self, s: int):
@@ -311,7 +317,7 @@ class GainSchedule:
         k1 = c1[0] + om * (c1[1] + om * c1[2])
         k2 = c2[0] + om * (c2[1] + om * c2[2])
         k3 = c3[0] + om * (c3[1] + om * c3[2])
-        k4 = k4ss + K4_BOOST * k3 * k3 / (4.0 * om * om) * math.exp(-t / self._tau)
+        k4 = k4ss + self._boost * k3 * k3 / (4.0 * om * om) * math.exp(-t / self._tau)
         return k1, k2, k3, k4
 
 

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+COUNTER_MASK = 0xFFFF
+"""The zero-crossing and sun counters wrap at 16 bits, the width of their housekeeping signals
+in the DBC (sdanc may not import telemetry; tests/sdanc checks this against the contract)."""
+
 
 @dataclass(frozen=True, slots=True)
 class SunPulseEdge:

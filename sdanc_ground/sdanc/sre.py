@@ -21,17 +21,19 @@ Choices made here (the paper leaves them open):
   A switch between two events starts a new linear segment, and the predicted rotation is the
   sum over the segments, so eq. 38 still compares a whole 2 p pi with its prediction.
 * The k6 floor: eq. 39 with alpha_hat = 0 could never learn alpha. While the spin thrusters are
-  on, |alpha| in k6 is floored at half the nominal spin acceleration.
-* An event whose predicted rotation is not within half a step of 2 p pi (a missed pulse or
-  crossing, a gap) is not used: the reference is moved to it (re-anchor) with no correction.
+  on, |alpha| in k6 is floored at half the nominal spin acceleration (``sre_alpha_floor``).
+* An event whose predicted rotation is not within half a step of 2 p pi (``sre_event_gate``: a
+  missed pulse or crossing, a gap) is not used: the reference is moved to it (re-anchor) with no
+  correction.
 * Before ``tre_settle_s`` (the TRE transient, the paper's first ~10 s) the controller passes no
   ZCD event: only the thruster on/off signal drives the estimate, as in the paper's Fig. 5.
 * Acquisition: the a-priori spin estimate may be 20-25% off, and k_s = 0.3 alone needs about
-  ten events (20 s at 40 rpm) to bring that below 1%. The first ``ACQUISITION_EVENTS``
+  ten events (20 s at 40 rpm) to bring that below 1%. The first ``sre_acquisition_events``
   confirmed events (interval agreeing with the one before; the controller decides) correct the
   rate with max(k_s, 1 / (n + 1)), n the confirmed corrections so far: the first takes the
   measured rate, the next two average with it (a growing-memory start), then k_s. alpha's k6
-  keeps k_s. ``restart_acquisition`` re-arms it when the estimate is lost.
+  keeps k_s. ``restart_acquisition`` re-arms it when the estimate is lost; ``drop_reference``
+  makes the next event an anchor.
 * Events may be older than the last spin-thruster switch (a ZCD event is the midpoint of two
   crossings): ``anchor``/``update`` then work in the segment that holds the event.
 
@@ -42,9 +44,9 @@ from __future__ import annotations
 
 import math
 
+from .tunables import SdancTunables
+
 TWO_PI = 2.0 * math.pi
-ACQUISITION_EVENTS = 3
-"""Confirmed events that use the acquisition gain max(k_s, 1 / (n + 1)) on the rate."""
 
 
 class Sre:
@@ -53,17 +55,22 @@ class Sre:
     w0: initial spin estimate (rad/s). alpha0: a-priori alpha while thrusting (rad/s^2; 0 means
     the nominal). The spin thrusters are off at the start, so alpha starts at 0. k_s: eq. 39.
     alpha_bound: preset bound on |alpha| (rad/s^2). alpha_nominal: nominal spin-down
-    acceleration magnitude, spin_torque / Iz (rad/s^2).
+    acceleration magnitude, spin_torque / Iz (rad/s^2). tunables: ``sre_*``.
     """
 
-    __slots__ = ("k_s", "bound", "alpha_nom", "t_ev", "w_ev", "t_a", "w_a", "alpha", "theta_a",
-                 "learn", "last_e", "n_updates", "has_ref", "alpha_on", "alpha_prev", "n_acq")
+    __slots__ = ("k_s", "bound", "alpha_floor", "acq_events", "gate_lo", "gate_hi", "t_ev",
+                 "w_ev", "t_a", "w_a", "alpha", "theta_a", "learn", "last_e", "n_updates",
+                 "has_ref", "alpha_on", "alpha_prev", "n_acq")
 
     def __init__(self, w0: float, alpha0: float, k_s: float, alpha_bound: float,
-                 alpha_nominal: float):
+                 alpha_nominal: float, tunables: SdancTunables | None = None):
+        tun = tunables or SdancTunables()
         self.k_s = k_s
         self.bound = alpha_bound
-        self.alpha_nom = abs(alpha_nominal)
+        self.alpha_floor = tun.sre_alpha_floor * abs(alpha_nominal)
+        self.acq_events = tun.sre_acquisition_events
+        self.gate_lo = 1.0 - tun.sre_event_gate
+        self.gate_hi = 1.0 + tun.sre_event_gate
         self.t_ev = 0.0
         self.w_ev = w0
         self.t_a = 0.0
@@ -137,9 +144,14 @@ class Sre:
         """The estimate is lost (stale): the next confirmed events use the acquisition gains."""
         self.n_acq = 0
 
+    def drop_reference(self) -> None:
+        """Forget the reference event: the next event anchors (no correction across a change of
+        event source)."""
+        self.has_ref = False
+
     def rate_gain(self, confirmed: bool) -> float:
         """k_s of the rate correction for the next event (see the module notes: acquisition)."""
-        if confirmed and self.n_acq < ACQUISITION_EVENTS:
+        if confirmed and self.n_acq < self.acq_events:
             g = 1.0 / (self.n_acq + 1)
             return g if g > self.k_s else self.k_s
         return self.k_s
@@ -160,7 +172,7 @@ class Sre:
             return False
         target = TWO_PI * p
         theta = self.predicted_rotation(t)
-        if not (0.5 * target < theta < 1.5 * target):
+        if not (self.gate_lo * target < theta < self.gate_hi * target):
             self.anchor(t)
             return False
         dt = t - self.t_ev
@@ -170,7 +182,7 @@ class Sre:
             self.anchor(t)
             return False
         ks = self.rate_gain(confirmed)
-        if confirmed and self.n_acq < ACQUISITION_EVENTS:
+        if confirmed and self.n_acq < self.acq_events:
             self.n_acq += 1
         k5 = ks * abs(self.w_ev) / d
         if t < self.t_a:
@@ -188,7 +200,7 @@ class Sre:
         a_new = self.alpha
         if self.learn:
             amag = abs(self.alpha)
-            floor = 0.5 * self.alpha_nom
+            floor = self.alpha_floor
             if amag < floor:
                 amag = floor
             a_new = self.alpha + self.k_s * amag / d * e

@@ -60,6 +60,11 @@ class Tre:
     def state(self) -> tuple[float, float, float, float]:
         return self.x1, self.x2, self.x3, self.x4
 
+    def rescale_drift(self, factor: float) -> None:
+        """Multiply x4 by ``factor`` (dimensionless): at a correction of Omega, the SRE's caller
+        passes (Omega_before / Omega_after)^2 so that the learnt drift Omega^2 x4 is kept."""
+        self.x4 *= factor
+
     def _rk4(self, h: float, omega: float, k, ya: float, yb: float, u: float) -> None:
         """One RK4 step of length h; y goes linearly from ya to yb, u is constant."""
         k1, k2, k3, k4 = k

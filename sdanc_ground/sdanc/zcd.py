@@ -4,13 +4,13 @@ A crossing is looked for only while omega_t_hat = sqrt(wx^2 + wy^2) exceeds the 
 estimate is trusted only with enough nutation). Two protections against noise:
 
 * hysteresis: after a crossing, the next one is armed only once omega_x_hat has gone beyond
-  ``HYSTERESIS * omega_t_hat`` on the new side, and it is confirmed only when omega_x_hat reaches
-  the same level on the opposite side. Chatter around zero in between does not count; the time
-  reported is that of the last sign change before confirmation, linearly interpolated between
-  the two cycle samples that straddle it (s on the SCLK time base).
-* minimum spacing: a confirmed crossing closer than ``MIN_SPACING`` of the expected half nutation
-  period pi / (Omega sqrt(-A B)) to the previous one is discarded (0.5 tolerates a spin estimate
-  33% low).
+  ``zcd_hysteresis * omega_t_hat`` on the new side, and it is confirmed only when omega_x_hat
+  reaches the same level on the opposite side. Chatter around zero in between does not count;
+  the time reported is that of the last sign change before confirmation, linearly interpolated
+  between the two cycle samples that straddle it (s on the SCLK time base).
+* minimum spacing: a confirmed crossing closer than ``zcd_min_spacing`` of the expected half
+  nutation period pi / (Omega sqrt(-A B)) to the previous one is discarded (0.5 tolerates a spin
+  estimate 33% low).
 
 Every crossing (both directions) is reported: successive crossings are half a nutation period
 apart, which is the p = 0.5 / sqrt(-A B) of eq. 36 used by the SRE.
@@ -26,19 +26,24 @@ from __future__ import annotations
 
 import math
 
-HYSTERESIS = 0.2
-MIN_SPACING = 0.5
+from .tunables import SdancTunables
 
 
 class Zcd:
-    """Zero-crossing detector state. ratio: sqrt(-A B)."""
+    """Zero-crossing detector state. ratio: sqrt(-A B). threshold: on omega_t_hat, rad/s.
 
-    __slots__ = ("ratio", "threshold", "sign", "prev_t", "prev_x", "candidate", "last", "count",
-                 "broken", "contiguous")
+    tunables: ``zcd_hysteresis`` and ``zcd_min_spacing``.
+    """
 
-    def __init__(self, ratio: float, threshold: float):
+    __slots__ = ("ratio", "threshold", "hysteresis", "min_spacing", "sign", "prev_t", "prev_x",
+                 "candidate", "last", "count", "broken", "contiguous")
+
+    def __init__(self, ratio: float, threshold: float, tunables: SdancTunables | None = None):
+        tun = tunables or SdancTunables()
         self.ratio = ratio
         self.threshold = threshold
+        self.hysteresis = tun.zcd_hysteresis
+        self.min_spacing = tun.zcd_min_spacing
         self.sign = 0
         self.prev_t = 0.0
         self.prev_x = None
@@ -61,7 +66,7 @@ class Zcd:
             self.candidate = None
             self.prev_x = None
             return None
-        h = HYSTERESIS * wt
+        h = self.hysteresis * wt
         if self.sign == 0:
             if wx > h:
                 self.sign = 1
@@ -81,7 +86,7 @@ class Zcd:
             om = abs(omega)
             if self.last is not None and om > 0.0:
                 half = math.pi / (om * self.ratio)
-                if tc - self.last < MIN_SPACING * half:
+                if tc - self.last < self.min_spacing * half:
                     self.broken = True
                     return None
             self.last = tc

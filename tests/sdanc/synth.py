@@ -130,15 +130,18 @@ class Plant:
         return pulses
 
 
-def run(controller, plant: Plant, seconds: float, on_cycle=None):
-    """Closed loop for ``seconds``; returns the list of outputs."""
+def run(controller, plant: Plant, seconds: float, on_cycle=None, debug=None):
+    """Closed loop for ``seconds``; returns the list of outputs (and appends each cycle's debug
+    record to ``debug`` if given)."""
     outs = []
     pulses: list = []
     n = int(round(seconds * 1000 / plant.cycle_ms))
     for i in range(n):
         inp = plant.read(pulses)
-        out = controller.step(inp)
+        out, dbg = controller.step(inp)
         outs.append(out)
+        if debug is not None:
+            debug.append(dbg)
         if on_cycle is not None:
             on_cycle(i, plant, out)
         pulses = plant.advance(out)

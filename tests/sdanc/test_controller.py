@@ -8,23 +8,22 @@ import pytest
 from sdanc_ground.params import RPM, ControllerParams
 from sdanc_ground.sdanc import CycleInput, Sdanc
 from sdanc_ground.sdanc import controller as ctl
+from sdanc_ground.sdanc import event_chain as ec
 
 from .synth import Plant, run
 
 
 def record(params, plant, seconds):
     c = Sdanc(params)
-    inputs, outs, dbg = [], [], []
+    inputs, dbg = [], []
     orig = c.step
 
     def step(inp):
         inputs.append(inp)
-        out = orig(inp)
-        dbg.append(c.last_debug)
-        return out
+        return orig(inp)
 
     c.step = step
-    outs = run(c, plant, seconds)
+    outs = run(c, plant, seconds, debug=dbg)
     return inputs, outs, dbg
 
 
@@ -35,8 +34,9 @@ def test_two_instances_same_inputs_identical_outputs():
     outs2 = []
     dbg2 = []
     for inp in inputs:
-        outs2.append(c2.step(inp))
-        dbg2.append(c2.last_debug)
+        out, dbg_ = c2.step(inp)
+        outs2.append(out)
+        dbg2.append(dbg_)
     assert outs2 == outs  # exact, field by field
     assert dbg2 == dbg
     assert any(o.axial_thruster != 0 for o in outs)
@@ -46,7 +46,7 @@ def test_riccati_form_runs_and_is_deterministic_too():
     params = ControllerParams(initial_spin_rpm=60.0, gain_form="riccati")
     inputs, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3), 20.0)
     c2 = Sdanc(params)
-    assert [c2.step(i) for i in inputs] == outs
+    assert [c2.step(i)[0] for i in inputs] == outs
 
 
 def test_outputs_are_plain_python_types():
@@ -99,7 +99,7 @@ def test_sun_sensor_takes_over_from_zcd():
     assert all(not o.mode & ctl.MODE_SUN for o in before)
     assert outs[-1].mode & ctl.MODE_SUN
     assert outs[-1].sun_count > 5
-    assert dbg[-1].sre_source == ctl.SRE_SUN
+    assert dbg[-1].sre_source == ec.SRE_SUN
     zc_at_switch = next(o.zcd_count for o in outs if o.mode & ctl.MODE_SUN)
     assert outs[-1].zcd_count >= zc_at_switch  # ZCD still counts but no longer feeds the SRE
     assert outs[-1].deadband_rad < params.deadband_before_sun_rad
@@ -113,11 +113,11 @@ def test_frozen_accelerometer_in_closed_loop():
         if i == 400:
             pl.acc_frozen[1] = math.floor(pl.v[1] / pl.res) & pl.mask
 
-    c = Sdanc(params)
-    outs = run(c, plant, 60.0, cb)
+    dbg = []
+    outs = run(Sdanc(params), plant, 60.0, cb, dbg)
     assert outs[-1].mode & ctl.MODE_ACC_DEGRADED
-    assert c.last_debug.mode_ext & ctl.MODE_ACC1_ONLY
-    assert c.last_debug.acc_source == 1
+    assert dbg[-1].mode_ext & ctl.MODE_ACC1_ONLY
+    assert dbg[-1].acc_source == 1
     wt = math.hypot(*plant.w[:2])
     assert abs(outs[-1].omega_x_hat - plant.w[0]) < 0.1 * wt
     assert outs[-1].spin_rate_hat == pytest.approx(plant.w[2], rel=0.01)
@@ -131,9 +131,9 @@ def test_health_flag_switches_to_single_accelerometer():
         if i == 100:
             pl.healthy[0] = False
 
-    c = Sdanc(params)
-    outs = run(c, plant, 30.0, cb)
-    assert c.last_debug.acc_source == 2
+    dbg = []
+    outs = run(Sdanc(params), plant, 30.0, cb, dbg)
+    assert dbg[-1].acc_source == 2
     assert outs[-1].mode & ctl.MODE_ACC_DEGRADED
 
 
@@ -144,9 +144,9 @@ def test_gap_in_the_inputs_is_handled():
     for i, inp in enumerate(inputs):
         if 200 <= i < 210:
             continue  # 0.5 s of frames lost
-        out = c.step(inp)
-    assert c.last_debug.dt_s == pytest.approx(0.05)
-    assert all(math.isfinite(v) for v in c.last_debug.x)
+        out, dbg = c.step(inp)
+    assert dbg.dt_s == pytest.approx(0.05)
+    assert all(math.isfinite(v) for v in dbg.x)
     assert out.spin_rate_hat == pytest.approx(outs[-1].spin_rate_hat, rel=0.01)
 
 
@@ -165,12 +165,12 @@ def test_time_comes_from_sclk_only():
     inputs, outs, _ = record(params, Plant(spin_rpm=60, nutation_deg=3, sclk0=5), 10.0)
     shifted = [replace(i, sclk_ms=i.sclk_ms + 123_456_789) for i in inputs]
     c = Sdanc(params)
-    assert [c.step(i) for i in shifted] == outs
+    assert [c.step(i)[0] for i in shifted] == outs
 
 
 def test_first_cycle_commands_nothing():
     c = Sdanc(ControllerParams())
-    out = c.step(CycleInput(1000, (12, 900), (True, True)))
+    out, _ = c.step(CycleInput(1000, (12, 900), (True, True)))
     assert out.axial_thruster == 0 and out.axial_on_ms == 0 and not out.spin_thrusters_on
 
 
@@ -200,7 +200,7 @@ def test_low_spin_10_to_1_rpm_with_sun():
 
 def _feed_crossings(c, times, contiguous=None):
     for i, tc in enumerate(times):
-        c._zcd_event(tc, True if contiguous is None else contiguous[i])
+        c.events.crossing(tc, True if contiguous is None else contiguous[i], c.t_prev)
 
 
 def test_zcd_midpoints_cancel_an_offset_in_omega_x_hat():
@@ -213,9 +213,9 @@ def test_zcd_midpoints_cancel_an_offset_in_omega_x_hat():
     for est in (30.0, 50.0):
         c = Sdanc(ControllerParams(initial_spin_rpm=est))
         _feed_crossings(c, times)
-        assert c.sre_source == ctl.SRE_ZCD
+        assert c.events.source == ec.SRE_ZCD
         assert c.sre.rate(times[-1]) == pytest.approx(w, rel=1e-3)
-        assert c.zcd_consistent >= ctl.SPIN_VALID_CROSSINGS
+        assert c.events.zcd.consistent >= c.tunables.spin_valid_crossings
     # the raw crossing intervals would have been 2.5 : 1 apart: no two in a row agree
     d = [b - a for a, b in zip(times, times[1:], strict=False)]
     assert max(d) / min(d) > 2.4
@@ -230,7 +230,7 @@ def test_zcd_lost_crossing_restarts_the_chain_without_a_correction():
     n = c.sre.n_updates
     # crossing 6 is lost (the detector disarmed): 7 arrives flagged as not contiguous
     _feed_crossings(c, times[7:9], [False, True])
-    assert c.sre.n_updates == n and c.zcd_consistent == 0 and not c.zcd_ref
+    assert c.sre.n_updates == n and c.events.zcd.consistent == 0 and not c.events.zcd.referenced
     _feed_crossings(c, times[9:])  # 9: anchor on mid(7, 8), correct on mid(8, 9); 10, 11 correct
     assert c.sre.n_updates == n + 3
     assert c.sre.rate(times[-1]) == pytest.approx(w, rel=1e-9)
@@ -246,8 +246,8 @@ def test_large_correction_rescales_x4_and_restarts_the_chain():
     w1 = c.sre.rate(times[-1])
     assert w1 == pytest.approx(w, rel=1e-9)  # acquisition gain 1 on a confirmed interval
     assert c.tre.x4 == pytest.approx(x4 * (50 * RPM / w1) ** 2, rel=1e-12)
-    assert c.zcd_prev_time is None and c.zcd_prev_mid is None
-    assert c.zcd_last_interval == pytest.approx(half)  # the next interval is checked against it
+    assert c.events.zcd.prev_time is None and c.events.zcd.prev_mid is None
+    assert c.events.zcd.last_interval == pytest.approx(half)  # the next interval is checked against it
 
 
 def test_events_before_the_settle_time_correct_nothing():
@@ -256,7 +256,7 @@ def test_events_before_the_settle_time_correct_nothing():
     times = [1.0 + k * half for k in range(5)]  # all midpoints before 10 s
     assert times[-1] < c.params.tre_settle_s
     _feed_crossings(c, times)
-    assert c.sre.n_updates == 0 and c.sre_source == ctl.SRE_NONE
+    assert c.sre.n_updates == 0 and c.events.source == ec.SRE_NONE
     assert c.sre.rate(times[-1]) == 50 * RPM
 
 
