@@ -1,4 +1,4 @@
-"""``validate``: the paper's claims, number by number, against this implementation.
+"""The validation runs: the paper's closed-loop cases, run once, and rows 4-9 derived from them.
 
 Each row runs what the claim is about (an analytic formula, a short open-loop estimator run, or
 a closed-loop simulation of a built-in scenario), measures the same quantity, and passes or fails
@@ -9,30 +9,19 @@ paper's Figs. 4-10 from the same runs.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .parallel import fork_pool
-from .params import ControllerParams
-from .scenario import load_scenario
-from .simulate import SimulationResult, simulate
-
-
-@dataclass(frozen=True)
-class Row:
-    """One claim: its id, the claim, the paper's value, ours, and whether it passes."""
-
-    id: int
-    claim: str
-    paper: str
-    measured: str
-    passed: bool
-
-    def to_dict(self) -> dict:
-        return asdict(self)
+from ..parallel import fork_pool
+from ..params import ControllerParams
+from ..scenario import load_scenario
+from ..simulate import SimulationResult, simulate
+from .estimators import estimator_rows
+from .figures import paper_figures
+from .rows import Row
 
 
 @dataclass(frozen=True)
@@ -44,7 +33,9 @@ class GridCase:
 
 
 GRID_SPIN_RPM = 40.0
+"""True spin of the convergence grid (Fig. 4-5's), rpm."""
 GRID_DURATION_S = 60.0
+"""Length of each grid run: the paper's convergence window, s."""
 
 
 def _grid_run(case: GridCase) -> tuple[GridCase, float, float, float, float]:
@@ -95,8 +86,6 @@ class Validation:
 
     # --- rows ------------------------------------------------------------------------------
     def rows(self) -> list[Row]:
-        from .validate_estimators import estimator_rows
-
         rows = estimator_rows(ControllerParams())
         rows.append(self.row_fig45())
         rows.extend(self.rows_nominal())
@@ -203,7 +192,6 @@ class Validation:
 
     # --- figures ---------------------------------------------------------------------------
     def write_figures(self, out_dir: Path) -> list[Path]:
-        from .validate_figures import paper_figures
-
-        return paper_figures(self, out_dir)
+        """Figures like the paper's Figs. 4-10 (and the grid's, once run) into ``out_dir``."""
+        return paper_figures(self.run, self.grid, out_dir)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -12,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 if TYPE_CHECKING:
-    from .validate import Validation
+    from ..simulate import SimulationResult
 
 _DPI = 90
 
@@ -42,11 +43,16 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def paper_figures(v: Validation, out_dir: Path) -> list[Path]:
-    """Write fig4.png .. fig10.png into ``out_dir`` (from runs already made or made now)."""
+def paper_figures(run: Callable[[str], SimulationResult], grid: Sequence[tuple],
+                  out_dir: Path) -> list[Path]:
+    """Write fig4.png .. fig10.png into ``out_dir``; the grid's figure too if ``grid`` is not empty.
+
+    run: the closed-loop run of a built-in scenario by name (made once, by ``Validation.run``).
+    grid: ``Validation.grid`` rows (case, initial and final nutation deg, spin error %, rate err).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    fig45 = v.run("paper-fig4-5")
+    fig45 = run("paper-fig4-5")
     fig, ax = plt.subplots(figsize=(9, 3.5))
     _rates(ax, fig45, "Fig. 4: actual and estimated transverse rates at high spin rates")
     paths.append(_save(fig, out_dir / "fig4_transverse_high_spin.png"))
@@ -54,7 +60,7 @@ def paper_figures(v: Validation, out_dir: Path) -> list[Path]:
     _spin(ax, fig45, "Fig. 5: actual and estimated spin rates at high spin rates")
     paths.append(_save(fig, out_dir / "fig5_spin_high_spin.png"))
 
-    low = v.run("paper-fig6-7")
+    low = run("paper-fig6-7")
     fig, ax = plt.subplots(figsize=(9, 3.5))
     _spin(ax, low, "Fig. 6: actual and estimated spin rates at low spin rates")
     paths.append(_save(fig, out_dir / "fig6_spin_low_spin.png"))
@@ -62,7 +68,7 @@ def paper_figures(v: Validation, out_dir: Path) -> list[Path]:
     _rates(ax, low, "Fig. 7: actual and estimated transverse rates at low spin rates")
     paths.append(_save(fig, out_dir / "fig7_transverse_low_spin.png"))
 
-    stable = v.run("paper-fig8-9")
+    stable = run("paper-fig8-9")
     fig, ax = plt.subplots(figsize=(9, 3.5))
     _rates(ax, stable, "Fig. 8: transverse rates, stable case of energy dissipation (2.5 W)")
     paths.append(_save(fig, out_dir / "fig8_transverse_2p5w.png"))
@@ -74,22 +80,22 @@ def paper_figures(v: Validation, out_dir: Path) -> list[Path]:
     ax.grid(alpha=0.3)
     paths.append(_save(fig, out_dir / "fig9_dissipation_2p5w.png"))
 
-    unstable = v.run("paper-fig10")
+    unstable = run("paper-fig10")
     fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
     _rates(axes[0], unstable, "Fig. 10: transverse rates, unstable case (2.8 W)")
     axes[0].set_xlabel("")
-    for run, label in ((stable, "2.5 W"), (unstable, "2.8 W")):
-        axes[1].plot(run.truth.t, run.truth.nutation_deg, lw=1.0, label=label)
+    for case, label in ((stable, "2.5 W"), (unstable, "2.8 W")):
+        axes[1].plot(case.truth.t, case.truth.nutation_deg, lw=1.0, label=label)
     axes[1].set(xlabel="time (s)", ylabel="nutation angle (deg)")
     axes[1].grid(alpha=0.3)
     axes[1].legend(fontsize=8)
     paths.append(_save(fig, out_dir / "fig10_transverse_2p8w.png"))
 
-    if v.grid:
+    if grid:
         fig, ax = plt.subplots(figsize=(6, 4.5))
-        n0 = np.array([g[1] for g in v.grid])
-        err = np.array([g[0].error_rpm for g in v.grid])
-        n1 = np.array([g[2] for g in v.grid])
+        n0 = np.array([g[1] for g in grid])
+        err = np.array([g[0].error_rpm for g in grid])
+        n1 = np.array([g[2] for g in grid])
         sc = ax.scatter(err, n0, c=n1, cmap="viridis", s=80)
         fig.colorbar(sc, ax=ax, label="nutation after 60 s (deg)")
         ax.set(xlabel="initial spin-estimate error (rpm)", ylabel="initial nutation (deg)",

@@ -13,11 +13,12 @@ import math
 
 import numpy as np
 
-from .params import RPM, ControllerParams
-from .plant import plant_from_scenario
-from .scenario import load_scenario
-from .sdanc.gain_comp import gains_at, two_state_response
-from .sdanc.tre import Tre
+from ..params import RPM, ControllerParams
+from ..plant import plant_from_scenario
+from ..scenario import load_scenario
+from ..sdanc.gain_comp import gains_at, two_state_response
+from ..sdanc.tre import Tre
+from .rows import Row
 
 K1, K2 = 4.69, 3.40
 """The paper's gains at the nominal initial spin rate of 50 rpm."""
@@ -109,10 +110,8 @@ def tre_transient(params: ControllerParams, spin_rpm: float = 50.0) -> float:
     return math.exp(-2.0 * sigma)
 
 
-def estimator_rows(params: ControllerParams):
+def estimator_rows(params: ControllerParams) -> list[Row]:
     """Rows 1-3 of the validation table."""
-    from .validate import Row
-
     a, b = params.inertia.a, params.inertia.b
     analytic = two_state_response(K1, K2, 50.0 * RPM, 60.0 * RPM, a, b)
     simulated = simulated_eq30(params)
