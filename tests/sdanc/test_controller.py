@@ -247,7 +247,8 @@ def test_large_correction_rescales_x4_and_restarts_the_chain():
     assert w1 == pytest.approx(w, rel=1e-9)  # acquisition gain 1 on a confirmed interval
     assert c.tre.x4 == pytest.approx(x4 * (50 * RPM / w1) ** 2, rel=1e-12)
     assert c.events.zcd.prev_time is None and c.events.zcd.prev_mid is None
-    assert c.events.zcd.last_interval == pytest.approx(half)  # the next interval is checked against it
+    # the next interval is checked against the last one
+    assert c.events.zcd.last_interval == pytest.approx(half)
 
 
 def test_events_before_the_settle_time_correct_nothing():
