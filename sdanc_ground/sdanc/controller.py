@@ -2,11 +2,11 @@
 
 ``Sdanc(params, tunables).step(CycleInput) -> (CycleOutput, SdancDebug)``, one call per control
 cycle. Everything the controller remembers is in explicit attributes of its parts; nothing
-depends on wall-clock, randomness, dict order or numpy threading. Time is derived from the SCLK integers only
-(t = (sclk_ms - first sclk_ms) / 1000 s; sun edges likewise from their us), so the ground replay
-of the same inputs reproduces the commands and estimates bit for bit. The per-cycle code is
-scalar Python (no numpy or scipy per cycle; the gain tables are built at construction), about
-20-30 us per cycle.
+depends on wall-clock, randomness, dict order or numpy threading. Time is derived from the SCLK
+integers only (t = (sclk_ms - first sclk_ms) / 1000 s; sun edges likewise from their us), so the
+ground replay of the same inputs reproduces the commands and estimates bit for bit. The
+per-cycle code is scalar Python (no numpy or scipy per cycle; the gain tables are built at
+construction), about 20-30 us per cycle.
 
 Order inside one cycle (inputs at boundary t_k):
 
