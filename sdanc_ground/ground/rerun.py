@@ -56,12 +56,12 @@ def rerun(cycles: PassCycles, params: ControllerParams) -> RerunTrack:
     rows = []
     append = rows.append
     for inp in cycles.inputs():
-        out = controller.step(inp)
+        out, debug = controller.step(inp)
         append((
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
-            controller.last_debug.residual, controller.last_debug.acc_source,
+            debug.residual, debug.acc_source,
         ))
     columns = list(zip(*rows, strict=True)) if rows else [()] * len(RERUN_COLUMNS)
     arrays = {name: np.asarray(col) for name, col in zip(RERUN_COLUMNS, columns, strict=True)}
