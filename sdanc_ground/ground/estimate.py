@@ -14,6 +14,7 @@ import numpy as np
 
 from ..parallel import fork_pool
 from ..params import ControllerParams
+from ..sdanc.tunables import SdancTunables
 from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
@@ -36,9 +37,10 @@ class Estimates:
     smoothing_s: float
 
 
-def _timed_rerun(cycles: PassCycles, params: ControllerParams) -> tuple[RerunTrack, float]:
+def _timed_rerun(cycles: PassCycles, params: ControllerParams,
+                 tunables: SdancTunables) -> tuple[RerunTrack, float]:
     t0 = time.perf_counter()
-    return rerun(cycles, params), time.perf_counter() - t0
+    return rerun(cycles, params, tunables), time.perf_counter() - t0
 
 
 def estimate(cycles: PassCycles, params: ControllerParams,
@@ -64,12 +66,12 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     pool = fork_pool(1) if telemetered else None
     if pool is not None:
         with pool:
-            job = pool.submit(_timed_rerun, cycles, params)
+            job = pool.submit(_timed_rerun, cycles, params, settings.sdanc)
             best, smoothing_s = smooth_from(
                 np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
             track, rerun_s = job.result()
     else:
-        track, rerun_s = _timed_rerun(cycles, params)
+        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
             else track.spin_rate
         best, smoothing_s = smooth_from(prior, y)

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 
 from ..errors import UsageError
+from ..sdanc.tunables import SdancTunables
 from ..settings import override, setting
 
 
@@ -69,14 +70,17 @@ class SpinFitSettings:
 
 @dataclass(frozen=True)
 class EstimatorSettings:
-    """Every ground estimator's tunables, as the estimate stage takes them."""
+    """Every tunable of the estimate stage: the ground estimators' and the rerun SDANC's
+    (``--set sdanc.<field>``: a what-if rerun with other onboard gates and thresholds)."""
 
     smoother: SmootherSettings = SmootherSettings()
     spin_fit: SpinFitSettings = SpinFitSettings()
+    sdanc: SdancTunables = SdancTunables()
 
 
 def estimator_settings(overrides: Mapping[str, Mapping[str, object]]) -> EstimatorSettings:
-    """EstimatorSettings with ``--set smoother.<field>`` / ``spin_fit.<field>`` values applied.
+    """EstimatorSettings with ``--set smoother.<field>``, ``spin_fit.<field>`` and
+    ``sdanc.<field>`` values applied.
 
     ``overrides`` maps a section name to its field values; an unknown section or field, or a
     value of the wrong type or range, raises UsageError naming the key.

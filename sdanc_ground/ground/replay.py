@@ -83,7 +83,7 @@ def replay_parameters(recording: Recording, params_file: Path | None,
             raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
     given = parse_set(overrides)
     det = given.pop("detectors", {})
-    estimators = estimator_settings({k: given.pop(k) for k in ("smoother", "spin_fit")
+    estimators = estimator_settings({k: given.pop(k) for k in ("smoother", "spin_fit", "sdanc")
                                      if k in given})
     deep_update(data, given)
     for key in ("faults", "dispersion"):

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..params import ControllerParams
 from ..sdanc.controller import Sdanc
+from ..sdanc.tunables import SdancTunables
 from .cycles import PassCycles
 
 
@@ -50,9 +51,10 @@ RERUN_COLUMNS = tuple(f.name for f in fields(RerunTrack))[:-1]
 """The per-cycle values the controller gives (every field but ``filled``)."""
 
 
-def rerun(cycles: PassCycles, params: ControllerParams) -> RerunTrack:
+def rerun(cycles: PassCycles, params: ControllerParams,
+          tunables: SdancTunables = SdancTunables()) -> RerunTrack:
     """Step the SDANC through every cycle, as the onboard software did."""
-    controller = Sdanc(params)
+    controller = Sdanc(params, tunables=tunables)
     rows = []
     append = rows.append
     for inp in cycles.inputs():
