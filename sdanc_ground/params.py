@@ -10,12 +10,18 @@ Two families live here and never mix:
 * ``ControllerParams``: what the onboard SDANC believes (nominal inertias, accelerometer geometry,
   gains, thresholds). The ground replay reruns the SDANC with these, possibly overridden
   ("what-if": corrected inertia, other deadbands).
+
+The field defaults are the reference configuration and the ONLY defaults: the scenario schema
+(``scenario.py``) takes its defaults, ranges and choices from the :func:`~.settings.setting`
+metadata here, converting to people's units (rpm, deg, mrad, ms) where its keys say so.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+from .settings import setting
 
 RPM = 2.0 * math.pi / 60.0
 """rad/s per rpm."""
@@ -28,9 +34,9 @@ DEG = math.pi / 180.0
 class Inertia:
     """Principal moments of inertia, kg*m^2. The body is prolate: iz < ix, iy."""
 
-    ix: float
-    iy: float
-    iz: float
+    ix: float = setting(4980.0, "reference: A = -B = 0.40 with iy", unit="kg*m^2", lo=1.0, hi=1e6)
+    iy: float = setting(5020.0, "reference: Ix != Iy by 0.8%", unit="kg*m^2", lo=1.0, hi=1e6)
+    iz: float = setting(3000.0, "reference: Iz/It = 0.6", unit="kg*m^2", lo=1.0, hi=1e6)
 
     @property
     def a(self) -> float:
@@ -66,9 +72,11 @@ class SpinThrusters:
     net force, which with a centre-of-mass offset is a disturbance torque.
     """
 
-    thrust_n: float = 9.0
-    lever_arm_m: float = 1.5
-    thrust_error: tuple[float, float] = (0.0, 0.0)
+    thrust_n: float = setting(9.0, "27 N*m with the lever: 70 -> 1 rpm in about 800 s", unit="N",
+                              lo=0.0, hi=1000.0)
+    lever_arm_m: float = setting(1.5, "reference geometry", unit="m", lo=0.0, hi=20.0)
+    thrust_error: tuple[float, float] = setting(
+        (0.0, 0.0), "per-thruster level error (paper: up to +-10%)", lo=-0.2, hi=0.2)
 
 
 @dataclass(frozen=True)
@@ -79,10 +87,13 @@ class AxialThrusters:
     Their thrust also accelerates the centre of mass along -z (seen by the accelerometers).
     """
 
-    thrust_n: float = 20.0
-    lever_arm_m: float = 2.0
-    z_m: float = 0.0
-    thrust_error: tuple[float, float] = (0.0, 0.0)
+    thrust_n: float = setting(20.0, "40 N*m with the lever sets the 2.5 W / 2.8 W boundary",
+                              unit="N", lo=0.0, hi=1000.0)
+    lever_arm_m: float = setting(2.0, "reference geometry", unit="m", lo=0.0, hi=20.0)
+    z_m: float = setting(0.0, "height of the thrusters above the centre of mass", unit="m",
+                         lo=-20.0, hi=20.0)
+    thrust_error: tuple[float, float] = setting(
+        (0.0, 0.0), "per-thruster level error (paper: up to +-10%)", lo=-0.2, hi=0.2)
 
 
 @dataclass(frozen=True)
@@ -94,10 +105,14 @@ class AccelerometerGeometry:
     wide and wrap.
     """
 
-    radius_m: float = 1.0
-    misalignment_rad: float = 0.012
-    resolution_mps: float = 0.002
-    counter_bits: int = 10
+    radius_m: float = setting(1.0, "5 counts per 30 s at 1 rpm and 2 deg (paper's conclusion)",
+                              unit="m", lo=0.01, hi=20.0)
+    misalignment_rad: float = setting(0.012, "the paper's a-priori misalignment", unit="rad",
+                                      lo=-0.05, hi=0.05)
+    resolution_mps: float = setting(0.002, "the paper's 0.002 m/s per bit", unit="m/s",
+                                    lo=1e-6, hi=1.0)
+    counter_bits: int = setting(10, "accumulator width (the wire carries at most its DBC width)",
+                                lo=6, hi=16)
 
 
 @dataclass(frozen=True)
@@ -109,79 +124,96 @@ class SunSensorGeometry:
     A pulse lasts while the sun's body azimuth is inside the fan.
     """
 
-    clock_width_deg: float = 10.0
-    cone_deg: float = 180.0
-    mount_azimuth_deg: float = 0.0
+    clock_width_deg: float = setting(10.0, "fan width in azimuth", unit="deg", lo=0.1, hi=90.0)
+    cone_deg: float = setting(180.0, "every elevation", unit="deg", lo=0.0, hi=180.0)
+    mount_azimuth_deg: float = setting(0.0, "fan start from body x", unit="deg",
+                                       lo=-360.0, hi=360.0)
 
 
 @dataclass(frozen=True)
 class PlantParams:
     """The true spacecraft. Only ``plant/`` reads this."""
 
-    inertia: Inertia = field(default_factory=lambda: Inertia(4980.0, 5020.0, 3000.0))
-    mass_kg: float = 3500.0
-    cm_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: Inertia = field(default_factory=Inertia)
+    mass_kg: float = setting(3500.0, "reference spacecraft mass", unit="kg", lo=1.0, hi=1e6)
+    cm_offset_m: tuple[float, float, float] = setting(
+        (0.0, 0.0, 0.0), "centre-of-mass offset from the body origin", unit="m", lo=-0.1, hi=0.1)
     spin_thrusters: SpinThrusters = field(default_factory=SpinThrusters)
     axial_thrusters: AxialThrusters = field(default_factory=AxialThrusters)
     accelerometers: AccelerometerGeometry = field(default_factory=AccelerometerGeometry)
     sun_sensor: SunSensorGeometry = field(default_factory=SunSensorGeometry)
 
 
+_REFERENCE = PlantParams()
+"""The reference spacecraft: the onboard load's defaults are its nominal values."""
+
+
 @dataclass(frozen=True)
 class ControllerParams:
-    """What the onboard SDANC knows and how it is tuned. Pure numbers, SI.
+    """What the onboard SDANC knows and how it is tuned (the onboard parameter load). SI.
 
-    cycle_s: the control cycle (the SDANC and the truth sampling both run on it).
-    inertia / acc_radius_m / acc_resolution_mps / acc_counter_bits: the nominal values the
-    onboard software was loaded with.
-    misalignment_rad: the a-priori accelerometer misalignment that seeds x4 of the TRE.
-    initial_spin_rpm: the onboard spin-rate estimate at start (Omega of the TRE, SRE state).
-    initial_alpha_z: the onboard spin acceleration estimate at start, rad/s^2.
-    gain_form: "onboard" (simple fitted functions of Omega and time) or "riccati" (steady state).
-    k_s: the SRE proportional constant of eq. 39.
-    alpha_bound: preset bound on |alpha_z estimate|, rad/s^2.
-    zcd_threshold: the ZCD's threshold on the estimated transverse rate, rad/s.
-    deadband_before_sun_rad / deadband_final_rad: the nutation deadband, rad of nutation angle,
-    before the sun sensor is enabled and the lower bound reached after it.
-    deadband_narrow_rate: how fast the deadband narrows after the sun sensor is enabled, rad/s.
-    rate_floor: no axial firing while |omega_y estimate| is below this, rad/s.
-    min_on_s: thruster minimum on-time, s.
-    final_spin_rpm: spin-down stops at this estimated rate.
-    spin_down_enabled: False holds the spin-down thrusters off (used by the dissipation cases).
-    mass_kg / axial_lever_arm_m: nominal spacecraft mass and axial-thruster lever arm; the axial
-    thrust is axial_torque_nm / axial_lever_arm_m, its centre-of-mass acceleration thrust / mass
+    Its own copies of the spacecraft's nominal properties (inertia, mass, torques and lever arm,
+    accelerometer geometry, resolution and counter width) default to the reference spacecraft but
+    may differ from the truth: the onboard belief is loaded, not measured. The axial thrust is
+    axial_torque_nm / axial_lever_arm_m, its centre-of-mass acceleration thrust / mass_kg
     (subtracted from a single accelerometer's output, which no longer cancels it).
-    k4_tau_s: time constant of the decaying exponential term of the onboard k4 (GAIN COMP), s.
-    tre_settle_s: the SRE ignores the ZCD before this time (TRE transient), s.
-    ncl_hold_s: no axial firing before this time (TRE transient), s.
     """
 
-    cycle_s: float = 0.05
-    inertia: Inertia = field(default_factory=lambda: Inertia(4980.0, 5020.0, 3000.0))
-    acc_radius_m: float = 1.0
-    acc_resolution_mps: float = 0.002
-    acc_counter_bits: int = 10
-    misalignment_rad: float = 0.012
-    axial_torque_nm: float = 40.0
-    spin_torque_nm: float = 27.0
-    initial_spin_rpm: float = 70.0
-    initial_alpha_z: float = 0.0
-    gain_form: str = "onboard"
-    k_s: float = 0.3
-    alpha_bound: float = 1.0 * DEG
-    zcd_threshold: float = 0.01
-    deadband_before_sun_rad: float = 0.030
-    deadband_final_rad: float = 0.002
-    deadband_narrow_rate: float = 0.0005
-    rate_floor: float = 0.002
-    min_on_s: float = 0.025
-    final_spin_rpm: float = 1.0
-    spin_down_enabled: bool = True
-    mass_kg: float = 3500.0
-    axial_lever_arm_m: float = 2.0
-    k4_tau_s: float = 30.0
-    tre_settle_s: float = 10.0
-    ncl_hold_s: float = 2.0
+    cycle_s: float = setting(0.05, "20 Hz: 25 ms minimum on-time is half a cycle", unit="s",
+                             lo=0.01, hi=1.0)
+    inertia: Inertia = field(default_factory=Inertia)
+    acc_radius_m: float = setting(_REFERENCE.accelerometers.radius_m,
+                                  "accelerometer radius the onboard software assumes", unit="m",
+                                  lo=0.01, hi=20.0)
+    acc_resolution_mps: float = setting(_REFERENCE.accelerometers.resolution_mps,
+                                        "count quantum the onboard software assumes", unit="m/s",
+                                        lo=1e-6, hi=1.0)
+    acc_counter_bits: int = setting(_REFERENCE.accelerometers.counter_bits,
+                                    "accumulator width the onboard software unwraps", lo=6, hi=16)
+    misalignment_rad: float = setting(_REFERENCE.accelerometers.misalignment_rad,
+                                      "a-priori misalignment that seeds x4 of the TRE",
+                                      unit="rad", lo=-0.05, hi=0.05)
+    axial_torque_nm: float = setting(
+        _REFERENCE.axial_thrusters.thrust_n * _REFERENCE.axial_thrusters.lever_arm_m,
+        "nominal torque of one axial thruster", unit="N*m", lo=0.0, hi=20000.0)
+    spin_torque_nm: float = setting(
+        2.0 * _REFERENCE.spin_thrusters.thrust_n * _REFERENCE.spin_thrusters.lever_arm_m,
+        "nominal torque of the spin-thruster pair", unit="N*m", lo=0.0, hi=40000.0)
+    initial_spin_rpm: float = setting(70.0, "onboard spin estimate at start (TRE Omega, SRE)",
+                                      unit="rpm", lo=0.1, hi=120.0)
+    initial_alpha_z: float = setting(0.0, "onboard spin acceleration estimate at start",
+                                     unit="rad/s^2", lo=-5.0 * DEG, hi=5.0 * DEG)
+    gain_form: str = setting("onboard", "simple fitted functions of Omega and time, or the "
+                             "steady-state Riccati gains", choices=("onboard", "riccati"))
+    k_s: float = setting(0.3, "the SRE proportional constant of eq. 39", lo=0.0, hi=10.0)
+    alpha_bound: float = setting(1.0 * DEG, "preset bound on |alpha_z estimate|: the paper's "
+                                 "1 deg/s^2", unit="rad/s^2", lo=0.0, hi=10.0 * DEG)
+    zcd_threshold: float = setting(0.01, "the ZCD's threshold on the estimated transverse rate",
+                                   unit="rad/s", lo=0.0, hi=1.0)
+    deadband_before_sun_rad: float = setting(0.030, "nutation deadband before the sun sensor is "
+                                             "enabled", unit="rad", lo=1e-4, hi=0.5)
+    deadband_final_rad: float = setting(0.002, "lower bound reached after the sun sensor",
+                                        unit="rad", lo=1e-4, hi=0.5)
+    deadband_narrow_rate: float = setting(0.0005, "how fast the deadband narrows after the sun "
+                                          "sensor is enabled", unit="rad/s", lo=0.0, hi=1.0)
+    rate_floor: float = setting(0.002, "no axial firing while |omega_y estimate| is below this",
+                                unit="rad/s", lo=0.0, hi=1.0)
+    min_on_s: float = setting(0.025, "thruster minimum on-time", unit="s", lo=0.0, hi=1.0)
+    final_spin_rpm: float = setting(1.0, "spin-down stops at this estimated rate", unit="rpm",
+                                    lo=0.0, hi=120.0)
+    spin_down_enabled: bool = setting(True, "False holds the spin-down thrusters off (the "
+                                      "dissipation cases)")
+    mass_kg: float = setting(_REFERENCE.mass_kg, "spacecraft mass the onboard software assumes",
+                             unit="kg", lo=1.0, hi=1e6)
+    axial_lever_arm_m: float = setting(_REFERENCE.axial_thrusters.lever_arm_m,
+                                       "axial-thruster lever arm the onboard software assumes",
+                                       unit="m", lo=0.01, hi=20.0)
+    k4_tau_s: float = setting(30.0, "time constant of the decaying term of the onboard k4 "
+                              "(GAIN COMP)", unit="s", lo=0.1, hi=1e4)
+    tre_settle_s: float = setting(10.0, "the SRE ignores the ZCD before this time (TRE "
+                                  "transient)", unit="s", lo=0.0, hi=1e4)
+    ncl_hold_s: float = setting(2.0, "no axial firing before this time (TRE transient)",
+                                unit="s", lo=0.0, hi=1e4)
 
 
 REFERENCE_RATIONALE = """\

@@ -3,7 +3,8 @@
 Each cycle the plant is sampled at the cycle boundary (truth, accelerometer counts, completed sun
 pulses), the SDANC sees only the sensor outputs, and its commands drive the plant over the next
 cycle. The telemetry frames the spacecraft would send are collected on the way; truth is kept
-beside them for tests and validation only (DESIGN.md principle 3).
+beside them for tests and validation only (DESIGN.md principle 3), and the recording carries only
+``recording_metadata``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import pandas as pd
 from . import __version__
 from .params import RPM
 from .plant import plant_from_scenario
-from .scenario import Scenario
+from .scenario import ONBOARD_LOAD_KEY, Scenario
 from .sdanc.controller import Sdanc
 from .sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
 from .telemetry.can_codec import fast_on_grid
@@ -140,6 +141,18 @@ def simulate(
     )
 
 
+def recording_metadata(scenario: Scenario) -> dict[str, str]:
+    """What a recording carries besides telemetry, as a spacecraft's would: the onboard parameter
+    load (what a rerun needs), the scenario name and the software version. Never the truth: the
+    true spacecraft, initial state, dissipation, faults, dispersion draws and seed stay in
+    truth.csv and scenario.toml beside the recording (DESIGN.md principle 3)."""
+    return {
+        "scenario_name": scenario.name,
+        ONBOARD_LOAD_KEY: scenario.onboard_toml(),
+        "software_version": __version__,
+    }
+
+
 def save_run(
     result: SimulationResult, out_dir: Path, formats: tuple[str, ...] = ("mcap",)
 ) -> list[Path]:
@@ -149,11 +162,7 @@ def save_run(
     result.truth.to_csv(paths[0], index=False)
     result.onboard.to_csv(paths[1], index=False)
     paths[2].write_text(result.scenario.to_toml(), encoding="utf-8")
-    metadata = {
-        "scenario_name": result.scenario.name,
-        "scenario": result.scenario.to_toml(),
-        "software_version": __version__,
-    }
+    metadata = recording_metadata(result.scenario)
     for fmt in dict.fromkeys(("mcap", *formats)):
         path = out_dir / f"telemetry.{fmt}"
         write_stream(result.frames, path, fmt, metadata)

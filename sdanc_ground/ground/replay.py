@@ -11,9 +11,8 @@ from __future__ import annotations
 import json
 import math
 import time
-import tomllib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,15 +22,15 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from .. import __version__
-from ..errors import UsageError
 from ..parallel import fork_pool
 from ..params import RPM, ControllerParams
-from ..scenario import Scenario, deep_update, parse_set
+from ..settings import override
 from ..telemetry.can_codec import default_codec, grid_specs
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
 from .anomalies import DetectorConfig, PassView, run_detectors
 from .best_estimate import best_estimate, measurement
+from .configure import configure
 from .cycles import PassCycles, assemble
 from .events import Anomaly, severity_rank
 from .report import write_report
@@ -59,42 +58,9 @@ class ReplayResult:
 
 def replay_parameters(recording: Recording, params_file: Path | None,
                       overrides: Sequence[str]) -> tuple[ControllerParams, DetectorConfig]:
-    """Controller parameters for the rerun, and the detector configuration.
-
-    Start from the scenario the recording carries in its metadata (MCAP), else the reference
-    configuration; then a ``--params`` TOML file (scenario format: its ``[controller]``,
-    ``[sensors]`` and ``[actuators]`` matter), then ``--set`` overrides. Keys under
-    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``).
-    """
-    data: dict = {}
-    text = recording.metadata.get("scenario")
-    if text:
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
-            data = {}
-    if params_file is not None:
-        try:
-            deep_update(data, tomllib.loads(params_file.read_text(encoding="utf-8")))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
-    given = parse_set(overrides)
-    det = given.pop("detectors", {})
-    deep_update(data, given)
-    for key in ("faults", "dispersion"):
-        data.pop(key, None)  # truth-side keys: the rerun never sees them
-    scenario = Scenario.from_dict(data)
-    params = scenario.controller_params()
-    if not text and "initial_spin_rpm" not in data.get("controller", {}):
-        first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
-        if first is not None:  # the onboard estimate it started from is the first telemetered
-            params = replace(params, initial_spin_rpm=abs(first.spin_rate_hat) / RPM)
-    known = DetectorConfig.__dataclass_fields__
-    bad = [k for k in det if k not in known]
-    if bad:
-        raise UsageError(f"unknown detector key 'detectors.{bad[0]}'; known: {', '.join(known)}")
-    config = DetectorConfig(**{k: float(v) for k, v in det.items()})
-    return params, config
+    """Controller parameters for the rerun, and the detector configuration (``configure``)."""
+    config = configure(recording, params_file, overrides)
+    return config.controller, override(DetectorConfig(), config.detectors, "detectors")
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
