@@ -4,9 +4,16 @@ import tomllib
 
 import pytest
 
-from sdanc_ground.errors import ScenarioError
-from sdanc_ground.params import RPM
-from sdanc_ground.scenario import Scenario, builtin_names, load_scenario, parse_set
+from sdanc_ground.errors import ScenarioError, UsageError
+from sdanc_ground.params import RPM, ControllerParams, PlantParams
+from sdanc_ground.scenario import (
+    SCHEMA,
+    Scenario,
+    builtin_names,
+    load_scenario,
+    onboard_params,
+    parse_set,
+)
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -76,3 +83,131 @@ def test_dispersion_is_seeded_and_bounded():
     assert all(abs(e) <= 0.1 for e in a.data["actuators"]["spin_thrust_error"])
     # the resolved scenario carries the drawn values and no further dispersion
     assert all(v == 0.0 for v in a.data["dispersion"].values())
+
+
+# --- one source of defaults ---------------------------------------------------------------------
+
+
+def _param_keys():
+    for section, keys in SCHEMA.items():
+        if isinstance(keys, dict):
+            for name, key in keys.items():
+                if key.owner is not None:
+                    yield f"{section}.{name}", key
+
+
+@pytest.mark.parametrize("path,key", list(_param_keys()), ids=lambda v: v if isinstance(v, str)
+                         else "")
+def test_schema_defaults_are_the_params_defaults(path, key):
+    """Every key backed by a parameter takes its default from params.py, in the key's unit."""
+    instance = key.owner()
+    for part in key.target.split("."):
+        instance = getattr(instance, part)
+    if key.default is None:  # initial_spin_rpm: the nominal initial spin unless given
+        return
+    got = key.to_si(key.default)
+    assert got == (pytest.approx(instance, rel=1e-12) if isinstance(instance, float) else instance)
+
+
+def test_reference_scenario_gives_the_reference_parameters():
+    sc = Scenario.from_dict({"controller": {"initial_spin_rpm": 70.0}})
+    assert sc.plant_params() == PlantParams()
+    assert sc.controller_params() == ControllerParams()
+
+
+def test_controller_has_its_own_copies():
+    """The onboard belief differs from the truth only where the scenario says so."""
+    sc = load_scenario("nominal", ["spacecraft.mass_kg=4000", "actuators.axial_thrust_n=25",
+                                   "sensors.acc_resolution_mps=0.001", "controller.mass_kg=3900",
+                                   "controller.spin_torque_nm=30"])
+    cp = sc.controller_params()
+    assert sc.plant_params().mass_kg == 4000.0 and cp.mass_kg == 3900.0
+    assert sc.plant_params().axial_thrusters.thrust_n == 25.0
+    assert cp.axial_torque_nm == ControllerParams().axial_torque_nm
+    assert cp.acc_resolution_mps == ControllerParams().acc_resolution_mps
+    assert cp.spin_torque_nm == 30.0
+
+
+def test_onboard_load_holds_the_spin_down_off_without_thrusters():
+    sc = load_scenario("torque-free")
+    assert sc.data["controller"]["spin_down"] is True
+    assert sc.onboard_load()["spin_down"] is False
+    assert sc.controller_params().spin_down_enabled is False
+    assert onboard_params(sc.onboard_load(), 1.0) == sc.controller_params()
+
+
+def test_dispersion_leaves_the_onboard_spin_estimate_nominal():
+    sc = load_scenario("nominal", ["dispersion.spin_rate_frac=0.2"], seed=3)
+    assert sc.data["initial"]["spin_rpm"] != 70.0
+    assert sc.controller_params().initial_spin_rpm == 70.0
+
+
+# --- the wire contract ----------------------------------------------------------------------------
+
+
+def test_counter_wider_than_the_wire_is_refused():
+    with pytest.raises(ScenarioError, match="sensors.acc_counter_bits") as err:
+        load_scenario("nominal", ["sensors.acc_counter_bits=12"])
+    assert "\n" not in str(err.value)
+    assert load_scenario("nominal", ["sensors.acc_counter_bits=8"]).plant_params() \
+        .accelerometers.counter_bits == 8
+
+
+# --- hostile values: one-line ScenarioError (a UsageError), never a traceback -------------------
+
+
+@pytest.mark.parametrize("sets,match", [
+    (["a=1", "a.b=2"], "'a' is set to a value"),
+    (["a.b=2", "a=1"], "is a table"),
+    (["dispersion.spin_rate_frac=abc"], "dispersion.spin_rate_frac"),
+    (["seed=-1", "dispersion.spin_rate_frac=0.1"], "'seed'"),
+    (["initial.spin_rpm=nan"], "finite"),
+    (["initial.spin_rpm=inf"], "finite"),
+    (["initial.spin_rpm=1e400"], "finite"),
+    (["initial.spin_rpm=true"], "must be a number"),
+    (["initial.spin_rpm=" + "9" * 400], "too large"),
+    (["seed=" + "9" * 40], "'seed'"),
+    (["duration_s=" + "1" * 5000], "cannot be read"),
+    (["initial.spin_rpm=" + "[" * 5000 + "]" * 5000], "too deep"),
+    (["a.b.c.d.e=1"], "deeper than"),
+    (["a..b=1"], "empty key part"),
+    (["=1"], "empty key part"),
+    (["controller.gain_form=kalman"], "one of onboard, riccati"),
+    (["controller.cycle_ms=50.5"], "must be int"),
+    (["faults=[{kind=3}]"], r"faults\[0\]\.kind"),
+])
+def test_bad_set_is_one_line(sets, match):
+    with pytest.raises(ScenarioError, match=match) as err:
+        load_scenario("nominal", sets)
+    assert isinstance(err.value, UsageError)
+    assert "\n" not in str(err.value) and len(str(err.value)) < 300
+
+
+def test_negative_seed_option_is_refused():
+    with pytest.raises(ScenarioError, match="'seed'"):
+        load_scenario("nominal", ["dispersion.spin_rate_frac=0.1"], seed=-1)
+
+
+@pytest.mark.parametrize("text,match", [
+    ("duration_s = " + "[" * 3000 + "]" * 3000, "nested too deeply"),
+    ("[a]\n" + "b = {" * 3000 + "}" * 3000, "nested too deeply"),
+    ("duration_s = 1" + "0" * 5000, "not a valid TOML"),
+    ("duration_s = = 3", "not a valid TOML"),
+    ("[initial]\nspin_rpm = 18446744073709551617", "initial.spin_rpm"),
+])
+def test_bad_scenario_file_is_one_line(tmp_path, text, match):
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=match) as err:
+        load_scenario(path)
+    assert "\n" not in str(err.value)
+    if "spin_rpm" not in match:
+        assert str(err.value).startswith(str(path))
+
+
+def test_scenario_that_is_not_a_regular_file_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match="not a regular file"):
+        load_scenario(tmp_path)
+    (tmp_path / "big.toml").write_bytes(b"#" * (2 << 20))
+    with pytest.raises(ScenarioError, match="larger than"):
+        load_scenario(tmp_path / "big.toml")
