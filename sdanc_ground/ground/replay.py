@@ -2,13 +2,13 @@
 
 Writes into the output directory: ``reconstruction.csv`` and ``.parquet`` (one row per control
 cycle: the rerun, the ground best estimate ``best_*`` with one-sigma ``sigma_*``, and the
-telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` and the
-figures as PNG.
+telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` with the
+figures as PNG, and ``reconstruction.mcap`` (telemetry plus ground channels, for Foxglove); the
+``write`` stage is ``ground.products``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
 import tomllib
@@ -18,11 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pq
 
-from .. import __version__
 from ..errors import UsageError
 from ..parallel import fork_pool
 from ..params import RPM, ControllerParams
@@ -34,7 +30,7 @@ from .anomalies import DetectorConfig, PassView, run_detectors
 from .best_estimate import best_estimate, measurement
 from .cycles import PassCycles, assemble
 from .events import Anomaly, severity_rank
-from .report import write_report
+from .products import write
 from .rerun import rerun
 
 
@@ -229,26 +225,10 @@ def replay(
     t0 = stage("detection", t0)
 
     tell("writing the report", 0.85)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rec = reconstruction_table(cycles, rr, best, params)
-    table = pa.Table.from_pandas(rec, preserve_index=False)
-    pa_csv.write_csv(table, out_dir / "reconstruction.csv")  # pandas' writer is 10x slower
-    pq.write_table(table, out_dir / "reconstruction.parquet")
-    decode = recording.report.to_dict()
-    doc = {
-        "input": str(input_path),
-        "schema_version": recording.report.schema_version,
-        "software_version": __version__,
-        "anomalies": [a.to_dict() for a in anomalies],
-        "decode": decode,
-    }
-    (out_dir / "anomalies.json").write_text(json.dumps(doc, indent=2, default=_json_default),
-                                            encoding="utf-8")
     summary = summary_rows(input_path, recording, rec, anomalies, best)
-    report_path = write_report(
-        out_dir, title=input_path.name, rec=rec, anomalies=anomalies, decode=decode,
-        metadata={k: v for k, v in recording.metadata.items()}, summary=summary,
-    )
+    report_path = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
+                        recording=recording, input_path=input_path, summary=summary).report
     stage("report", t0)
     tell("done", 1.0)
     return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
@@ -257,12 +237,6 @@ def replay(
 def _timed_rerun(cycles: PassCycles, params: ControllerParams) -> tuple[pd.DataFrame, float]:
     t0 = time.perf_counter()
     return rerun(cycles, params), time.perf_counter() - t0
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,

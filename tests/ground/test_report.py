@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from sdanc_ground.ground.events import Anomaly
-from sdanc_ground.ground.report import write_report
+from sdanc_ground.ground.products.report import write_report
 
 
 def _rec(n=200):

@@ -1,0 +1,231 @@
+"""The report's figures (PNG, matplotlib Agg): spin rate, nutation, transverse rates, thrusters,
+anomaly timeline. Every axis carries its unit.
+
+Long traces are drawn as min/max envelopes per pixel column (``envelope``), so 900 s of a signal
+that oscillates once a second stays readable and the drawing cost does not grow with the number
+of samples. The estimates (onboard, rerun, ground best) agree to a small fraction of their value,
+so each figure also shows their differences from the best estimate against its sigma band.
+"""
+
+from __future__ import annotations
+
+import base64
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from ..events import Anomaly  # noqa: E402
+from .envelope import envelope  # noqa: E402
+
+SEVERITY_COLOURS = {"info": "#4c78a8", "warning": "#f2a02b", "critical": "#d62728"}
+SOURCE_COLOURS = {"onboard": "#7f7f7f", "rerun": "#1f77b4", "best": "#2ca02c"}
+TIME_LABEL = "time since start of pass (s)"
+_LABELS = {"onboard": "onboard (telemetered)", "rerun": "rerun", "best": "ground best estimate"}
+
+
+@dataclass(frozen=True)
+class FigureStyle:
+    """Sizes of the figures.
+
+    dpi: pixels per inch of the PNGs (the envelopes take one bin per pixel column).
+    width_in: figure width, in.
+    sigma_band: the band drawn around the best estimate in difference panels, in sigmas.
+    detail_s: length of the zoomed window that shows the oscillation itself, s.
+    """
+
+    dpi: int = 90  # 900 px wide figures: sharp on a laptop screen, small files
+    width_in: float = 10.0
+    sigma_band: float = 3.0  # +-3 sigma: a correct estimate stays inside almost always
+    detail_s: float = 10.0  # about ten spin periods at the end of a spin-down
+
+    @property
+    def bins(self) -> int:
+        return int(self.width_in * self.dpi)
+
+
+def _save(fig: plt.Figure, path: Path, style: FigureStyle) -> str:
+    """Save a figure as PNG and return it base64-encoded for embedding."""
+    fig.savefig(path, dpi=style.dpi)
+    plt.close(fig)
+    return base64.b64encode(path.read_bytes()).decode("ascii")
+
+
+def _have(rec: pd.DataFrame, column: str) -> bool:
+    return column in rec and bool(np.isfinite(rec[column].to_numpy(dtype=float)).any())
+
+
+def _trace(ax: plt.Axes, t: np.ndarray, y: np.ndarray, label: str, colour: str,
+           style: FigureStyle, *, fill: bool = True, lw: float = 1.0) -> None:
+    """One trace as its min/max envelope (a line when it has few samples)."""
+    e = envelope(t, y, style.bins)
+    if e.exact:
+        ax.plot(e.t, e.lo, lw=lw, color=colour, label=label)
+        return
+    ax.fill_between(e.t, e.lo, e.hi, color=colour, alpha=0.3 if fill else 0.0, lw=0,
+                    label=label if fill else None)
+    ax.plot(e.t, e.lo, lw=lw * 0.7, color=colour, label=None if fill else label)
+    ax.plot(e.t, e.hi, lw=lw * 0.7, color=colour)
+
+
+def _band(ax: plt.Axes, t: np.ndarray, half_width: np.ndarray, label: str,
+          style: FigureStyle) -> None:
+    """A band +-half_width about zero (its envelope: the widest in each pixel column)."""
+    e = envelope(t, half_width, style.bins)
+    ax.fill_between(e.t, -e.hi, e.hi, color=SOURCE_COLOURS["best"], alpha=0.18, lw=0,
+                    label=label)
+
+
+def _finish(ax: plt.Axes, ylabel: str, title: str | None = None, *, xlabel: bool = True) -> None:
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    if xlabel:
+        ax.set_xlabel(TIME_LABEL)
+    ax.grid(alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="best", fontsize=8)
+
+
+def _differences(ax: plt.Axes, t: np.ndarray, rec: pd.DataFrame, quantity: str, scale: np.ndarray,
+                 style: FigureStyle) -> None:
+    """onboard - best and rerun - best of one quantity, with the best's sigma band, times scale."""
+    best = rec[f"best_{quantity}"].to_numpy(dtype=float)
+    if _have(rec, f"sigma_{quantity}"):
+        sigma = rec[f"sigma_{quantity}"].to_numpy(dtype=float) * np.abs(scale)
+        _band(ax, t, style.sigma_band * sigma, f"best estimate +-{style.sigma_band:g} sigma", style)
+    for source, column in (("onboard", f"onboard_{quantity}"), ("rerun", quantity)):
+        if _have(rec, column):
+            diff = (rec[column].to_numpy(dtype=float) - best) * scale
+            _trace(ax, t, diff, f"{source} - best", SOURCE_COLOURS[source], style, fill=False)
+
+
+def spin_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
+    t = rec["t"].to_numpy()
+    fig, (ax, dx) = plt.subplots(2, 1, figsize=(style.width_in, 5.6), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 2]})
+    for source, column in (("onboard", "onboard_spin_rpm"), ("rerun", "spin_rpm"),
+                           ("best", "best_spin_rpm")):
+        if _have(rec, column):
+            _trace(ax, t, rec[column].to_numpy(dtype=float), _LABELS[source],
+                   SOURCE_COLOURS[source], style)
+    _finish(ax, "spin rate (rpm)", "Spin rate", xlabel=False)
+    if _have(rec, "best_spin_rpm"):
+        best = rec["best_spin_rpm"].to_numpy(dtype=float)
+        _differences(dx, t, rec, "spin_rpm", 100.0 / np.maximum(np.abs(best), 1e-6), style)
+    _finish(dx, "difference (% of spin rate)")
+    fig.tight_layout()
+    return fig
+
+
+def nutation_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
+    t = rec["t"].to_numpy()
+    fig, ax = plt.subplots(figsize=(style.width_in, 3.8))
+    for source, column in (("rerun", "nutation_deg"), ("best", "best_nutation_deg")):
+        if _have(rec, column):
+            _trace(ax, t, rec[column].to_numpy(dtype=float), _LABELS[source],
+                   SOURCE_COLOURS[source], style)
+    if _have(rec, "deadband_mrad"):
+        deadband = np.degrees(rec["deadband_mrad"].to_numpy(dtype=float) / 1000.0)
+        e = envelope(t, deadband, style.bins)
+        ax.plot(e.t, e.hi, "k--", lw=0.8, label="deadband (rerun)")
+    _finish(ax, "nutation angle (deg)", "Nutation (envelope: min and max per pixel column)")
+    fig.tight_layout()
+    return fig
+
+
+def rates_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
+    """omega_x and omega_y envelopes, their differences from the best, and a zoomed window."""
+    t = rec["t"].to_numpy()
+    fig, axes = plt.subplots(4, 1, figsize=(style.width_in, 10.0),
+                             gridspec_kw={"height_ratios": [2, 2, 2, 2]})
+    for ax, axis in zip(axes[:2], ("x", "y"), strict=True):
+        for source, column in (("onboard", f"onboard_omega_{axis}"), ("rerun", f"omega_{axis}"),
+                               ("best", f"best_omega_{axis}")):
+            if _have(rec, column):
+                _trace(ax, t, rec[column].to_numpy(dtype=float) * 1000.0, _LABELS[source],
+                       SOURCE_COLOURS[source], style, fill=source == "best")
+        _finish(ax, f"omega_{axis} (mrad/s)",
+                "Transverse rates (envelope: min and max per pixel column)" if axis == "x"
+                else None, xlabel=False)
+    if _have(rec, "best_omega_x"):
+        _differences(axes[2], t, rec, "omega_x", np.full(len(t), 1000.0), style)
+    _finish(axes[2], "omega_x - best (mrad/s)")
+    _detail(axes[3], t, rec, style)
+    fig.tight_layout()
+    return fig
+
+
+def _detail(ax: plt.Axes, t: np.ndarray, rec: pd.DataFrame, style: FigureStyle) -> None:
+    """The last ``detail_s`` of omega_x as plain lines: the oscillation and its phase."""
+    window = t >= t[-1] - style.detail_s
+    for source, column in (("onboard", "onboard_omega_x"), ("rerun", "omega_x"),
+                           ("best", "best_omega_x")):
+        if _have(rec, column):
+            y = rec[column].to_numpy(dtype=float)[window] * 1000.0
+            ax.plot(t[window], y, lw=1.0, color=SOURCE_COLOURS[source], label=_LABELS[source])
+    _finish(ax, "omega_x (mrad/s)", f"omega_x over the last {style.detail_s:g} s (every sample)")
+
+
+
+def thrusters_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
+    t = rec["t"].to_numpy()
+    fig, ax = plt.subplots(figsize=(style.width_in, 3.0))
+    if "axial_on_ms" in rec:
+        thruster = rec["axial_thruster"].to_numpy() if "axial_thruster" in rec else 1
+        signed = rec["axial_on_ms"].to_numpy() * np.sign(thruster)
+        on = np.flatnonzero(signed)
+        ax.vlines(t[on], 0, signed[on], lw=0.6, color=SOURCE_COLOURS["rerun"],
+                  label="axial on-time (rerun)")
+    if "spin_thrusters_on" in rec:
+        ax.step(t, rec["spin_thrusters_on"].to_numpy() * 50.0, where="post",
+                color=SEVERITY_COLOURS["critical"], lw=1.0,
+                label="spin-down thrusters on (50 = on)")
+    _finish(ax, "axial on-time (ms, signed by thruster)", "Thruster activity")
+    fig.tight_layout()
+    return fig
+
+
+def timeline_figure(t: np.ndarray, anomalies: Sequence[Anomaly], style: FigureStyle) -> plt.Figure:
+    kinds = sorted({a.kind for a in anomalies})
+    fig, ax = plt.subplots(figsize=(style.width_in, 1.8 + 0.3 * max(1, len(kinds))))
+    span = t[-1] - t[0] if len(t) > 1 else 1.0
+    for a in anomalies:
+        width = max(a.t_end - a.t_start, span / 400.0)  # a one-cycle event still shows
+        ax.barh(kinds.index(a.kind), width, left=a.t_start, color=SEVERITY_COLOURS[a.severity],
+                height=0.6)
+    ax.set_yticks(range(len(kinds)), kinds, fontsize=8)
+    ax.set_xlim(t[0], t[0] + span)
+    ax.set(xlabel=TIME_LABEL, title="Anomalies (colour = severity)")
+    ax.grid(alpha=0.3, axis="x")
+    fig.tight_layout()
+    return fig
+
+
+FIGURE_FILES = {
+    "spin": "spin_rate.png",
+    "nutation": "nutation.png",
+    "rates": "transverse_rates.png",
+    "thrusters": "thrusters.png",
+    "timeline": "anomaly_timeline.png",
+}
+
+
+def make_figures(rec: pd.DataFrame, anomalies: Sequence[Anomaly], out_dir: Path,
+                 style: FigureStyle = FigureStyle()) -> dict[str, str]:
+    """Write the report's PNG figures into ``out_dir``; returns them base64-encoded by name."""
+    t = rec["t"].to_numpy()
+    figures = {
+        "spin": spin_figure(rec, style),
+        "nutation": nutation_figure(rec, style),
+        "rates": rates_figure(rec, style),
+        "thrusters": thrusters_figure(rec, style),
+        "timeline": timeline_figure(t, anomalies, style),
+    }
+    return {name: _save(fig, out_dir / FIGURE_FILES[name], style) for name, fig in figures.items()}
