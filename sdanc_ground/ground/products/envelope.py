@@ -6,6 +6,11 @@ reader needs is its envelope: for each pixel column of the figure, the least and
 value the trace takes there. ``envelope`` computes those per-bin extremes; drawing then costs
 ``bins`` points whatever the sample count. Decimation is for drawing only: the tables keep every
 sample.
+
+When one bin spans about one oscillation period, neighbouring bins catch the peaks in turn and
+the band stripes; ``spread`` widens each bin's extremes to its neighbours' (a sliding min/max
+over ``2 * spread + 1`` bins), so that the edges trace the amplitude of any oscillation faster
+than that window and the oscillation itself when it is slower.
 """
 
 from __future__ import annotations
@@ -29,8 +34,9 @@ class Envelope:
     exact: bool
 
 
-def envelope(t: np.ndarray, y: np.ndarray, bins: int) -> Envelope:
-    """Min and max of ``y`` in each of ``bins`` equal slices of ``t`` (sorted, s).
+def envelope(t: np.ndarray, y: np.ndarray, bins: int, spread: int = 0) -> Envelope:
+    """Min and max of ``y`` in each of ``bins`` equal slices of ``t`` (sorted, s), each widened
+    to the ``spread`` bins on either side.
 
     Non-finite samples are ignored; a bin with no finite sample is NaN (a gap in the drawing).
     When there are no more samples than bins, the samples are returned as they are.
@@ -51,6 +57,17 @@ def envelope(t: np.ndarray, y: np.ndarray, bins: int) -> Envelope:
     at = starts[filled]
     lo[filled] = np.minimum.reduceat(lo_y, at)
     hi[filled] = np.maximum.reduceat(hi_y, at)
+    if spread > 0:
+        lo, hi = _sliding(np.fmin, lo, spread), _sliding(np.fmax, hi, spread)
     lo[~np.isfinite(lo)] = np.nan
     hi[~np.isfinite(hi)] = np.nan
     return Envelope(0.5 * (edges[:-1] + edges[1:]), lo, hi, False)
+
+
+def _sliding(reduce, values: np.ndarray, spread: int) -> np.ndarray:
+    """``reduce`` (np.fmin / np.fmax: NaN-ignoring) over a window of +-spread, edges clipped."""
+    out = values.copy()
+    for k in range(1, spread + 1):
+        out[k:] = reduce(out[k:], values[:-k])
+        out[:-k] = reduce(out[:-k], values[k:])
+    return out

@@ -36,14 +36,22 @@ class FigureStyle:
 
     dpi: pixels per inch of the PNGs (the envelopes take one bin per pixel column).
     width_in: figure width, in.
+    spread_px: bins on either side that widen each envelope bin of an oscillating trace
+        (``envelope``'s ``spread``; a monotonic trace is not widened, its slope would show as
+        width).
     sigma_band: the band drawn around the best estimate in difference panels, in sigmas.
+    difference_percentile: the y-range of a difference panel covers this percentile of |values|.
     detail_s: length of the zoomed window that shows the oscillation itself, s.
+    settle_s: the zoomed window is chosen after this time since the start of the pass, s.
     """
 
     dpi: int = 90  # 900 px wide figures: sharp on a laptop screen, small files
     width_in: float = 10.0
+    spread_px: int = 3  # +-3 px: smooth edges for periods up to ~7 px (7 s over a 900 s pass)
     sigma_band: float = 3.0  # +-3 sigma: a correct estimate stays inside almost always
-    detail_s: float = 10.0  # about ten spin periods at the end of a spin-down
+    difference_percentile: float = 97.5  # leaves out the onboard filters' start-up transient
+    detail_s: float = 10.0  # several nutation periods at the start of a spin-down
+    settle_s: float = 60.0  # the onboard estimators have converged by then in every scenario
 
     @property
     def bins(self) -> int:
@@ -61,17 +69,21 @@ def _have(rec: pd.DataFrame, column: str) -> bool:
     return column in rec and bool(np.isfinite(rec[column].to_numpy(dtype=float)).any())
 
 
-def _trace(ax: plt.Axes, t: np.ndarray, y: np.ndarray, label: str, colour: str,
-           style: FigureStyle, *, fill: bool = True, lw: float = 1.0) -> None:
-    """One trace as its min/max envelope (a line when it has few samples)."""
-    e = envelope(t, y, style.bins)
+def _trace(ax: plt.Axes, t: np.ndarray, y: np.ndarray, source: str, style: FigureStyle, *,
+           label: str | None = None, fill: bool = True, oscillating: bool = False) -> None:
+    """One trace as its min/max envelope (a line when it has few samples). The onboard trace
+    is dashed and drawn on top: the rerun reproduces it, and both must stay visible."""
+    e = envelope(t, y, style.bins, style.spread_px if oscillating else 0)
+    label = label or _LABELS[source]
+    line = {"color": SOURCE_COLOURS[source], "ls": "--" if source == "onboard" else "-",
+            "zorder": 3 if source == "onboard" else 2}
     if e.exact:
-        ax.plot(e.t, e.lo, lw=lw, color=colour, label=label)
+        ax.plot(e.t, e.lo, lw=1.0, label=label, **line)
         return
-    ax.fill_between(e.t, e.lo, e.hi, color=colour, alpha=0.3 if fill else 0.0, lw=0,
+    ax.fill_between(e.t, e.lo, e.hi, color=line["color"], alpha=0.3 if fill else 0.0, lw=0,
                     label=label if fill else None)
-    ax.plot(e.t, e.lo, lw=lw * 0.7, color=colour, label=None if fill else label)
-    ax.plot(e.t, e.hi, lw=lw * 0.7, color=colour)
+    ax.plot(e.t, e.lo, lw=0.8, label=None if fill else label, **line)
+    ax.plot(e.t, e.hi, lw=0.8, **line)
 
 
 def _band(ax: plt.Axes, t: np.ndarray, half_width: np.ndarray, label: str,
@@ -97,13 +109,21 @@ def _differences(ax: plt.Axes, t: np.ndarray, rec: pd.DataFrame, quantity: str, 
                  style: FigureStyle) -> None:
     """onboard - best and rerun - best of one quantity, with the best's sigma band, times scale."""
     best = rec[f"best_{quantity}"].to_numpy(dtype=float)
+    extent = [np.zeros(1)]
     if _have(rec, f"sigma_{quantity}"):
-        sigma = rec[f"sigma_{quantity}"].to_numpy(dtype=float) * np.abs(scale)
-        _band(ax, t, style.sigma_band * sigma, f"best estimate +-{style.sigma_band:g} sigma", style)
+        band = style.sigma_band * rec[f"sigma_{quantity}"].to_numpy(dtype=float) * np.abs(scale)
+        _band(ax, t, band, f"best estimate +-{style.sigma_band:g} sigma", style)
+        extent.append(band)
     for source, column in (("onboard", f"onboard_{quantity}"), ("rerun", quantity)):
         if _have(rec, column):
             diff = (rec[column].to_numpy(dtype=float) - best) * scale
-            _trace(ax, t, diff, f"{source} - best", SOURCE_COLOURS[source], style, fill=False)
+            _trace(ax, t, diff, source, style, label=f"{source} - best", fill=False,
+                   oscillating=True)
+            extent.append(diff)
+    values = np.abs(np.concatenate(extent))
+    lim = float(np.nanpercentile(values[np.isfinite(values)], style.difference_percentile))
+    if lim > 0:
+        ax.set_ylim(-1.5 * lim, 1.5 * lim)
 
 
 def spin_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
@@ -113,13 +133,12 @@ def spin_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
     for source, column in (("onboard", "onboard_spin_rpm"), ("rerun", "spin_rpm"),
                            ("best", "best_spin_rpm")):
         if _have(rec, column):
-            _trace(ax, t, rec[column].to_numpy(dtype=float), _LABELS[source],
-                   SOURCE_COLOURS[source], style)
+            _trace(ax, t, rec[column].to_numpy(dtype=float), source, style, fill=False)
     _finish(ax, "spin rate (rpm)", "Spin rate", xlabel=False)
     if _have(rec, "best_spin_rpm"):
         best = rec["best_spin_rpm"].to_numpy(dtype=float)
         _differences(dx, t, rec, "spin_rpm", 100.0 / np.maximum(np.abs(best), 1e-6), style)
-    _finish(dx, "difference (% of spin rate)")
+    _finish(dx, "difference from best (% of spin rate)")
     fig.tight_layout()
     return fig
 
@@ -129,8 +148,7 @@ def nutation_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(style.width_in, 3.8))
     for source, column in (("rerun", "nutation_deg"), ("best", "best_nutation_deg")):
         if _have(rec, column):
-            _trace(ax, t, rec[column].to_numpy(dtype=float), _LABELS[source],
-                   SOURCE_COLOURS[source], style)
+            _trace(ax, t, rec[column].to_numpy(dtype=float), source, style, fill=False)
     if _have(rec, "deadband_mrad"):
         deadband = np.degrees(rec["deadband_mrad"].to_numpy(dtype=float) / 1000.0)
         e = envelope(t, deadband, style.bins)
@@ -149,34 +167,45 @@ def rates_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
         for source, column in (("onboard", f"onboard_omega_{axis}"), ("rerun", f"omega_{axis}"),
                                ("best", f"best_omega_{axis}")):
             if _have(rec, column):
-                _trace(ax, t, rec[column].to_numpy(dtype=float) * 1000.0, _LABELS[source],
-                       SOURCE_COLOURS[source], style, fill=source == "best")
+                _trace(ax, t, rec[column].to_numpy(dtype=float) * 1000.0, source, style,
+                       fill=source == "best", oscillating=True)
         _finish(ax, f"omega_{axis} (mrad/s)",
                 "Transverse rates (envelope: min and max per pixel column)" if axis == "x"
                 else None, xlabel=False)
     if _have(rec, "best_omega_x"):
         _differences(axes[2], t, rec, "omega_x", np.full(len(t), 1000.0), style)
-    _finish(axes[2], "omega_x - best (mrad/s)")
+    _finish(axes[2], "omega_x - best (mrad/s)",
+            "Differences from the ground best estimate (y-range leaves out the start-up)")
     _detail(axes[3], t, rec, style)
     fig.tight_layout()
     return fig
 
 
 def _detail(ax: plt.Axes, t: np.ndarray, rec: pd.DataFrame, style: FigureStyle) -> None:
-    """The last ``detail_s`` of omega_x as plain lines: the oscillation and its phase."""
-    window = t >= t[-1] - style.detail_s
+    """``detail_s`` of omega_x as plain lines, where it is largest after ``settle_s``: the
+    oscillation itself and the estimates' phase."""
+    ref = next((c for c in ("best_omega_x", "omega_x") if _have(rec, c)), None)
+    start = t[0]
+    if ref is not None:
+        late = (t >= t[0] + style.settle_s) & np.isfinite(rec[ref].to_numpy(dtype=float))
+        if late.any():
+            amplitude = np.abs(np.where(late, rec[ref].to_numpy(dtype=float), 0.0))
+            start = max(t[0], t[int(np.argmax(amplitude))] - style.detail_s / 2)
+    window = (t >= start) & (t <= start + style.detail_s)
     for source, column in (("onboard", "onboard_omega_x"), ("rerun", "omega_x"),
                            ("best", "best_omega_x")):
         if _have(rec, column):
             y = rec[column].to_numpy(dtype=float)[window] * 1000.0
-            ax.plot(t[window], y, lw=1.0, color=SOURCE_COLOURS[source], label=_LABELS[source])
-    _finish(ax, "omega_x (mrad/s)", f"omega_x over the last {style.detail_s:g} s (every sample)")
+            ax.plot(t[window], y, lw=1.0, color=SOURCE_COLOURS[source], label=_LABELS[source],
+                    ls="--" if source == "onboard" else "-", zorder=3 if source == "onboard" else 2)
+    _finish(ax, "omega_x (mrad/s)", f"omega_x, {style.detail_s:g} s where it is largest after "
+            f"{style.settle_s:g} s (every sample)")
 
 
 
 def thrusters_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
     t = rec["t"].to_numpy()
-    fig, ax = plt.subplots(figsize=(style.width_in, 3.0))
+    fig, ax = plt.subplots(figsize=(style.width_in, 3.4))
     if "axial_on_ms" in rec:
         thruster = rec["axial_thruster"].to_numpy() if "axial_thruster" in rec else 1
         signed = rec["axial_on_ms"].to_numpy() * np.sign(thruster)
@@ -187,7 +216,9 @@ def thrusters_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
         ax.step(t, rec["spin_thrusters_on"].to_numpy() * 50.0, where="post",
                 color=SEVERITY_COLOURS["critical"], lw=1.0,
                 label="spin-down thrusters on (50 = on)")
-    _finish(ax, "axial on-time (ms, signed by thruster)", "Thruster activity")
+    _finish(ax, "axial on-time (ms)", "Thruster activity (axial on-time > 0 for thruster +1, "
+            "< 0 for thruster -1)")
+    ax.legend(loc="center right", fontsize=8)
     fig.tight_layout()
     return fig
 

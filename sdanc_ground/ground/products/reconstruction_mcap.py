@@ -112,8 +112,8 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
 
 def _copy_definitions(reader, writer: Writer) -> tuple[list[_Message], tuple[np.ndarray, ...]]:
     """Register the input's schemas and channels, copy its attachments; return its messages
-    (in log-time order, file order among equal times, on the new channel ids) and the (sclk_ms, log_time) pairs of its
-    per-cycle channels."""
+    (in log-time order, file order among equal times, on the new channel ids) and the
+    (sclk_ms, log_time) pairs of its per-cycle channels."""
     schema_ids: dict[int, int] = {}
     channel_ids: dict[int, int] = {}
     messages: list[_Message] = []
