@@ -23,6 +23,8 @@ NORMAL_ISSUE_KINDS = ("sequence_wrap",)
 """Decode irregularities that are normal operation, counted apart from the issues."""
 ISSUES_SHOWN = 50
 """Decode issues listed in the report (all of them are in anomalies.json)."""
+METADATA_LINES = 12
+"""Metadata values longer than this many lines (a scenario's TOML) are folded."""
 
 _TEMPLATE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
@@ -76,7 +78,9 @@ pre { margin: 0; white-space: pre-wrap; font-size: 0.85em; }
 {% endfor %}</table>{% if decode_more %}<p>... and {{ decode_more }} more (see anomalies.json)</p>
 {% endif %}{% else %}<p>No decode issue.</p>{% endif %}
 <h2>Recording metadata</h2>
-<table>{% for key, value in metadata %}<tr><th>{{ key }}</th><td><pre>{{ value }}</pre></td></tr>
+<table>{% for key, value, lines in metadata %}<tr><th>{{ key }}</th><td>
+{% if lines > metadata_lines %}<details><summary>{{ lines }} lines</summary><pre>{{ value }}</pre>
+</details>{% else %}<pre>{{ value }}</pre>{% endif %}</td></tr>
 {% endfor %}</table>
 </body></html>
 """
@@ -160,7 +164,8 @@ def write_report(
             for a in rows
         ],
         figures=figures,
-        metadata=sorted(metadata.items()),
+        metadata=[(k, v, v.count("\n") + 1) for k, v in sorted(metadata.items())],
+        metadata_lines=METADATA_LINES,
         **_decode_sections(decode),
     )
     path = out_dir / "report.html"
