@@ -2,13 +2,13 @@
 
 Writes into the output directory: ``reconstruction.csv`` and ``.parquet`` (one row per control
 cycle: the rerun, the ground best estimate ``best_*`` with one-sigma ``sigma_*``, and the
-telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` and the
-figures as PNG.
+telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` with the
+figures as PNG, and ``reconstruction.mcap`` (telemetry plus ground channels, for Foxglove); the
+``write`` stage is ``ground.products``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -17,11 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pq
 
-from .. import __version__
 from ..params import RPM, ControllerParams
 from ..settings import override
 from ..telemetry.can_codec import default_codec, grid_specs
@@ -34,7 +30,7 @@ from .cycles import PassCycles, assemble
 from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
-from .report import write_report
+from .products import write
 from .rerun import RerunTrack
 
 
@@ -171,35 +167,16 @@ def replay(
     timings["detection"] = time.perf_counter() - t0
 
     t0 = tell("writing the report", 0.85)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rec = reconstruction_table(cycles, est.rerun, est.best, params)
-    table = pa.Table.from_pandas(rec, preserve_index=False)
-    pa_csv.write_csv(table, out_dir / "reconstruction.csv")  # pandas' writer is 10x slower
-    pq.write_table(table, out_dir / "reconstruction.parquet")
-    decode = recording.report.to_dict()
-    doc = {
-        "input": str(input_path),
-        "schema_version": recording.report.schema_version,
-        "software_version": __version__,
-        "anomalies": [a.to_dict() for a in anomalies],
-        "decode": decode,
-    }
-    (out_dir / "anomalies.json").write_text(json.dumps(doc, indent=2, default=_json_default),
-                                            encoding="utf-8")
     summary = summary_rows(input_path, recording, rec, anomalies, est.best)
-    report_path = write_report(
-        out_dir, title=input_path.name, rec=rec, anomalies=anomalies, decode=decode,
-        metadata=metadata, summary=summary,
-    )
+    report_path = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
+                        recording=recording, metadata=metadata, input_path=input_path,
+                        summary=summary).report
     timings["report"] = time.perf_counter() - t0
     tell("done", 1.0)
     return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
 
 
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
