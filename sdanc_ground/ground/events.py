@@ -2,7 +2,8 @@
 
 Every detector computes a per-sample boolean state (the limit state of Yamcs / COSMOS) and turns
 it into ``Anomaly`` events with ``events_from_state``: a run of True samples becomes an event only
-once it has lasted ``persistence_s``; runs separated by less than ``merge_gap_s`` are one event.
+once it has lasted ``persistence_s``; runs separated by at most ``merge_gap_s`` are one event.
+Things that happen at one instant (a decode issue, a spurious pulse) become ``point_events``.
 Reports and scoring read only ``Anomaly`` records (the ESA-ADB / TimeEval model).
 """
 
@@ -83,15 +84,23 @@ def events_from_state(
     state: np.ndarray,
     *,
     kind: str,
-    severity: str,
+    severity: str | Callable[[int, int], str],
     persistence_s: float,
     summary: Callable[[int, int], str],
     evidence: Callable[[int, int], dict[str, Any]],
     merge_gap_s: float = 0.0,
+    sample_s: float | None = None,
+    span: Callable[[int, int], tuple[float, float]] | None = None,
 ) -> list[Anomaly]:
     """Events from a per-sample state: runs that last at least ``persistence_s``.
 
-    ``summary(i, j)`` and ``evidence(i, j)`` describe the run of samples [i, j).
+    ``t`` are the sample times (s: cycles, fit windows or pulses). Runs whose gap (from the last
+    sample of one to the first of the next) is at most ``merge_gap_s`` are one event; an event
+    lasts from its first sample to its last plus ``sample_s``, the duration one sample stands
+    for (default: the first sample spacing). ``summary(i, j)`` and ``evidence(i, j)`` describe
+    the run of samples [i, j); ``span(i, j)`` gives its (t_start, t_end), by default
+    (t[i], t[j - 1]); ``severity`` may be ``severity(i, j)`` too (an event a telemetry gap
+    explains is info).
     """
     spans = runs(state)
     merged: list[list[int]] = []
@@ -100,13 +109,29 @@ def events_from_state(
             merged[-1][1] = j
         else:
             merged.append([i, j])
+    one = _dt(t) if sample_s is None else sample_s
     out = []
     for i, j in merged:
-        if t[j - 1] - t[i] + _dt(t) < persistence_s:
+        if t[j - 1] - t[i] + one < persistence_s:
             continue
-        out.append(Anomaly(kind, severity, float(t[i]), float(t[j - 1]), summary(i, j),
-                           evidence(i, j)))
+        t_start, t_end = (float(t[i]), float(t[j - 1])) if span is None else span(i, j)
+        level = severity if isinstance(severity, str) else severity(i, j)
+        out.append(Anomaly(kind, level, t_start, t_end, summary(i, j), evidence(i, j)))
     return out
+
+
+def point_events(
+    t: np.ndarray,
+    *,
+    kind: str,
+    severity: str,
+    summary: Callable[[int], str],
+    evidence: Callable[[int], dict[str, Any]],
+) -> list[Anomaly]:
+    """One event at each instant of ``t`` (s): things that happen once, such as a decode issue
+    or a spurious pulse, have no state to persist and are never merged."""
+    return [Anomaly(kind, severity, float(at), float(at), summary(k), evidence(k))
+            for k, at in enumerate(np.asarray(t, dtype=float).tolist())]
 
 
 def _dt(t: np.ndarray) -> float:

@@ -30,9 +30,15 @@ from ..scenario import Scenario, deep_update, parse_set
 from ..telemetry.can_codec import default_codec, grid_specs
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
-from .anomalies import DetectorConfig, PassView, run_detectors
 from .best_estimate import best_estimate, measurement
 from .cycles import PassCycles, assemble
+from .detectors import (
+    DetectionView,
+    DetectorConfigs,
+    detection_view,
+    detector_configs,
+    run_detectors,
+)
 from .events import Anomaly, severity_rank
 from .report import write_report
 from .rerun import rerun
@@ -48,7 +54,7 @@ class ReplayResult:
     out_dir: Path
     report_path: Path
     summary: list[tuple[str, str]]
-    view: PassView
+    view: DetectionView
     timings: dict[str, float] = field(default_factory=dict)
 
     def worst_severity(self) -> str | None:
@@ -58,13 +64,13 @@ class ReplayResult:
 
 
 def replay_parameters(recording: Recording, params_file: Path | None,
-                      overrides: Sequence[str]) -> tuple[ControllerParams, DetectorConfig]:
+                      overrides: Sequence[str]) -> tuple[ControllerParams, DetectorConfigs]:
     """Controller parameters for the rerun, and the detector configuration.
 
     Start from the scenario the recording carries in its metadata (MCAP), else the reference
     configuration; then a ``--params`` TOML file (scenario format: its ``[controller]``,
     ``[sensors]`` and ``[actuators]`` matter), then ``--set`` overrides. Keys under
-    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``).
+    ``detectors.`` set detector thresholds (``detectors.dissipation.limit_w``).
     """
     data: dict = {}
     text = recording.metadata.get("scenario")
@@ -89,12 +95,7 @@ def replay_parameters(recording: Recording, params_file: Path | None,
         first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
         if first is not None:  # the onboard estimate it started from is the first telemetered
             params = replace(params, initial_spin_rpm=abs(first.spin_rate_hat) / RPM)
-    known = DetectorConfig.__dataclass_fields__
-    bad = [k for k in det if k not in known]
-    if bad:
-        raise UsageError(f"unknown detector key 'detectors.{bad[0]}'; known: {', '.join(known)}")
-    config = DetectorConfig(**{k: float(v) for k, v in det.items()})
-    return params, config
+    return params, detector_configs(det)
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
@@ -224,8 +225,9 @@ def replay(
     t0 = time.perf_counter()
 
     tell("detecting anomalies", 0.75)
-    view = PassView(cycles, rr, best, params, recording.report, y, common, config)
-    anomalies = run_detectors(view, housekeeping_grid())
+    view = detection_view(cycles, rr, best, params, recording.report, y, common,
+                          housekeeping_grid(), config)
+    anomalies = run_detectors(view)
     t0 = stage("detection", t0)
 
     tell("writing the report", 0.85)

@@ -36,15 +36,12 @@ def test_dissipation_over_limit_with_power_evidence(passes):
 
 @pytest.mark.parametrize("power_w", [1.0, 2.0, 3.0, 4.0])
 def test_dissipation_power_within_15_percent(passes, power_w):
-    from sdanc_ground.ground.anomalies import dissipation_windows
-
     name = f"diss{power_w:g}"
     passes.sim(name, "dissipation-3w", (f"dissipation.power_w={power_w}", "duration_s=100"))
     result = passes.replay(name)
     truth = passes.truth(name)
-    view = result.view
-    win = dissipation_windows(view)
-    assert len(win) >= 2
+    win = result.view.analysis.dissipation
+    assert len(win.t_start) >= 2
     mid = 0.5 * (win.t_start + win.t_end)
     true_power = np.interp(mid, truth.t, truth.dissipation_w)
     rel = np.abs(win.power_w - true_power) / true_power
@@ -200,12 +197,10 @@ def test_thruster_anomaly_when_the_thrusters_are_swapped(passes):
 
 
 def test_thrusters_that_work_raise_no_thruster_anomaly(passes, nominal):
-    from sdanc_ground.ground.anomalies import thruster_effect
-
-    eff = thruster_effect(nominal.view)
-    measured = eff[eff.sigma < 0.1]
+    eff = nominal.view.analysis.firing
+    measured = eff.gain[eff.sigma < 0.1]
     assert len(measured) > 5
-    assert np.all(np.abs(measured.gain - 1.0) < 0.35)
+    assert np.all(np.abs(measured - 1.0) < 0.35)
     assert "thruster_anomaly" not in kinds(nominal)
 
 

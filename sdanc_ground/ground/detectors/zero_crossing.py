@@ -1,0 +1,72 @@
+"""missed_zero_crossing: no crossing of omega_x where one was due, or the onboard ZCD counter not
+following the rerun's."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..events import Anomaly, events_from_state
+from .registry import severity
+from .view import DetectionView
+
+
+def _late(t: np.ndarray, crossed: np.ndarray, gated: np.ndarray, half_period: np.ndarray,
+          late_factor: float) -> np.ndarray:
+    """Per cycle: gated and no crossing for more than ``late_factor`` half-periods (s)."""
+    last = -np.inf
+    late = np.zeros(len(t), dtype=bool)
+    tl, hl, gl, cl = t.tolist(), half_period.tolist(), gated.tolist(), crossed.tolist()
+    for i in range(len(tl)):  # sequential: the time since the last crossing
+        if cl[i] or not gl[i]:
+            last = tl[i]
+        elif tl[i] - last > late_factor * hl[i] and last > -np.inf:
+            late[i] = True
+    return late
+
+
+def detect(view: DetectionView) -> list[Anomaly]:
+    """Missed crossings, and onboard counter steps missing where the rerun crossed.
+
+    Due: the spin estimate gives the half nutation period; a crossing is missed when none came
+    within ``late_factor`` of them while the rerun's transverse rate was above the ZCD
+    threshold. Inside a telemetry gap and while the rerun settles after it, the rerun has no
+    data to see crossings in: such events are info, attributed to the gap. The onboard counter
+    is compared with the rerun's only where the two estimators agree (in sync).
+    """
+    t, rr, p, cfg, an = view.t, view.rerun, view.params, view.configs.zero_crossing, view.analysis
+    kind, sev = "missed_zero_crossing", severity("missed_zero_crossing")
+    ratio = p.inertia.nutation_ratio()
+    spin = np.abs(view.best["spin_rate"].to_numpy())
+    half_period = math.pi / np.maximum(spin * ratio, 1e-6)  # 1e-6 rad/s: no division by zero
+    crossed = an.zcd_steps > 0
+    rr_wx = rr["omega_x"].to_numpy()
+    omega_t = np.hypot(rr_wx, rr["omega_y"].to_numpy())
+    late = _late(t, crossed, omega_t > p.zcd_threshold, half_period, cfg.late_factor)
+    gap = an.after_gap
+    out = []
+    for level, mask in ((sev, late & ~gap), ("info", late & gap)):
+        out += events_from_state(
+            t, mask, kind=kind, severity=level, persistence_s=0.0,
+            summary=lambda i, j: "no zero crossing of omega_x for "
+            f"{t[j - 1] - t[i] + cfg.late_factor * half_period[i]:.1f} s while the transverse "
+            "rate was above the ZCD threshold" + (" (in or after a telemetry gap)" if gap[i]
+                                                 else ""),
+            evidence=lambda i, j: {"expected_half_period_s": round(float(half_period[i]), 3),
+                                   "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
+            merge_gap_s=cfg.merge_gap_s,
+        )
+    ob_wx = view.cycles.onboard["omega_x_hat"].to_numpy()
+    in_sync = np.isfinite(ob_wx) & (np.abs(ob_wx - rr_wx) < cfg.sync_tolerance_rad_s) & ~gap
+    if in_sync.sum() > 1:
+        ob_step = an.onboard_zcd_steps > 0
+        near = ob_step | np.roll(ob_step, 1) | np.roll(ob_step, -1)
+        silent = crossed & ~near & in_sync
+        out += events_from_state(
+            t, silent, kind=kind, severity=sev, persistence_s=0.0,
+            summary=lambda i, j: "the onboard ZCD counter did not advance where the rerun saw a "
+            "zero crossing",
+            evidence=lambda i, j: {"sclk_ms": int(view.cycles.sclk_ms[i]), "cycles": int(j - i)},
+        )
+    return out
