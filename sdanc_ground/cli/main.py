@@ -33,6 +33,7 @@ def cli() -> None:
 
 
 def _register() -> None:
+    from .detectors_cmd import detectors_cmd
     from .replay_cmd import replay_cmd
     from .simulate_cmd import scenarios_cmd, simulate_cmd
     from .validate_cmd import validate_cmd
@@ -41,6 +42,7 @@ def _register() -> None:
     cli.add_command(scenarios_cmd)
     cli.add_command(replay_cmd)
     cli.add_command(validate_cmd)
+    cli.add_command(detectors_cmd)
 
 
 _register()

@@ -9,10 +9,14 @@ the pulses lost with the data) is raised at ``info`` instead.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
+from ...settings import describe
 from .config import (
     AccelerometerConfig,
+    DetectorConfigs,
     DissipationConfig,
     DivergenceConfig,
     MismatchConfig,
@@ -71,3 +75,19 @@ REGISTRY: dict[str, KindInfo] = {
 def severity(kind: str) -> str:
     """The severity ``kind`` is raised at (``info`` instead when a telemetry gap explains it)."""
     return REGISTRY[kind].severity
+
+
+def catalogue() -> dict[str, Any]:
+    """JSON-ready listing of every kind and every detector's settings (``sdanc-ground
+    detectors``): ``kinds`` (kind, detector, severity, what) and ``detectors`` (name -> kinds and
+    fields with key, default, type, unit, range and reason)."""
+    kinds = [{"kind": k, "detector": i.family, "severity": i.severity, "what": i.what}
+             for k, i in REGISTRY.items()]
+    detectors = {}
+    for f in dataclasses.fields(DetectorConfigs):
+        fields = [{"key": f"detectors.{f.name}.{s.name}", "default": s.default, "type": s.kind,
+                   "unit": s.unit, "lo": s.lo, "hi": s.hi, "reason": s.reason}
+                  for s in describe(type(f.default))]
+        detectors[f.name] = {"kinds": [k for k, i in REGISTRY.items() if i.family == f.name],
+                             "fields": fields}
+    return {"kinds": kinds, "detectors": detectors}
