@@ -52,9 +52,9 @@ def detect(view: DetectionView) -> list[Anomaly]:
     thrust_dv = np.cumsum(cyc.axial_on_ms / 1000.0) * axial_acceleration(p)
     cm_v = (view.common_mode + np.concatenate(([0.0], thrust_dv[:-1])))[:n].reshape(-1, w)
     cm = (cm_v[:, -1] - cm_v[:, 0]) / span
-    best_spin = view.best["spin_rate"].to_numpy()
+    best_spin = view.best.spin_rate
     spin = np.abs(best_spin[:n]).reshape(-1, w).mean(axis=1)
-    wt = np.hypot(view.best["omega_x"].to_numpy(), view.best["omega_y"].to_numpy())[:n]
+    wt = np.hypot(view.best.omega_x, view.best.omega_y)[:n]
     wt = wt.reshape(-1, w).max(axis=1)
     quant = 2.0 * q / span  # the rate two quantization steps make over one window
     bound = cfg.quantization_sigmas * quant + cfg.cm_offset_max_m * (
@@ -97,7 +97,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
             rates = [_drift_slope(t[a:b], counts[a:b, 0], lam),
                      _drift_slope(t[a:b], -counts[a:b, 1], lam)]
             spin2 = float(np.mean(spin[i:j] ** 2))
-            before = view.best["misalignment"].to_numpy()[: max(a - w, 0)]
+            before = view.best.misalignment[: max(a - w, 0)]
             m_ok = float(np.median(before)) if len(before) > cfg.history_windows * w \
                 else p.misalignment_rad
             expected = -m_ok * spin2 * p.acc_radius_m

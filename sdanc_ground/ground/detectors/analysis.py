@@ -11,12 +11,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from ...params import ControllerParams
 from ...telemetry.can_codec import default_codec, grid_specs
+from ..best_estimate import BestEstimate
 from ..cycles import PassCycles
 from ..events import runs
+from ..rerun import RerunTrack
 from .config import DetectorConfigs
 from .firing import FiringEffect, broken_windows, effect_ratio_per_cycle, firing_effect
 from .sink import DissipationWindows, dissipation_windows
@@ -74,13 +75,13 @@ def after_gap(t: np.ndarray, filled: np.ndarray, settle_s: float) -> np.ndarray:
     return mask
 
 
-def analyse(cycles: PassCycles, rerun: pd.DataFrame, best: pd.DataFrame,
+def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
             params: ControllerParams, y: np.ndarray, configs: DetectorConfigs) -> PassAnalysis:
     """The shared analyses of one pass. ``y`` is the TRE measurement V/k_m (rad/s)."""
     inertia = params.inertia
-    wx = best["omega_x"].to_numpy()
-    wy = best["omega_y"].to_numpy()
-    spin = best["spin_rate"].to_numpy()
+    wx = best.omega_x
+    wy = best.omega_y
+    spin = best.spin_rate
     ht2 = (inertia.ix * wx) ** 2 + (inertia.iy * wy) ** 2
     hz = inertia.iz * spin
     zcd_bits = _wrap_bits("zcd_count")
@@ -97,8 +98,8 @@ def analyse(cycles: PassCycles, rerun: pd.DataFrame, best: pd.DataFrame,
                                   configs.dissipation)
     return PassAnalysis(
         after_gap=after_gap(cycles.t, cycles.filled, configs.telemetry.gap_settle_s),
-        zcd_steps=counter_steps(rerun["zcd_count"].to_numpy(), zcd_bits),
-        onboard_zcd_steps=counter_steps(cycles.onboard["zcd_count"].to_numpy(), zcd_bits),
+        zcd_steps=counter_steps(rerun.zcd_count, zcd_bits),
+        onboard_zcd_steps=counter_steps(cycles.onboard.zcd_count, zcd_bits),
         acc_steps=acc_steps, ht2=ht2, hz=hz, firing=eff, broken=broken, effect_ratio=ratio,
         impulse=impulse, dissipation=windows,
     )

@@ -18,7 +18,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
     settled to over the previous ``lookback_s``. The TRE's own transient after the start or a
     gap decays (convergence) and is not tested."""
     t, rr, p, cfg = view.t, view.rerun, view.params, view.configs.divergence
-    nu = rr["innovation"].to_numpy()
+    nu = rr.innovation
     km = p.inertia.km(p.acc_radius_m)
     # quantization of the half-difference of two floor-quantized counters, in y units:
     # 2 (q^2 / 12) / 4 = q^2 / 24

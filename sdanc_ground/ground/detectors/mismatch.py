@@ -25,20 +25,20 @@ def detect(view: DetectionView) -> list[Anomaly]:
     """
     cyc, rr, t, cfg = view.cycles, view.rerun, view.t, view.configs.mismatch
     ob = cyc.onboard
-    have = np.isfinite(ob["spin_rate_hat"].to_numpy()) & ~cyc.filled
+    have = np.isfinite(ob.spin_rate_hat) & ~cyc.filled
     diff = np.zeros(len(t), dtype=bool)
     worst: dict[str, float] = {}
     for ob_col, rr_col, scale in MISMATCH_COLUMNS:
-        mine = view.grid(ob_col, rr[rr_col].to_numpy() * scale)
-        theirs = ob[ob_col].to_numpy()
+        mine = view.grid(ob_col, getattr(rr, rr_col) * scale)
+        theirs = getattr(ob, ob_col)
         d = have & (mine != theirs)
         if d.any():
             worst[ob_col] = float(f"{np.nanmax(np.abs(mine - theirs)[d]):.3g}")
         diff |= d
-    cmd = (rr["axial_on_ms"].to_numpy() != cyc.axial_on_ms) | \
-        ((rr["axial_thruster"].to_numpy() != cyc.axial_thruster) & (cyc.axial_on_ms > 0))
+    cmd = (rr.axial_on_ms != cyc.axial_on_ms) | \
+        ((rr.axial_thruster != cyc.axial_thruster) & (cyc.axial_on_ms > 0))
     cmd &= ~cyc.filled
-    spin_cmd = rr["spin_thrusters_on"].to_numpy() != cyc.spin_on
+    spin_cmd = rr.spin_thrusters_on != cyc.spin_on
     cmd |= spin_cmd & ~cyc.filled
     diff |= cmd
     after_gap = np.zeros(len(t), dtype=bool)

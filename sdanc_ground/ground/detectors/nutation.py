@@ -21,10 +21,10 @@ def detect(view: DetectionView) -> list[Anomaly]:
     Events need ``trend_s`` of persistence.
     """
     t, cfg, p = view.t, view.configs.nutation, view.params
-    nut = view.best["nutation_rad"].to_numpy()
-    db = view.rerun["deadband_rad"].to_numpy()
+    nut = view.best.nutation_rad
+    db = view.rerun.deadband_rad
     rate_floor_angle = np.arctan2(p.rate_floor * p.inertia.transverse,
-                                  p.inertia.iz * np.abs(view.best["spin_rate"].to_numpy()))
+                                  p.inertia.iz * np.abs(view.best.spin_rate))
     limit = np.maximum(db, rate_floor_angle) * cfg.deadband_margin + math.radians(cfg.margin_deg)
     above = nut > limit
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0

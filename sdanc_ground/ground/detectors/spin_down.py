@@ -21,7 +21,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
         return []
     stop = int(np.flatnonzero(on)[-1]) + 1
     n = max(1, int(cfg.final_average_s / (cyc.cycle_ms / 1000.0)))
-    final = float(np.mean(view.best["spin_rate"].to_numpy()[stop:stop + n])) / RPM
+    final = float(np.mean(view.best.spin_rate[stop:stop + n])) / RPM
     target = cfg.target_spin_rpm
     err = (final - target) / target if target else 0.0
     state = np.zeros(len(t), dtype=bool)

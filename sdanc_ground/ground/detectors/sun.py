@@ -47,7 +47,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
     edges = np.sort(edges[(edges >= t[0]) & (edges <= t[-1])])
     if len(edges) < 4:
         return []
-    best_spin = np.abs(view.best["spin_rate"].to_numpy())
+    best_spin = np.abs(view.best.spin_rate)
     intervals = np.diff(edges)
     # revolutions between consecutive pulses from the best spin (exact while it changes), or,
     # where the spin estimate disagrees with the pulses' own local period (a poor fit across a

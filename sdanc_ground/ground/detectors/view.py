@@ -6,11 +6,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from ...params import ControllerParams
 from ...telemetry.report import DecodeReport
+from ..best_estimate import BestEstimate
 from ..cycles import PassCycles
+from ..rerun import RerunTrack
 from .analysis import PassAnalysis, analyse
 from .config import DetectorConfigs
 
@@ -30,8 +31,8 @@ class DetectionView:
     """
 
     cycles: PassCycles
-    rerun: pd.DataFrame
-    best: pd.DataFrame
+    rerun: RerunTrack
+    best: BestEstimate
     params: ControllerParams
     decode: DecodeReport
     y: np.ndarray
@@ -46,7 +47,7 @@ class DetectionView:
         return self.cycles.t
 
 
-def detection_view(cycles: PassCycles, rerun: pd.DataFrame, best: pd.DataFrame,
+def detection_view(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
                    params: ControllerParams, decode: DecodeReport, y: np.ndarray,
                    common_mode: np.ndarray, grid: Grid, configs: DetectorConfigs
                    ) -> DetectionView:

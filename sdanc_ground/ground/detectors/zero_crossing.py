@@ -38,11 +38,11 @@ def detect(view: DetectionView) -> list[Anomaly]:
     t, rr, p, cfg, an = view.t, view.rerun, view.params, view.configs.zero_crossing, view.analysis
     kind, sev = "missed_zero_crossing", severity("missed_zero_crossing")
     ratio = p.inertia.nutation_ratio()
-    spin = np.abs(view.best["spin_rate"].to_numpy())
+    spin = np.abs(view.best.spin_rate)
     half_period = math.pi / np.maximum(spin * ratio, 1e-6)  # 1e-6 rad/s: no division by zero
     crossed = an.zcd_steps > 0
-    rr_wx = rr["omega_x"].to_numpy()
-    omega_t = np.hypot(rr_wx, rr["omega_y"].to_numpy())
+    rr_wx = rr.omega_x
+    omega_t = np.hypot(rr_wx, rr.omega_y)
     late = _late(t, crossed, omega_t > p.zcd_threshold, half_period, cfg.late_factor)
     gap = an.after_gap
     out = []
@@ -57,7 +57,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
                                    "omega_t_mrad_s": round(float(omega_t[i:j].mean() * 1e3), 3)},
             merge_gap_s=cfg.merge_gap_s,
         )
-    ob_wx = view.cycles.onboard["omega_x_hat"].to_numpy()
+    ob_wx = view.cycles.onboard.omega_x_hat
     in_sync = np.isfinite(ob_wx) & (np.abs(ob_wx - rr_wx) < cfg.sync_tolerance_rad_s) & ~gap
     if in_sync.sum() > 1:
         ob_step = an.onboard_zcd_steps > 0
