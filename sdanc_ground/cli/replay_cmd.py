@@ -19,7 +19,7 @@ from ..ground.replay import replay
               help="TOML with [controller]/[sensors]/[actuators] keys to rerun with (what-if)")
 @click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
               help="override a parameter, e.g. --set controller.deadband_final_mrad=3 or "
-                   "--set detectors.dissipation_limit_w=2.0 (repeatable)")
+                   "--set detectors.dissipation.limit_w=2.0 (repeatable)")
 @click.option("--fail-on", type=click.Choice(SEVERITIES), default="critical", show_default=True,
               help="exit 1 when an anomaly at or above this severity is found")
 @click.option("--quiet", is_flag=True, help="no progress bar and no summary table")

@@ -38,3 +38,28 @@ def test_record_shape_is_checked():
     a = Anomaly("telemetry_gap", "critical", 0, 1, "x", {"k": 1})
     assert set(a.to_dict()) == {"kind", "severity", "t_start", "t_end", "summary", "evidence"}
     assert severity_rank("info") < severity_rank("warning") < severity_rank("critical")
+
+
+def test_span_sample_duration_and_run_severity():
+    t = np.arange(6) * 1.0
+    ev = events_from_state(
+        t, np.array([1, 1, 0, 0, 1, 0], dtype=bool), kind="acc_failure",
+        severity=lambda i, j: "info" if i > 0 else "critical", persistence_s=2.0,
+        summary=lambda i, j: "", evidence=lambda i, j: {}, sample_s=1.0,
+        span=lambda i, j: (t[i], t[j - 1] + 0.5))
+    # the second run lasts one sample (1 s) and does not persist
+    assert [(e.severity, e.t_start, e.t_end) for e in ev] == [("critical", 0.0, 1.5)]
+    ev = events_from_state(
+        t, np.array([1, 1, 0, 0, 1, 0], dtype=bool), kind="acc_failure",
+        severity=lambda i, j: "info" if i > 0 else "critical", persistence_s=0.0,
+        summary=lambda i, j: "", evidence=lambda i, j: {})
+    assert [e.severity for e in ev] == ["critical", "info"]
+
+
+def test_point_events_are_never_merged():
+    from sdanc_ground.ground.events import point_events
+
+    ev = point_events(np.array([2.0, 2.0, 3.0]), kind="sequence_jump", severity="warning",
+                      summary=lambda k: f"#{k}", evidence=lambda k: {"k": k})
+    assert [(e.t_start, e.t_end, e.summary) for e in ev] == [(2.0, 2.0, "#0"), (2.0, 2.0, "#1"),
+                                                             (3.0, 3.0, "#2")]
