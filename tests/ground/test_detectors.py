@@ -55,7 +55,8 @@ def test_overrides_reach_the_named_field():
     ({"dissipation": {"limit_w": "many"}}, "detectors.dissipation.limit_w: expected a number"),
     ({"dissipation": {"limit_w": -1}}, "detectors.dissipation.limit_w: -1 is outside"),
     ({"sun": {"neighbours": 1.5}}, "detectors.sun.neighbours: expected an integer"),
-    ({"dissipation_limit_w": 2.0}, "detectors.dissipation_limit_w: expected detectors."),
+    ({"dissipation_limit_w": 2.0}, "unknown detector 'detectors.dissipation_limit_w'"),
+    ({"dissipation": 2.0}, "detectors.dissipation: expected detectors.dissipation.<field>"),
 ])
 def test_bad_overrides_are_one_line_usage_errors(overrides, message):
     with pytest.raises(UsageError) as err:
