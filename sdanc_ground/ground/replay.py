@@ -19,14 +19,19 @@ import numpy as np
 import pandas as pd
 
 from ..params import RPM, ControllerParams
-from ..settings import override
 from ..telemetry.can_codec import default_codec, grid_specs
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
-from .anomalies import DetectorConfig, PassView, run_detectors
 from .best_estimate import BestEstimate
 from .configure import configure
 from .cycles import PassCycles, assemble
+from .detectors import (
+    DetectionView,
+    DetectorConfigs,
+    detection_view,
+    detector_configs,
+    run_detectors,
+)
 from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
@@ -44,7 +49,7 @@ class ReplayResult:
     out_dir: Path
     report_path: Path
     summary: list[tuple[str, str]]
-    view: PassView
+    view: DetectionView
     timings: dict[str, float] = field(default_factory=dict)
 
     def worst_severity(self) -> str | None:
@@ -55,13 +60,12 @@ class ReplayResult:
 
 def replay_parameters(recording: Recording, params_file: Path | None,
                       overrides: Sequence[str]
-                      ) -> tuple[ControllerParams, DetectorConfig, EstimatorSettings, dict]:
+                      ) -> tuple[ControllerParams, DetectorConfigs, EstimatorSettings, dict]:
     """The configure stage: the rerun's parameter load, the detector configuration, the
     estimate stage's settings and the recording's metadata fit to show (``configure``)."""
     config = configure(recording, params_file, overrides)
     estimators = estimator_settings({**config.estimators, "sdanc": config.sdanc})
-    detectors = override(DetectorConfig(), config.detectors, "detectors")
-    return config.controller, detectors, estimators, config.metadata
+    return config.controller, detector_configs(config.detectors), estimators, config.metadata
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
@@ -161,9 +165,9 @@ def replay(
     timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
 
     t0 = tell("detecting anomalies", 0.75)
-    view = PassView(cycles, est.rerun, est.best, params, recording.report, est.y,
-                    est.common_mode, config)
-    anomalies = run_detectors(view, housekeeping_grid())
+    view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
+                          est.common_mode, housekeeping_grid(), config)
+    anomalies = run_detectors(view)
     timings["detection"] = time.perf_counter() - t0
 
     t0 = tell("writing the report", 0.85)
