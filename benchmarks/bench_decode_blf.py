@@ -14,7 +14,7 @@ import time
 import tracemalloc
 from pathlib import Path
 
-from sdanc_ground.telemetry.can_codec import on_grid
+from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from mcap.reader import make_reader
 
-from sdanc_ground.telemetry.can_codec import on_grid
+from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,

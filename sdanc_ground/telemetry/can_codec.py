@@ -21,17 +21,20 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
+import cantools
+
 import telemetry_schemas as ts
 
-from ..errors import SdancError
+from . import contract
+from .contract import WireRangeError
 from .frames import FRAME_BY_KIND, Frame
 from .report import DecodeReport
 
 VERSION_KIND = "schema_version"
 
 
-class EncodeError(SdancError):
-    """A frame whose values do not fit the wire contract."""
+class EncodeError(WireRangeError):
+    """A frame whose values do not fit the wire contract (the CAN writer refuses it)."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,25 @@ class SignalSpec:
     minimum: float | int | None
     maximum: float | int | None
 
+    def bounds(self) -> tuple[float | int, float | int] | None:
+        """(lo, hi) physical bounds a decoded value must be checked against, or None when every
+        raw value of the signal's width is inside its DBC range.
+
+        The bounds are the range's end points put through the decoder's own arithmetic
+        (raw * scale + offset, monotonic for scale > 0), so that the check is exact.
+        """
+        if self.minimum is None or self.maximum is None:
+            return None
+        lo_raw = round((self.minimum - self.offset) / self.scale)
+        hi_raw = round((self.maximum - self.offset) / self.scale)
+        full_lo = -(1 << (self.length - 1)) if self.signed else 0
+        full_hi = (1 << (self.length - 1)) - 1 if self.signed else (1 << self.length) - 1
+        if lo_raw <= full_lo and full_hi <= hi_raw:
+            return None
+        if self.scale == 1 and self.offset == 0:
+            return lo_raw, hi_raw
+        return lo_raw * self.scale + self.offset, hi_raw * self.scale + self.offset
+
 
 @dataclass(frozen=True)
 class MessageSpec:
@@ -62,6 +84,23 @@ class MessageSpec:
     parts: int
     signals: tuple[SignalSpec, ...]
     cantools_message: Any = dataclasses.field(compare=False, repr=False)
+
+    @property
+    def checks(self) -> tuple[tuple[int, float | int, float | int], ...]:
+        """(signal index, lo, hi) of every signal whose decoded value needs a range check."""
+        out = []
+        for i, sig in enumerate(self.signals):
+            bounds = sig.bounds()
+            if bounds is not None:
+                out.append((i, *bounds))
+        return tuple(out)
+
+    def violation(self, values: tuple) -> tuple[SignalSpec, int | float] | None:
+        """The first signal of decoded ``values`` outside its DBC range, with its value."""
+        for i, lo, hi in self.checks:
+            if not lo <= values[i] <= hi:
+                return self.signals[i], values[i]
+        return None
 
 
 def _field_types(cls: type) -> dict[str, str]:
@@ -93,8 +132,9 @@ class CanCodec:
             part, parts = ts.message_part(message)
             signals = []
             for s in message.signals:
-                if s.byte_order != "little_endian" or s.is_float:
-                    raise ValueError(f"{message.name}.{s.name}: only little-endian integers")
+                if s.byte_order != "little_endian" or s.is_float or s.scale <= 0:
+                    raise ValueError(f"{message.name}.{s.name}: only little-endian integers "
+                                     "with a positive scale")
                 field, role = ts.signal_field(s.name)
                 signals.append(SignalSpec(
                     s.name, field, role, s.start, s.length, s.is_signed,
@@ -173,13 +213,16 @@ class CanCodec:
 
     def encode(self, frame: Frame) -> list[tuple[int, bytes]]:
         """The CAN messages (identifier, data) that carry ``frame``, in sending order."""
+        bad = contract.violation(frame)
+        if bad is not None:
+            raise EncodeError(contract.describe(frame.KIND, *bad))
         out = []
         for spec in self.by_kind[frame.KIND]:
             values = self.signal_values(frame, spec)
             try:
                 data = spec.cantools_message.encode(values, scaling=True, strict=True)
-            except Exception as exc:  # cantools raises EncodeError, ValueError, KeyError
-                raise EncodeError(f"{frame!r} does not fit {spec.name}: {exc}") from None
+            except cantools.database.EncodeError as exc:  # a signal range the schema allows
+                raise EncodeError(f"{frame.KIND} does not fit {spec.name}: {exc}") from None
             out.append((spec.frame_id, bytes(data)))
         return out
 
@@ -192,8 +235,9 @@ class CanCodec:
         exec(compile(src, f"<dbc {spec.name}>", "exec"), env)  # noqa: S102 - generated from DBC
         return env["_dec"]
 
-    def _compile_single(self, spec: MessageSpec) -> Callable[[bytes], Frame]:
-        """Decoder straight to the frame for a one-message kind (parts summed, as ``assemble``)."""
+    def _compile_single(self, spec: MessageSpec) -> Callable[[bytes], Frame | None]:
+        """Decoder straight to the frame for a one-message kind (parts summed, as ``assemble``);
+        None when a signal is outside its DBC range (the caller reports it)."""
         cls = FRAME_BY_KIND[spec.kind]
         types = _field_types(cls)
         by_field: dict[str, list[SignalSpec]] = {}
@@ -208,7 +252,11 @@ class CanCodec:
             elif types[f.name] == "float":
                 expr = f"float({expr})"
             args.append(expr)
-        src = (f"def _dec(data):\n    r = _from(data, 'little')\n"
+        guards = "".join(
+            f"    if not {lo!r} <= {_signal_expr(spec.signals[i])} <= {hi!r}:\n"
+            "        return None\n"
+            for i, lo, hi in spec.checks)
+        src = (f"def _dec(data):\n    r = _from(data, 'little')\n{guards}"
                f"    return _cls({', '.join(args)})\n")
         env: dict[str, Any] = {"_from": int.from_bytes, "_cls": cls}
         exec(compile(src, f"<dbc {spec.name} frame>", "exec"), env)  # noqa: S102
@@ -249,88 +297,6 @@ class CanCodec:
         asm.finish()
         return asm.frames
 
-    def on_grid(self, frame: Frame) -> Frame:
-        """``frame`` with every value as the wire carries it: cantools encode then decode.
-
-        Scaled floats are rounded to the DBC grid and saturated to the signal's range, wrapping
-        counters (integer fields of housekeeping such as zcd_count) are taken modulo their
-        width. ``decode(encode(on_grid(f))) == on_grid(f)`` exactly.
-        """
-        changes: dict[str, Any] = {}
-        for spec in self.by_kind[frame.KIND]:
-            for sig in spec.signals:
-                if sig.role != "value":
-                    continue
-                value = getattr(frame, sig.field)
-                if isinstance(value, bool):
-                    continue
-                if isinstance(value, int) and sig.scale == 1 and sig.offset == 0 \
-                        and not sig.signed and frame.KIND == "housekeeping":
-                    value %= 1 << sig.length
-                lo = sig.minimum if sig.minimum is not None else value
-                hi = sig.maximum if sig.maximum is not None else value
-                changes[sig.field] = min(max(value, lo), hi)
-        frame = dataclasses.replace(frame, **changes)
-        signals: dict[str, int | float] = {}
-        for fid, data in self.encode(frame):
-            signals.update(self.decode_signals(fid, data))
-        return self.assemble(frame.KIND, signals)
-
-
-@dataclass(frozen=True)
-class GridSpec:
-    """How one value signal puts a field on the wire grid: clamp, round, rescale (or wrap)."""
-
-    field: str
-    scale: float | int
-    offset: float | int
-    lo: float | None
-    hi: float | None
-    wrap_bits: int | None  # an unscaled housekeeping counter wraps modulo 2**wrap_bits
-
-
-def grid_specs(codec: CanCodec, kind: str) -> tuple[GridSpec, ...]:
-    """The grid of every scaled or wrapping value field of ``kind``, from the DBC."""
-    out = []
-    for spec in codec.by_kind[kind]:
-        for sig in spec.signals:
-            if sig.role != "value":
-                continue
-            unscaled = sig.scale == 1 and sig.offset == 0
-            wrap = sig.length if unscaled and not sig.signed and kind == "housekeeping" else None
-            if unscaled and wrap is None:
-                continue
-            out.append(GridSpec(sig.field, sig.scale, sig.offset, sig.minimum, sig.maximum, wrap))
-    return tuple(out)
-
-
-def fast_on_grid(kind: str) -> Callable[[Frame], Frame]:
-    """A function equal to ``on_grid`` for frames of ``kind``, without a cantools round trip.
-
-    The simulator puts every housekeeping frame on the grid (20 per second); cantools' encode and
-    decode cost about 150 us a frame, this about 5 us. Same arithmetic as cantools (round half to
-    even of (value - offset) / scale, then raw * scale + offset); tests check it equals
-    ``on_grid``.
-    """
-    specs = grid_specs(default_codec(), kind)
-    replace = dataclasses.replace
-
-    def grid(frame: Frame) -> Frame:
-        changes: dict[str, Any] = {}
-        for g in specs:
-            value = getattr(frame, g.field)
-            if g.wrap_bits is not None:
-                changes[g.field] = int(value) % (1 << g.wrap_bits)
-                continue
-            if g.lo is not None and value < g.lo:
-                value = g.lo
-            if g.hi is not None and value > g.hi:
-                value = g.hi
-            changes[g.field] = float(round((value - g.offset) / g.scale) * g.scale + g.offset)
-        return replace(frame, **changes)
-
-    return grid
-
 
 @lru_cache(maxsize=1)
 def default_codec() -> CanCodec:
@@ -338,9 +304,31 @@ def default_codec() -> CanCodec:
     return CanCodec()
 
 
-def on_grid(frame: Frame) -> Frame:
-    """``frame`` as the shipped DBC carries it (see ``CanCodec.on_grid``)."""
-    return default_codec().on_grid(frame)
+@dataclass(frozen=True)
+class GridSpec:
+    """Compatibility view of a ``contract`` grid rule for ``ground/replay.housekeeping_grid``.
+
+    Delete with ``grid_specs`` and ``fast_on_grid`` once ground/ and simulate.py call
+    ``contract.grid`` / ``contract.on_grid`` directly.
+    """
+
+    field: str
+    scale: float | int
+    offset: float | int
+    lo: float | None
+    hi: float | None
+
+
+def grid_specs(codec: CanCodec, kind: str) -> tuple[GridSpec, ...]:
+    """The grid of every scaled field of ``kind`` (compatibility: use ``contract.grid``)."""
+    del codec  # the contract reads the shipped DBC
+    return tuple(GridSpec(r.field, r.scale, r.offset, r.minimum, r.maximum)
+                 for r in contract.wire().kind_rules(kind) if r.scaled)
+
+
+def fast_on_grid(kind: str) -> Callable[[Frame], Frame]:
+    """``contract.on_grid`` for frames of ``kind`` (compatibility for simulate.py)."""
+    return contract.on_grid_for(kind)
 
 
 class _MultiSpec:
@@ -404,10 +392,12 @@ class CanFrameAssembler:
         self._multi = {kind: _MultiSpec(codec, kind) for kind, specs in codec.by_kind.items()
                        if kind in FRAME_BY_KIND and len(specs) > 1}
         self._pending: dict[str, tuple[list[tuple], Any, int | None]] = {}
-        # fast path of multi-message kinds: id -> (length, decoder, part, keys, _MultiSpec)
+        # fast path of multi-message kinds:
+        # id -> (length, decoder, part, keys, _MultiSpec, range checks, MessageSpec)
         self._mfast = {
             spec.frame_id: (spec.length, self._raw[spec.frame_id], spec.part,
-                            self._multi[spec.kind].keys[spec.part], self._multi[spec.kind])
+                            self._multi[spec.kind].keys[spec.part], self._multi[spec.kind],
+                            spec.checks, spec)
             for spec in codec.by_id.values() if spec.kind in self._multi
         }
         self._other = 0
@@ -420,32 +410,15 @@ class CanFrameAssembler:
     def feed(self, frame_id: int, data: bytes, where: Any, log_time_ns: int | None) -> None:
         fast = self._fast.get(frame_id)
         if fast is not None and len(data) == fast[0]:
-            self.frames.append(fast[1](data))
-            self.log_times_ns.append(log_time_ns)
-            return
+            frame = fast[1](data)
+            if frame is not None:  # else a value outside the contract: the slow path says which
+                self.frames.append(frame)
+                self.log_times_ns.append(log_time_ns)
+                return
         mfast = self._mfast.get(frame_id)
-        if mfast is not None and len(data) == mfast[0]:
-            values = mfast[1](data)
-            part = mfast[2]
-            kind = mfast[4].kind
-            pending = self._pending.get(kind)
-            if part == 0:
-                if pending is None:
-                    self._pending[kind] = ([values], where, log_time_ns)
-                    return
-            elif pending is not None and len(pending[0]) == part:
-                parts = pending[0]
-                first = parts[0]
-                for pk, p0, mod in mfast[3]:
-                    if first[p0] % mod != values[pk]:
-                        break
-                else:
-                    parts.append(values)
-                    if len(parts) == mfast[4].parts:
-                        del self._pending[kind]
-                        self.frames.append(mfast[4].build(parts))
-                        self.log_times_ns.append(pending[2])
-                    return
+        if mfast is not None and len(data) == mfast[0] and self._fast_part(mfast, data, where,
+                                                                           log_time_ns):
+            return
         self._other += 1
         spec = self._specs.get(frame_id)
         if spec is None:
@@ -460,7 +433,45 @@ class CanFrameAssembler:
         if spec.kind == VERSION_KIND:
             self._version(data, where)
             return
-        self._part(spec, self._raw[frame_id](data), where, log_time_ns)
+        values = self._raw[frame_id](data)
+        bad = spec.violation(values)
+        if bad is not None:
+            sig, value = bad
+            if spec.kind in self._pending and spec.part > 0:
+                self._drop(spec.kind, f"{spec.name} at {self.locate(where)} is out of range")
+            self.report.add("out_of_range", self.locate(where),
+                            f"{spec.name}.{sig.name} = {value!r} is outside the DBC range "
+                            f"{sig.minimum}..{sig.maximum}: message dropped", 1)
+            return
+        self._part(spec, values, where, log_time_ns)
+
+    def _fast_part(self, mfast: tuple, data: bytes, where: Any, log_time_ns: int | None) -> bool:
+        """One message of a multi-message frame, when it continues the frame as expected and its
+        values are in range; False leaves it to the slow path (which reports why)."""
+        values = mfast[1](data)
+        if mfast[5] and mfast[6].violation(values) is not None:
+            return False
+        part = mfast[2]
+        kind = mfast[4].kind
+        pending = self._pending.get(kind)
+        if part == 0:
+            if pending is None:
+                self._pending[kind] = ([values], where, log_time_ns)
+                return True
+            return False
+        if pending is None or len(pending[0]) != part:
+            return False
+        parts = pending[0]
+        first = parts[0]
+        for pk, p0, mod in mfast[3]:
+            if first[p0] % mod != values[pk]:
+                return False
+        parts.append(values)
+        if len(parts) == mfast[4].parts:
+            del self._pending[kind]
+            self.frames.append(mfast[4].build(parts))
+            self.log_times_ns.append(pending[2])
+        return True
 
     def feed_invalid(self, frame_id: int, where: Any, what: str) -> None:
         """A record that is no classic 11-bit data frame (error, remote, 29-bit, FD)."""

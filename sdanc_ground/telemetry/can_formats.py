@@ -23,15 +23,16 @@ import os
 import re
 import struct
 import zlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 
 import can
 from can.io import blf as _blf
 
+from . import contract
 from .can_codec import CanCodec, CanFrameAssembler, default_codec
-from .frames import ClockCorrelation, Frame, frame_sclk_ms
+from .frames import Frame
 from .report import DecodeReport
 
 # python-can's readers log the lines they drop; we report them in the DecodeReport instead
@@ -91,23 +92,8 @@ def format_from_suffix(path: Path) -> str | None:
 # -- writing ---------------------------------------------------------------------------------
 
 
-def receive_times_ns(frames: Iterable[Frame]) -> list[int]:
-    """Ground receive time of each frame: UTC of its SCLK (latest clock correlation, or the
-    first one of the recording before any), plus ``RECEIVE_LATENCY_NS``. Without any clock
-    correlation the SCLK itself is used as time since the Unix epoch."""
-    frames = list(frames)
-    first = next((f for f in frames if isinstance(f, ClockCorrelation)), None)
-    sclk0, utc0 = (first.sclk_ms, first.utc_ns) if first else (0, 0)
-    out = []
-    for frame in frames:
-        if isinstance(frame, ClockCorrelation):
-            sclk0, utc0 = frame.sclk_ms, frame.utc_ns
-        out.append(utc0 + (frame_sclk_ms(frame) - sclk0) * 1_000_000 + RECEIVE_LATENCY_NS)
-    return out
-
-
 def _messages(frames: list[Frame], codec: CanCodec) -> list[can.Message]:
-    times = receive_times_ns(frames)
+    times = contract.receive_times_ns(frames, latency_ns=RECEIVE_LATENCY_NS, edge_ms=True)
     msgs = []
     vid, vdata = codec.encode_version()
     # the version message on a whole ms: ASC and BLF headers hold the start time to the ms only

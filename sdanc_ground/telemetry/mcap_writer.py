@@ -50,7 +50,8 @@ from mcap.records import (
 from telemetry_schemas import SCHEMA_VERSION
 
 from .. import __version__
-from .frames import ClockCorrelation, Frame, SunPulse
+from . import contract
+from .frames import Frame
 from .mcap_channels import (
     DBC_ATTACHMENT_NAME,
     DBC_MEDIA_TYPE,
@@ -70,7 +71,6 @@ LIBRARY = f"sdanc-ground/{__version__}"
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
 _JSON_BOOL = ("false", "true")
-_SCLK_MS_WRAP = 1 << 32  # sclk_ms is a 32-bit tick counter on the wire
 
 
 def write_mcap(
@@ -107,7 +107,7 @@ def write_mcap(
         raise TypeError(f"write_mcap: not a frame record: {exc.args[0]!r}") from None
     texts = _encode_texts(frames, kinds, specs)
     if log_times_ns is None:
-        times = _derived_log_times(frames)
+        times = contract.receive_times_ns(frames, latency_ns=0, edge_ms=False)
     else:
         if len(log_times_ns) != len(frames):
             raise ValueError(f"write_mcap: {len(log_times_ns)} log times for {len(frames)} frames")
@@ -189,29 +189,6 @@ def _check_column(kind: str, name: str, jtype: str, col: list) -> list:
     if not all(map(math.isfinite, col)):
         raise ValueError(f"write_mcap: {kind}.{name} holds a non-finite float (not JSON)")
     return col
-
-
-def _sclk_ns(frame: Frame) -> int:
-    if type(frame) is SunPulse:
-        return frame.edge_us * 1_000
-    return frame.sclk_ms * 1_000_000
-
-
-def _derived_log_times(frames: Sequence[Frame]) -> list[int]:
-    """Ground receive times from the clock correlation in force (see write_mcap)."""
-    corr = next((f for f in frames if type(f) is ClockCorrelation), None)
-    if corr is None:
-        return [_sclk_ns(f) for f in frames]
-    wrap_ns = _SCLK_MS_WRAP * 1_000_000
-    half = wrap_ns // 2
-    out = []
-    base_sclk_ns, base_utc = corr.sclk_ms * 1_000_000, corr.utc_ns
-    for frame in frames:
-        if type(frame) is ClockCorrelation:
-            base_sclk_ns, base_utc = frame.sclk_ms * 1_000_000, frame.utc_ns
-        delta = (_sclk_ns(frame) - base_sclk_ns + half) % wrap_ns - half  # across an SCLK wrap
-        out.append(max(0, base_utc + delta))
-    return out
 
 
 def _monotonic_per_channel(times: list[int], kinds: list[int], n_channels: int) -> list[int]:

@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import telemetry_schemas as ts
-from sdanc_ground.telemetry.can_codec import CanFrameAssembler, EncodeError, default_codec, on_grid
+from sdanc_ground.telemetry.can_codec import CanFrameAssembler, EncodeError, default_codec
+from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import AccSample, Housekeeping, SunPulse
 from sdanc_ground.telemetry.report import DecodeReport
 
@@ -146,9 +147,11 @@ def test_frames_are_frozen_records() -> None:
     wy=st.floats(-3.0, 3.0), mis=st.floats(-0.1, 0.1), db=st.floats(0.0, 900.0),
     mode=st.integers(0, 15), zcd=st.integers(0, 200000), sun=st.integers(0, 200000),
 )
-def test_fast_on_grid_equals_on_grid(spin, alpha, wx, wy, mis, db, mode, zcd, sun):
-    from sdanc_ground.telemetry.can_codec import fast_on_grid, on_grid
-    from sdanc_ground.telemetry.frames import Housekeeping
-
-    frame = Housekeeping(1_000_050, spin, alpha, wx, wy, mis, db, mode, zcd, sun)
-    assert fast_on_grid("housekeeping")(frame) == on_grid(frame)
+def test_on_grid_is_the_cantools_round_trip(spin, alpha, wx, wy, mis, db, mode, zcd, sun):
+    """contract.on_grid equals what cantools encodes and decodes, bit for bit."""
+    frame = on_grid(Housekeeping(1_000_050, spin, alpha, wx, wy, mis, db, mode, zcd, sun))
+    db_ = ts.load_dbc()
+    signals: dict = {}
+    for fid, data in default_codec().encode(frame):
+        signals.update(db_.get_message_by_frame_id(fid).decode(data))
+    assert default_codec().assemble("housekeeping", signals) == frame

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sdanc_ground.telemetry.can_codec import on_grid
+from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from sdanc_ground.errors import InputUnreadableError, UsageError
-from sdanc_ground.telemetry.can_codec import on_grid
-from sdanc_ground.telemetry.can_formats import receive_times_ns
+from sdanc_ground.telemetry.can_formats import RECEIVE_LATENCY_NS
+from sdanc_ground.telemetry.contract import on_grid, receive_times_ns
 from sdanc_ground.telemetry.frames import AccSample, ClockCorrelation, Housekeeping, SunPulse
 from sdanc_ground.telemetry.report import DecodeReport
 from sdanc_ground.telemetry.sequence import check_sequence
@@ -88,7 +88,7 @@ def test_misleading_suffix_is_overruled(tmp_path) -> None:
 
 def test_receive_times_follow_the_clock_correlation(tmp_path) -> None:
     frames = run(20)
-    times = receive_times_ns(frames)
+    times = receive_times_ns(frames, latency_ns=RECEIVE_LATENCY_NS, edge_ms=True)
     assert times[1] == 624_736_800_000_000_000 + 2_000_000
     path = tmp_path / "x.log"
     write_stream(frames, path, "log")
