@@ -32,7 +32,8 @@ from sdanc_ground.telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from sdanc_ground.telemetry.mcap_codec import read_mcap, write_mcap
+from sdanc_ground.telemetry.mcap_reader import read_mcap
+from sdanc_ground.telemetry.mcap_writer import write_mcap
 from sdanc_ground.telemetry.table import frames_table
 from telemetry_schemas import dbc_text
 

@@ -1,28 +1,185 @@
-"""The MCAP codec: ``write_mcap`` (frames -> .mcap) and ``read_mcap`` (.mcap -> Recording).
+"""The JSON <-> frame codec of the MCAP channels: one encoder and one decoder per frame kind.
 
-The writer lives in ``mcap_writer``, the reader and its damage handling in ``mcap_reader``, the
-channel definitions (taken from the JSON Schemas of ``telemetry_schemas/``) in ``mcap_channels``.
+It knows nothing of MCAP records (framing, chunks and loss accounting are ``mcap_reader``'s and
+``mcap_writer``'s): it turns the frames of one kind into JSON message texts, and the texts of one
+channel back into frames, checking every value against the wire contract (``contract``) both
+ways. The writer refuses a value the contract cannot carry (``WireRangeError``, one line naming
+kind, field and value); the reader reports it as damage and drops that frame.
+
+Messages are JSON objects built from per-kind templates (no ``dataclasses.asdict``, no per-message
+``json.dumps``): integers as JSON integers, floats as Python's shortest exact repr (so a JSON
+round trip gives the same float), booleans as ``true``/``false``. Decoding parses one channel's
+messages of a chunk with a single ``json.loads`` and falls back to one message at a time only when
+something in the batch is wrong, so that each damaged message is reported on its own.
 """
 
 from __future__ import annotations
 
-from .mcap_channels import (
-    DBC_ATTACHMENT_NAME,
-    METADATA_NAME,
-    ChannelSpec,
-    channel_specs,
-    topic_of,
-)
-from .mcap_reader import read_mcap
-from .mcap_writer import DEFAULT_CHUNK_SIZE, write_mcap
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import starmap
+from operator import attrgetter, itemgetter
 
-__all__ = [
-    "DBC_ATTACHMENT_NAME",
-    "DEFAULT_CHUNK_SIZE",
-    "METADATA_NAME",
-    "ChannelSpec",
-    "channel_specs",
-    "read_mcap",
-    "topic_of",
-    "write_mcap",
-]
+from . import contract
+from .contract import WireRangeError
+from .frames import Frame
+from .mcap_channels import ChannelSpec
+
+_JSON_BOOL = ("false", "true")
+_EXACT = {"integer": int, "number": float, "boolean": bool}
+_ACCEPTED = {"integer": (int,), "number": (float, int), "boolean": (bool,)}
+_DECODE_ERRORS = (ValueError, RecursionError)
+"""What ``json.loads`` raises for bad bytes: malformed text (ValueError, incl. invalid UTF-8) or
+nesting deeper than the interpreter's recursion limit (RecursionError)."""
+
+
+@dataclass(frozen=True)
+class MessageDamage:
+    """One message that could not become a frame: issue kind, why, and its SCLK when known."""
+
+    kind: str
+    detail: str
+    sclk_ms: int | None = None
+
+
+# -- encoding ----------------------------------------------------------------------------------
+
+
+def encode_texts(frames: Sequence[Frame], kinds: list[int],
+                 specs: tuple[ChannelSpec, ...]) -> list[bytes]:
+    """The JSON text of every frame (``kinds[i]`` indexes ``specs``), in stream order.
+
+    Raises TypeError for a field of the wrong Python type and ``WireRangeError`` for a value the
+    wire contract cannot carry (out of range, non-finite).
+    """
+    per_kind: list[list[Frame]] = [[] for _ in specs]
+    for frame, k in zip(frames, kinds, strict=True):
+        per_kind[k].append(frame)
+    encoded = [_encode_kind(spec, group) if group else []
+               for spec, group in zip(specs, per_kind, strict=True)]
+    nexts = [iter(e).__next__ for e in encoded]
+    return [nexts[k]() for k in kinds]
+
+
+def _encode_kind(spec: ChannelSpec, group: list[Frame]) -> list[bytes]:
+    template = "{" + ",".join(
+        f'"{name}":' + ("%r" if t == "number" else "%s" if t == "boolean" else "%d")
+        for name, t in zip(spec.fields, spec.json_types, strict=True)
+    ) + "}"
+    getter = attrgetter(*spec.fields)
+    rows = list(map(getter, group)) if len(spec.fields) > 1 else [(v,) for v in map(getter, group)]
+    columns = [list(col) for col in zip(*rows, strict=True)]
+    for i, (name, jtype) in enumerate(zip(spec.fields, spec.json_types, strict=True)):
+        columns[i] = _check_column(spec.kind, name, jtype, columns[i])
+    return [(template % row).encode() for row in zip(*columns, strict=True)]
+
+
+def _check_column(kind: str, name: str, jtype: str, col: list) -> list:
+    """Validate one field over all frames of a kind; return it ready for the template."""
+    types = set(map(type, col))
+    if jtype == "boolean":
+        if not types <= {bool}:
+            raise TypeError(f"write_mcap: {kind}.{name} must be bool, got "
+                            f"{sorted(map(str, types))}")
+        return list(map(_JSON_BOOL.__getitem__, col))
+    if jtype == "integer":
+        if not types <= {int}:
+            if bool in types or any(not hasattr(t, "__index__") for t in types):
+                raise TypeError(f"write_mcap: {kind}.{name} must be int, got "
+                                f"{sorted(map(str, types))}")
+            col = [int(v) for v in col]  # numpy integers
+    elif not types <= {float}:
+        if bool in types or any(not hasattr(t, "__float__") for t in types):
+            raise TypeError(f"write_mcap: {kind}.{name} must be float, got "
+                            f"{sorted(map(str, types))}")
+        col = [float(v) for v in col]  # ints, numpy floats: repr must be a plain float repr
+    if not _column_holds(contract.wire().rule(kind, name), col):
+        rule = contract.wire().rule(kind, name)
+        bad = next(v for v in col if not rule.holds(v))
+        raise WireRangeError(f"write_mcap: {contract.describe(kind, name, bad)}")
+    return col
+
+
+def _column_holds(rule: contract.FieldRule, col: list) -> bool:
+    """True when every value of a numeric column (of the right type) is inside the contract."""
+    if not col:
+        return True
+    if rule.json_type == "number" and not all(map(math.isfinite, col)):
+        return False  # a NaN or an infinity: min / max would not see it
+    return bool(rule.lo <= min(col) and max(col) <= rule.hi)
+
+
+# -- decoding ----------------------------------------------------------------------------------
+
+
+def decode_messages(spec: ChannelSpec, datas: list[bytes], times: list[int], where: str
+                    ) -> tuple[list[Frame | None], list[MessageDamage]]:
+    """Frames of one channel's messages (None where one could not be decoded) and the damage.
+
+    times: each message's log_time (for the damage report); where: the place of the batch.
+    """
+    try:
+        objs = json.loads(b"[" + b",".join(datas) + b"]")
+    except _DECODE_ERRORS:
+        objs = None
+    if type(objs) is list and len(objs) == len(datas) and _batch_ok(spec, objs):
+        getter = itemgetter(*spec.fields)
+        rows = list(map(getter, objs)) if len(spec.fields) > 1 else [(getter(o),) for o in objs]
+        return list(starmap(spec.cls, rows)), []
+    frames: list[Frame | None] = []
+    damage: list[MessageDamage] = []
+    for data, log_time in zip(datas, times, strict=True):
+        frame, bad = _decode_one(spec, data, f"{spec.topic} message at log_time {log_time} "
+                                              f"({where})")
+        frames.append(frame)
+        if bad is not None:
+            damage.append(bad)
+    return frames, damage
+
+
+def _batch_ok(spec: ChannelSpec, objs: list) -> bool:
+    """True when every object has every field, of the exact JSON type, inside the contract."""
+    if not all(type(o) is dict for o in objs):
+        return False
+    try:
+        columns = [[o[name] for o in objs] for name in spec.fields]
+    except KeyError:
+        return False
+    for name, jtype, col in zip(spec.fields, spec.json_types, columns, strict=True):
+        if not set(map(type, col)) <= {_EXACT[jtype]}:
+            return False
+        if jtype != "boolean" and not _column_holds(contract.wire().rule(spec.kind, name), col):
+            return False
+    return True
+
+
+def _decode_one(spec: ChannelSpec, data: bytes, what: str
+                ) -> tuple[Frame | None, MessageDamage | None]:
+    try:
+        obj = json.loads(data)
+    except RecursionError:
+        return None, MessageDamage("garbage", f"{what}: JSON nested too deeply")
+    except ValueError as exc:
+        return None, MessageDamage("garbage", f"{what}: not JSON ({str(exc)[:80]})")
+    if not isinstance(obj, dict):
+        return None, MessageDamage("wrong_length",
+                                   f"{what}: a JSON {type(obj).__name__}, not an object")
+    sclk = obj.get("sclk_ms")
+    sclk = sclk if type(sclk) is int and 0 <= sclk < contract.wire().sclk_wrap_ms else None
+    missing = [name for name in spec.fields if name not in obj]
+    if missing:
+        return None, MessageDamage("wrong_length", f"{what}: lacks {', '.join(missing)}", sclk)
+    values = []
+    for name, jtype in zip(spec.fields, spec.json_types, strict=True):
+        value = obj[name]
+        if type(value) not in _ACCEPTED[jtype]:
+            return None, MessageDamage(
+                "wrong_length",
+                f"{what}: {name} is a JSON {type(value).__name__}, the schema says {jtype}", sclk)
+        if not contract.wire().rule(spec.kind, name).holds(value):  # before float(): 2**2000
+            return None, MessageDamage(
+                "out_of_range", f"{what}: {contract.describe(spec.kind, name, value)}", sclk)
+        values.append(float(value) if jtype == "number" else value)
+    return spec.cls(*values), None

@@ -29,7 +29,6 @@ Sequence gaps, duplicates and clock jumps are the format-independent checks of `
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import struct
@@ -37,8 +36,6 @@ import zlib
 from collections import Counter
 from dataclasses import dataclass
 from io import BytesIO
-from itertools import starmap
-from operator import itemgetter
 from os import PathLike
 
 import zstandard
@@ -55,6 +52,7 @@ from .mcap_channels import (
     ChannelSpec,
     specs_by_topic,
 )
+from .mcap_codec import decode_messages
 from .recording import Recording
 from .report import DecodeReport
 
@@ -67,7 +65,6 @@ _KNOWN = frozenset(int(op) for op in Opcode)
 # A record header whose length is below 2^32: a resync candidate (overlapping matches).
 _CANDIDATE = re.compile(rb"(?=[\x01-\x0f][\x00-\xff]{4}\x00\x00\x00\x00)")
 _SCAN_BLOCK = 1 << 20
-_JSON_CHECK = {"integer": (int,), "number": (float, int), "boolean": (bool,)}
 
 
 def read_mcap(path: str | PathLike[str]) -> Recording:
@@ -634,58 +631,10 @@ class _Decoder:
                 len(datas),
             )
             return [None] * len(datas)
-        try:
-            objs = json.loads(b"[" + b",".join(datas) + b"]")
-            if len(objs) != len(datas):
-                raise ValueError("message boundaries lost in the batch")
-            getter = itemgetter(*spec.fields)
-            rows = list(map(getter, objs))
-            for col, jtype in zip(zip(*rows, strict=True), spec.json_types, strict=True):
-                types = set(map(type, col))
-                if not types <= {_EXACT[jtype]}:
-                    raise TypeError("a field of another type")
-            return list(starmap(spec.cls, rows))
-        except (ValueError, KeyError, TypeError):
-            return [self._decode_one(spec, d, t, where) for d, t in zip(datas, times, strict=True)]
-
-    def _decode_one(
-        self, spec: ChannelSpec, data: bytes, log_time: int, where: str
-    ) -> Frame | None:
-        what = f"{spec.topic} message at log_time {log_time} ({where})"
-        try:
-            obj = json.loads(data)
-        except ValueError as exc:
-            self._issue("garbage", where, f"{what}: not JSON ({exc})", 1)
-            return None
-        if not isinstance(obj, dict):
-            self._issue(
-                "wrong_length", where, f"{what}: a JSON {type(obj).__name__}, not an object", 1
-            )
-            return None
-        sclk = obj.get("sclk_ms") if type(obj.get("sclk_ms")) is int else None
-        missing = [name for name in spec.fields if name not in obj]
-        if missing:
-            self._issue(
-                "wrong_length", where, f"{what}: lacks {', '.join(missing)}", 1, sclk_ms=sclk
-            )
-            return None
-        values = []
-        for name, jtype in zip(spec.fields, spec.json_types, strict=True):
-            value = obj[name]
-            if type(value) not in _JSON_CHECK[jtype]:
-                self._issue(
-                    "wrong_length",
-                    where,
-                    f"{what}: {name} is a JSON {type(value).__name__}, the schema says {jtype}",
-                    1,
-                    sclk_ms=sclk,
-                )
-                return None
-            values.append(float(value) if jtype == "number" else value)
-        return spec.cls(*values)
-
-
-_EXACT = {"integer": int, "number": float, "boolean": bool}
+        frames, damage = decode_messages(spec, datas, times, where)
+        for bad in damage:
+            self._issue(bad.kind, where, bad.detail, 1, sclk_ms=bad.sclk_ms)
+        return frames
 
 
 def _decompress(compression: str, data: memoryview, usize: int) -> bytes:

@@ -9,10 +9,8 @@ Layout written (MCAP spec, https://mcap.dev/spec):
 * DataEnd with the data section CRC, then a summary section (schemas, channels, statistics, chunk
   indexes, attachment and metadata indexes, summary offsets) and a Footer with the summary CRC.
 
-Messages are JSON objects built from per-kind templates (no ``dataclasses.asdict``, no per-message
-``json.dumps``): integers as JSON integers, floats as Python's shortest exact repr (so a JSON
-round trip gives the same float), booleans as ``true``/``false``. The message ``sequence`` is the
-frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
+Message texts come from the JSON codec (``mcap_codec.encode_texts``). The message ``sequence`` is
+the frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
 
 The record layouts come from the ``mcap`` library's record classes; only Message records and the
 chunk body are packed here directly, for speed.
@@ -20,11 +18,9 @@ chunk body are packed here directly, for speed.
 
 from __future__ import annotations
 
-import math
 import struct
 import zlib
 from collections.abc import Sequence
-from operator import attrgetter
 from os import PathLike
 
 import zstandard
@@ -62,6 +58,7 @@ from .mcap_channels import (
     ChannelSpec,
     channel_specs,
 )
+from .mcap_codec import encode_texts
 
 MAGIC = b"\x89MCAP0\r\n"
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -70,7 +67,6 @@ ZSTD_LEVEL = 3
 LIBRARY = f"sdanc-ground/{__version__}"
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
-_JSON_BOOL = ("false", "true")
 
 
 def write_mcap(
@@ -95,8 +91,10 @@ def write_mcap(
         previous one is raised to it), as Foxglove expects; they are used for ``publish_time`` too.
     chunk_size: uncompressed bytes per chunk.
 
-    Raises ValueError / TypeError for arguments that cannot be written (a non-frame, a non-finite
-    float, a non-string metadata value, a log_times_ns of the wrong length).
+    Raises WireRangeError (one line naming kind, field and value) for a value the wire contract
+    cannot carry (out of range, non-finite), TypeError / ValueError for arguments that cannot be
+    written (a non-frame, a field of the wrong type, a non-string metadata value, a log_times_ns
+    of the wrong length).
     """
     specs = channel_specs()
     meta = _metadata_record(metadata)
@@ -105,7 +103,7 @@ def write_mcap(
         kinds = [kind_of[type(frame)] for frame in frames]
     except KeyError as exc:
         raise TypeError(f"write_mcap: not a frame record: {exc.args[0]!r}") from None
-    texts = _encode_texts(frames, kinds, specs)
+    texts = encode_texts(frames, kinds, specs)
     if log_times_ns is None:
         times = contract.receive_times_ns(frames, latency_ns=0, edge_ms=False)
     else:
@@ -131,64 +129,6 @@ def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
         meta[key] = value
     meta["message_sequence"] = SEQUENCE_NOTE
     return meta
-
-
-def _encode_texts(
-    frames: Sequence[Frame], kinds: list[int], specs: tuple[ChannelSpec, ...]
-) -> list[bytes]:
-    """The JSON text of every frame, in stream order, built kind by kind column-wise."""
-    per_kind: list[list[Frame]] = [[] for _ in specs]
-    for frame, k in zip(frames, kinds, strict=True):
-        per_kind[k].append(frame)
-    encoded: list[list[bytes]] = []
-    for spec, group in zip(specs, per_kind, strict=True):
-        encoded.append(_encode_kind(spec, group) if group else [])
-    iters = [iter(e) for e in encoded]
-    nexts = [it.__next__ for it in iters]
-    return [nexts[k]() for k in kinds]
-
-
-def _encode_kind(spec: ChannelSpec, group: list[Frame]) -> list[bytes]:
-    template = (
-        "{"
-        + ",".join(
-            f'"{name}":' + ("%r" if t == "number" else "%s" if t == "boolean" else "%d")
-            for name, t in zip(spec.fields, spec.json_types, strict=True)
-        )
-        + "}"
-    )
-    getter = attrgetter(*spec.fields)
-    rows = list(map(getter, group)) if len(spec.fields) > 1 else [(v,) for v in map(getter, group)]
-    columns = [list(col) for col in zip(*rows, strict=True)]
-    for i, (name, jtype) in enumerate(zip(spec.fields, spec.json_types, strict=True)):
-        columns[i] = _check_column(spec.kind, name, jtype, columns[i])
-    return [(template % row).encode() for row in zip(*columns, strict=True)]
-
-
-def _check_column(kind: str, name: str, jtype: str, col: list) -> list:
-    """Validate one field over all frames of a kind; return it ready for the template."""
-    types = set(map(type, col))
-    if jtype == "boolean":
-        if not types <= {bool}:
-            raise TypeError(
-                f"write_mcap: {kind}.{name} must be bool, got {sorted(map(str, types))}"
-            )
-        return list(map(_JSON_BOOL.__getitem__, col))
-    if jtype == "integer":
-        if types <= {int}:
-            return col
-        if bool in types or any(not hasattr(t, "__index__") for t in types):
-            raise TypeError(f"write_mcap: {kind}.{name} must be int, got {sorted(map(str, types))}")
-        return [int(v) for v in col]  # numpy integers
-    if not types <= {float}:
-        if bool in types or any(not hasattr(t, "__float__") for t in types):
-            raise TypeError(
-                f"write_mcap: {kind}.{name} must be float, got {sorted(map(str, types))}"
-            )
-        col = [float(v) for v in col]  # ints, numpy floats: repr must be a plain float repr
-    if not all(map(math.isfinite, col)):
-        raise ValueError(f"write_mcap: {kind}.{name} holds a non-finite float (not JSON)")
-    return col
 
 
 def _monotonic_per_channel(times: list[int], kinds: list[int], n_channels: int) -> list[int]:

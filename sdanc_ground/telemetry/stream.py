@@ -60,7 +60,7 @@ def open_stream(path: str | Path) -> Recording:
     path = Path(path)
     fmt = detect_format(path)
     if fmt == "mcap":
-        from .mcap_codec import read_mcap
+        from .mcap_reader import read_mcap
 
         rec = read_mcap(path)
         rec.format = rec.format or "mcap"
@@ -121,7 +121,7 @@ def write_stream(frames: Sequence[Frame], path: str | Path, fmt: str | None = No
         raise UsageError(f"{path}: unknown output format {fmt!r} (one of {', '.join(FORMATS)})")
     frames = list(frames)
     if fmt == "mcap":
-        from .mcap_codec import write_mcap
+        from .mcap_writer import write_mcap
 
         meta = {str(k): str(v) for k, v in (metadata or {}).items()}
         write_mcap(path, frames, metadata=meta, dbc_text=ts.dbc_text())

@@ -15,7 +15,7 @@ from mcap.writer import Writer
 
 from sdanc_ground.errors import InputUnreadableError
 from sdanc_ground.telemetry.frames import FRAME_TYPES, AccSample
-from sdanc_ground.telemetry.mcap_codec import read_mcap
+from sdanc_ground.telemetry.mcap_reader import read_mcap
 from telemetry_schemas import schema_path
 
 from .test_mcap_roundtrip import realistic_run, write

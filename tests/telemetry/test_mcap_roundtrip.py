@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 
+from sdanc_ground.telemetry.contract import WireRangeError
 from sdanc_ground.telemetry.frames import (
     FRAME_TYPES,
     AccSample,
@@ -20,7 +21,8 @@ from sdanc_ground.telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from sdanc_ground.telemetry.mcap_codec import read_mcap, write_mcap
+from sdanc_ground.telemetry.mcap_reader import read_mcap
+from sdanc_ground.telemetry.mcap_writer import write_mcap
 from telemetry_schemas import SCHEMA_VERSION, dbc_text, schema_path
 
 UTC0 = 1_765_000_000_123_456_789  # ns since the Unix epoch
@@ -322,16 +324,22 @@ def test_mcap_floats_are_plain_json_numbers(tmp_path):
 @pytest.mark.parametrize(
     "bad, error",
     [
-        (Housekeeping(1, float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0), ValueError),
-        (Housekeeping(1, float("inf"), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0), ValueError),
+        (Housekeeping(1, float("nan"), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0), WireRangeError),
+        (Housekeeping(1, float("inf"), 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0), WireRangeError),
+        (Housekeeping(1, 25.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0), WireRangeError),
+        (AccSample(1, 2, 4000, 0, True, True), WireRangeError),
+        (AccSample(256, 2, 0, 0, True, True), WireRangeError),
+        (AccSample(1, 2**32, 0, 0, True, True), WireRangeError),
         (AccSample(1, 2.5, 0, 0, True, True), TypeError),
         (AccSample(1, 2, 0, 0, 1, True), TypeError),
         ("not a frame", TypeError),
     ],
 )
 def test_mcap_writer_refuses_what_it_cannot_write(tmp_path, bad, error):
-    with pytest.raises(error):
+    with pytest.raises(error) as info:
         write(tmp_path / "bad.mcap", [AccSample(0, 0, 0, 0, True, True), bad])
+    if error is WireRangeError:  # one line naming kind and field
+        assert "\n" not in str(info.value) and f"{bad.KIND}." in str(info.value)
 
 
 def test_mcap_writer_checks_metadata_and_log_times(tmp_path):
