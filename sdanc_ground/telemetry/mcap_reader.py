@@ -37,14 +37,17 @@ from collections import Counter
 from dataclasses import dataclass
 from io import BytesIO
 from os import PathLike
+from typing import BinaryIO
 
-import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Metadata, Schema, Statistics
 
 from ..errors import InputUnreadableError
 from .frames import Frame
+from .inflate import InflateError, inflate
+from .inputs import InputLimits
 from .mcap_channels import (
     MESSAGE_ENCODING,
     METADATA_NAME,
@@ -60,21 +63,44 @@ MAGIC = b"\x89MCAP0\r\n"
 _HDR = struct.Struct("<BQ")
 _MSG = struct.Struct("<HIQ")  # channel id, sequence, log_time (publish_time not used)
 _FOOTER_LEN = 9 + 20
-_MAX_CHUNK_UNCOMPRESSED = 1 << 31
 _KNOWN = frozenset(int(op) for op in Opcode)
 # A record header whose length is below 2^32: a resync candidate (overlapping matches).
 _CANDIDATE = re.compile(rb"(?=[\x01-\x0f][\x00-\xff]{4}\x00\x00\x00\x00)")
 _SCAN_BLOCK = 1 << 20
 
 
-def read_mcap(path: str | PathLike[str]) -> Recording:
+class BadRecord(ValueError):
+    """A record body whose fields contradict its length (raised by the checks here)."""
+
+
+_PARSE_ERRORS = (McapError, struct.error, UnicodeDecodeError, BadRecord)
+"""What parsing a record body raises for bad bytes: the mcap library's record readers
+(EndOfFile, struct.error, UnicodeDecodeError for a non-UTF-8 string) and the checks here."""
+
+
+def read_mcap(source: str | PathLike[str] | BinaryIO, *, name: str | None = None,
+              max_chunk_bytes: int = InputLimits().max_chunk_bytes) -> Recording:
     """Decode an MCAP recording written by ``write_mcap`` (or any writer of the same channels).
+
+    source: a path, or a seekable binary file (then ``name`` names it in the report).
+    max_chunk_bytes: a chunk that would decompress to more is skipped (``oversized``), never
+    decompressed whole.
 
     Returns the intact frames in file order (the stream order), their ``log_time`` values, the
     ``sdanc`` metadata (other metadata records as ``<name>.<key>``) and the DecodeReport. Raises
     InputUnreadableError when the file cannot be opened or yields no frame at all.
     """
-    return _Decoder(os.fspath(path)).run()
+    if hasattr(source, "read"):
+        size = source.seek(0, os.SEEK_END)
+        return _Decoder(source, name or str(getattr(source, "name", "<stream>")), size,
+                        max_chunk_bytes).run()
+    path = os.fspath(source)
+    try:
+        with open(path, "rb") as fh:
+            return _Decoder(fh, name or path, os.fstat(fh.fileno()).st_size,
+                            max_chunk_bytes).run()
+    except OSError as exc:
+        raise InputUnreadableError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
 @dataclass
@@ -91,8 +117,10 @@ class _Issue:
 
 
 class _Decoder:
-    def __init__(self, path: str):
+    def __init__(self, f: BinaryIO, path: str, size: int, max_chunk_bytes: int):
+        self.f = f
         self.path = path
+        self.max_chunk = max_chunk_bytes
         self.issues: list[_Issue] = []
         self.frames: list[Frame] = []
         self.log_times: list[int] = []
@@ -111,19 +139,14 @@ class _Decoder:
         self.pending: _Issue | None = None
         self.last_good: dict[int, int] = {}  # channel -> messages in the chunk just decoded
         self.crc = 0
-        self.size = 0
+        self.size = size
 
     # ----------------------------------------------------------------- top level
 
     def run(self) -> Recording:
-        try:
-            with open(self.path, "rb") as f:
-                self.size = os.fstat(f.fileno()).st_size
-                self._read_summary(f)
-                self._walk(f)
-                self._count_unknown_chunks(f)
-        except OSError as exc:
-            raise InputUnreadableError(f"{self.path}: cannot read: {exc.strerror or exc}") from None
+        self._read_summary(self.f)
+        self._walk(self.f)
+        self._count_unknown_chunks(self.f)
         self._reconcile()
         report = DecodeReport(
             source=self.path, format="mcap", schema_version=self.metadata.get("schema_version")
@@ -202,7 +225,7 @@ class _Decoder:
                 elif opcode == Opcode.CHUNK_INDEX:
                     index = ChunkIndex.read(stream)
                     chunk_index[index.chunk_start_offset] = index
-        except Exception as exc:  # a summary that passed its CRC but does not parse
+        except _PARSE_ERRORS as exc:  # a summary that passed its CRC but does not parse
             self._issue(
                 "garbage",
                 f"byte {summary_start}",
@@ -261,7 +284,7 @@ class _Decoder:
             self.crc = zlib.crc32(body, zlib.crc32(header, self.crc))
             try:
                 stop = self._record(pos, opcode, body)
-            except Exception as exc:  # a body that does not parse as its record type
+            except _PARSE_ERRORS as exc:  # a body that does not parse as its record type
                 pos = self._garbage(
                     f,
                     pos,
@@ -429,9 +452,9 @@ class _Decoder:
                     opcode, length = _HDR.unpack(f.read(9))
                     body = f.read(length)
                     if opcode != Opcode.MESSAGE_INDEX or len(body) < 6:
-                        raise ValueError("not a message index")
+                        raise BadRecord("not a message index")
                     n += struct.unpack_from("<I", body, 2)[0] // 16
-            except (ValueError, struct.error):
+            except (BadRecord, struct.error):
                 continue
             issue.frames_lost, issue.counted = n, True
             issue.detail += f"; {n} messages lost (summary chunk index)"
@@ -468,16 +491,20 @@ class _Decoder:
             start, stop, usize, ucrc, clen = struct.unpack_from("<QQQII", body)
             compression = body[32 : 32 + clen].decode("ascii")
             (dlen,) = struct.unpack_from("<Q", body, 32 + clen)
-            if 40 + clen + dlen != len(body):
-                raise ValueError(f"compressed size {dlen} does not match the record length")
-        except (struct.error, UnicodeDecodeError, ValueError) as exc:
+            if 40 + clen + dlen > len(body):  # more is fields a later spec appends: skipped
+                raise BadRecord(f"compressed size {dlen} runs past the record")
+        except (struct.error, UnicodeDecodeError, BadRecord) as exc:
             self._lost_chunk("garbage", pos, f"chunk header does not parse ({exc}); chunk skipped")
             return
-        data = memoryview(body)[40 + clen :]
+        data = memoryview(body)[40 + clen : 40 + clen + dlen]
         what = f"chunk at byte {pos} (log_time {start}..{stop})"
+        if usize > self.max_chunk:
+            self._lost_chunk("oversized", pos, f"{what}: declares {usize} bytes uncompressed, "
+                             f"over the {self.max_chunk}-byte cap; chunk skipped")
+            return
         try:
-            buf = _decompress(compression, data, usize)
-        except Exception as exc:
+            buf = inflate(compression, data, usize + 1)
+        except InflateError as exc:
             self._lost_chunk(
                 "bad_crc", pos, f"{what}: {compression} data does not decode ({exc}); chunk skipped"
             )
@@ -489,17 +516,13 @@ class _Decoder:
 
     def _partial_chunk(self, pos: int, body: bytes) -> int:
         """Messages from the intact start of a chunk cut by the end of the file."""
+        if len(body) < 32:
+            return 0  # too little left to decode anything
+        clen = struct.unpack_from("<I", body, 28)[0]
         try:
-            clen = struct.unpack_from("<I", body, 28)[0]
             compression = body[32 : 32 + clen].decode("ascii")
-            data = memoryview(body)[40 + clen :]
-            if compression == "zstd":
-                buf = zstandard.ZstdDecompressor().decompressobj().decompress(data)
-            elif compression == "":
-                buf = bytes(data)
-            else:
-                return 0
-        except Exception:  # too little left to decode anything
+            buf = inflate(compression, memoryview(body)[40 + clen :], self.max_chunk)
+        except (UnicodeDecodeError, InflateError):
             return 0
         return self._chunk_messages(pos, buf, partial=True)
 
@@ -530,7 +553,7 @@ class _Decoder:
             elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
                 try:
                     self._register(opcode, buf[p + 9 : q])
-                except Exception as exc:
+                except _PARSE_ERRORS as exc:
                     self._issue(
                         "garbage",
                         f"byte {pos}",
@@ -571,10 +594,10 @@ class _Decoder:
 
     def _message_index(self, pos: int, body: bytes) -> None:
         if len(body) < 6:
-            raise ValueError("message index shorter than its fixed fields")
+            raise BadRecord("message index shorter than its fixed fields")
         channel, records_length = struct.unpack_from("<HI", body)
-        if 6 + records_length != len(body) or records_length % 16:
-            raise ValueError(f"message index records length {records_length} does not fit")
+        if 6 + records_length > len(body) or records_length % 16:
+            raise BadRecord(f"message index records length {records_length} does not fit")
         count = records_length // 16
         if count == 0:
             return
@@ -637,27 +660,13 @@ class _Decoder:
         return frames
 
 
-def _decompress(compression: str, data: memoryview, usize: int) -> bytes:
-    if usize > _MAX_CHUNK_UNCOMPRESSED:
-        raise ValueError(f"uncompressed size {usize} is implausible")
-    if compression == "zstd":
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
-    if compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(bytes(data))
-    if compression == "":
-        return bytes(data)
-    raise ValueError(f"unknown compression {compression!r}")
-
-
 def _records(data: bytes):
     """(opcode, body) of the records in a byte string (the summary section)."""
     p = 0
     while p < len(data):
         opcode, length = _HDR.unpack_from(data, p)
         if p + 9 + length > len(data):
-            raise ValueError(f"record at summary offset {p} runs past the summary")
+            raise BadRecord(f"record at summary offset {p} runs past the summary")
         yield opcode, data[p + 9 : p + 9 + length]
         p += 9 + length
 
@@ -671,15 +680,15 @@ def _body_plausible(opcode: int, length: int, head: bytes) -> bool:
         if clen > 8 or 40 + clen > len(head):
             return False
         (dlen,) = struct.unpack_from("<Q", head, 32 + clen)
-        return head[32 : 32 + clen] in (b"zstd", b"lz4", b"") and 40 + clen + dlen == length
+        return head[32 : 32 + clen] in (b"zstd", b"lz4", b"") and 40 + clen + dlen <= length
     if opcode == Opcode.MESSAGE_INDEX:
         if length < 6 or len(head) < 6:
             return False
-        return 6 + struct.unpack_from("<I", head, 2)[0] == length
+        return 6 + struct.unpack_from("<I", head, 2)[0] <= length
     if opcode == Opcode.FOOTER:
-        return length == 20
+        return length >= 20
     if opcode == Opcode.DATA_END:
-        return length == 4
+        return length >= 4
     if opcode == Opcode.MESSAGE:
         return length >= 22
     return True

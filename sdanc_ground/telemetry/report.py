@@ -28,6 +28,7 @@ ISSUE_KINDS = (
     "truncated",  # the file ends early
     "garbage",  # bytes or lines that are not a record at all
     "incomplete",  # a frame sent as several records (CAN messages) missing one of them
+    "oversized",  # a chunk or container over the decompression cap (skipped, never inflated)
     "out_of_range",  # a record whose value the wire contract cannot carry (type, range, NaN)
 )
 
