@@ -55,7 +55,7 @@ class Input:
         self.file.close()
 
 
-def open_input(path: str | Path, limits: InputLimits = InputLimits()) -> Input:
+def open_input(path: str | Path, limits: InputLimits) -> Input:
     """Open ``path`` for decoding; raises InputUnreadableError (one line) when it cannot be read."""
     path = Path(path)
     try:

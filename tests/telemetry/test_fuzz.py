@@ -18,8 +18,12 @@ import pytest
 
 from fixtures.regenerate import GOLDEN
 from sdanc_ground.errors import InputUnreadableError
-from sdanc_ground.telemetry import can_formats
+from sdanc_ground.telemetry.blf_reader import read_blf
+from sdanc_ground.telemetry.blf_writer import write_blf
 from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
+from sdanc_ground.telemetry.can_formats import can_messages
+from sdanc_ground.telemetry.can_text import read_text
+from sdanc_ground.telemetry.inputs import InputLimits
 from sdanc_ground.telemetry.report import DecodeReport
 from sdanc_ground.telemetry.stream import open_stream, write_stream
 
@@ -36,14 +40,8 @@ def small(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("fuzz")
     for fmt in CASES:
         path = tmp / f"small.{fmt}"
-        if fmt == "blf":
-            # small containers so that a file has several
-            old = can_formats.BLF_CONTAINER_BYTES
-            can_formats.BLF_CONTAINER_BYTES = 2048
-            try:
-                write_stream(frames, path, fmt)
-            finally:
-                can_formats.BLF_CONTAINER_BYTES = old
+        if fmt == "blf":  # small containers so that a file has several
+            write_blf(can_messages(frames, default_codec()), path, container_bytes=2048)
         else:
             write_stream(frames, path, fmt)
         data = path.read_bytes()
@@ -73,13 +71,13 @@ def _frame_ends(path: Path, fmt: str, data: bytes) -> list[int] | None:
 
     asm = Spy(default_codec(), report)
     if fmt == "blf":
-        can_formats.read_blf(path, asm, report)
+        read_blf(path.read_bytes(), asm, report, InputLimits().max_chunk_bytes)
     else:
         line_ends, pos = [], 0
         for line in data.split(b"\n"):
             pos += len(line) + 1
             line_ends.append(pos)
-        can_formats.read_text(path, fmt, asm, report)
+        read_text(path.read_bytes(), fmt, asm, report)
     asm.finish()
     assert not report.issues
     return ends

@@ -101,8 +101,9 @@ def test_blf_walker_reads_what_python_can_reads(tmp_path) -> None:
     path = tmp_path / "x.blf"
     write_stream(run(1500), path, "blf")
     ref = [(m.arbitration_id, bytes(m.data)) for m in can.BLFReader(path)]
+    from sdanc_ground.telemetry.blf_reader import read_blf
     from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
-    from sdanc_ground.telemetry.can_formats import read_blf
+    from sdanc_ground.telemetry.inputs import InputLimits
 
     seen = []
 
@@ -112,7 +113,8 @@ def test_blf_walker_reads_what_python_can_reads(tmp_path) -> None:
             super().feed(frame_id, data, where, t)
 
     report = DecodeReport(str(path), "blf")
-    read_blf(path, Spy(default_codec(), report), report)
+    read_blf(path.read_bytes(), Spy(default_codec(), report), report,
+             InputLimits().max_chunk_bytes)
     assert seen == ref and not report.issues
 
 

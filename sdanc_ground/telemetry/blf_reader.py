@@ -1,0 +1,277 @@
+"""BLF walking: a Vector Binary Logging Format file -> CAN messages fed to the assembler.
+
+The walk uses python-can's record layouts (``can.io.blf``), container by container: a container
+whose zlib stream is damaged is reported and skipped, one that would inflate past the cap
+(``max_container_bytes``) is skipped as ``oversized`` without being inflated, the walk
+resynchronises on the next ``LOBJ`` signature, objects of intact containers are all kept, and the
+object count of the file header is compared with what was read (python-can reads a truncated BLF
+silently). This walker is also the fast path of long recordings; tests check it against
+``BLFReader``.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+
+from can.io import blf as _blf
+
+from .can_codec import CanFrameAssembler
+from .inflate import InflateError, inflate
+from .report import DecodeReport
+
+BLF_MAGIC = b"LOGG"
+"""Signature of the BLF file header."""
+OBJ_SIGNATURE = b"LOBJ"
+"""Signature of every BLF object header (containers and the objects inside them)."""
+OBJ_HEADER_V1 = 1
+"""Object header version 1 (flags, client index, object version, u64 timestamp)."""
+OBJ_HEADER_V2 = 2
+"""Object header version 2 (adds an original timestamp)."""
+OBJ_ALIGN = 4
+"""Objects in the file (outside containers) are padded to a multiple of 4 bytes."""
+PAD_WINDOW = 8
+"""Padding looked over between objects inside a container before calling it garbage."""
+CAN_ID_EXTENDED = _blf.CAN_MSG_EXT
+"""Bit of the CAN id word that marks a 29-bit identifier (0x80000000)."""
+CAN_ID_29_MASK = 0x1FFFFFFF
+"""The 29 identifier bits of an extended id."""
+REMOTE_FLAG = _blf.REMOTE_FLAG
+"""Message flags bit of a remote frame (0x80)."""
+CLASSIC_DLC_MAX = 8
+"""Data length code of classic CAN: at most 8 bytes."""
+TIME_TEN_MICS_NS = 10_000
+"""Object timestamps with flags TIME_TEN_MICS (1) count 10 us units; else ns."""
+_WHERE_SHIFT = 32
+"""A place inside container c at uncompressed offset o travels as (c << 32) + o (an int, made a
+text only when there is something to report)."""
+
+_CAN_OBJ = struct.Struct("<4sHHLLLHHQHBBL8s")
+"""A CAN_MESSAGE object with a v1 header in one unpack: base header, v1 header, CAN message."""
+CAN_OBJ_SIZE = _CAN_OBJ.size  # 48
+_BASE = _blf.OBJ_HEADER_BASE_STRUCT
+_V1 = _blf.OBJ_HEADER_V1_STRUCT
+_V2 = _blf.OBJ_HEADER_V2_STRUCT
+_CONTAINER = _blf.LOG_CONTAINER_STRUCT
+_CONTAINER_HEADER = _BASE.size + _CONTAINER.size  # 32: the compressed data starts after it
+_CAN_MSG = _blf.CAN_MSG_STRUCT
+_CAN_TYPES = (_blf.CAN_MESSAGE, _blf.CAN_MESSAGE2)
+_OTHER_CAN = (_blf.CAN_ERROR_EXT, _blf.CAN_FD_MESSAGE, _blf.CAN_FD_MESSAGE_64)
+_FH_OBJECT_COUNT = 12
+"""Index of the object count in the unpacked file header (``FILE_HEADER_STRUCT``)."""
+_FH_START_TIME = slice(14, 22)
+"""The SYSTEMTIME of the measurement start in the unpacked file header."""
+_COMPRESSION = {_blf.ZLIB_DEFLATE: "zlib", _blf.NO_COMPRESSION: ""}
+
+
+class _BlfWalker:
+    def __init__(self, asm: CanFrameAssembler, report: DecodeReport,
+                 max_container_bytes: int) -> None:
+        self.asm = asm
+        self.max_container = max_container_bytes
+        self.report = report
+        self.start_ns = 0
+        self.objects = 0  # CAN objects read
+        self.feed: Callable = asm.feed
+
+    def locate(self, where) -> str:
+        if isinstance(where, str):
+            return where
+        container, offset = divmod(where, 1 << _WHERE_SHIFT)
+        if container == 0:
+            return f"byte {offset}"
+        return f"container {container} +{offset} (uncompressed)"
+
+    def bad(self, can_id: int, mflags: int, dlc: int, data8: bytes, where: int) -> None:
+        if can_id & CAN_ID_EXTENDED:
+            self.asm.feed_invalid(can_id & CAN_ID_29_MASK, where, "29-bit identifier")
+        elif mflags & REMOTE_FLAG:
+            self.asm.feed_invalid(can_id, where, "remote frame")
+        else:  # DLC above 8: a length the contract never has
+            self.asm.feed(can_id, data8 + bytes(dlc - CLASSIC_DLC_MAX), where, None)
+
+    def inner(self, buf: bytes, where: str, container: int = 0) -> bytes:
+        """Parse the objects of one container's data; returns an incomplete trailing object."""
+        base = container << _WHERE_SHIFT
+        pos = 0
+        n = len(buf)
+        unpack_can = _CAN_OBJ.unpack_from
+        feed = self.feed
+        start_ns = self.start_ns
+        count = 0
+        while True:
+            if pos + _BASE.size > n:
+                self.objects += count
+                return buf[pos:]
+            if buf[pos:pos + 4] != OBJ_SIGNATURE:
+                nxt = buf.find(OBJ_SIGNATURE, pos, pos + PAD_WINDOW)  # padding between objects
+                if nxt < 0:
+                    nxt = buf.find(OBJ_SIGNATURE, pos)
+                    self.report.add("garbage", f"{where} +{pos}",
+                                    f"{(nxt if nxt >= 0 else n) - pos} bytes that are no object",
+                                    0)
+                    if nxt < 0:
+                        self.objects += count
+                        return b""
+                pos = nxt
+                continue
+            if pos + CAN_OBJ_SIZE <= n:
+                (_, _, hver, osize, otype, flags, _, _, ts, _, mflags, dlc, can_id,
+                 data8) = unpack_can(buf, pos)
+                if osize == CAN_OBJ_SIZE and otype == _blf.CAN_MESSAGE and hver == OBJ_HEADER_V1:
+                    count += 1
+                    if can_id & CAN_ID_EXTENDED or mflags & REMOTE_FLAG or dlc > CLASSIC_DLC_MAX:
+                        self.bad(can_id, mflags, dlc, data8, base + pos)
+                    else:
+                        feed(can_id, data8[:dlc], base + pos,
+                             start_ns + (ts * TIME_TEN_MICS_NS if flags == _blf.TIME_TEN_MICS
+                                        else ts))
+                    pos += CAN_OBJ_SIZE
+                    continue
+            _, hsize, hver, osize, otype = _BASE.unpack_from(buf, pos)
+            if osize < _BASE.size:
+                self.report.add("garbage", f"{where} +{pos}", f"object size {osize}")
+                pos += OBJ_ALIGN
+                continue
+            if pos + osize > n:
+                self.objects += count
+                return buf[pos:]
+            count += self.other(buf, pos, hsize, hver, osize, otype, f"{where} +{pos}")
+            pos += osize
+
+    def other(self, buf: bytes, pos: int, hsize: int, hver: int, osize: int, otype: int,
+              where: str) -> int:
+        """Objects off the fast path; returns 1 when it was a CAN object."""
+        if otype not in _CAN_TYPES and otype not in _OTHER_CAN:
+            return 0  # markers, statistics, ...: not telemetry
+        try:
+            if hver == OBJ_HEADER_V1:
+                flags, _, _, ts = _V1.unpack_from(buf, pos + _BASE.size)
+                body = pos + _BASE.size + _V1.size
+            elif hver == OBJ_HEADER_V2:
+                flags, _, _, ts = _V2.unpack_from(buf, pos + _BASE.size)
+                body = pos + _BASE.size + _V2.size
+            else:
+                self.report.add("garbage", where, f"object header version {hver}", 1)
+                return 1
+            if otype not in _CAN_TYPES:
+                self.report.add("garbage", where, f"BLF object type {otype}: not classic CAN", 1)
+                return 1
+            _, mflags, dlc, can_id, data8 = _CAN_MSG.unpack_from(buf, body)
+        except struct.error:
+            self.report.add("truncated", where, "CAN object cut short", 1)
+            return 1
+        if can_id & CAN_ID_EXTENDED or mflags & REMOTE_FLAG or dlc > CLASSIC_DLC_MAX:
+            self.bad(can_id, mflags, dlc, data8, where)
+        else:
+            self.feed(can_id, data8[:dlc], where,
+                      self.start_ns + (ts * TIME_TEN_MICS_NS if flags == _blf.TIME_TEN_MICS
+                                       else ts))
+        return 1
+
+    def walk(self, data: bytes) -> None:
+        report = self.report
+        hsize = _blf.FILE_HEADER_SIZE
+        expected: int | None = None
+        if len(data) < _blf.FILE_HEADER_STRUCT.size:
+            report.add("truncated", "byte 0", f"{len(data)} bytes: shorter than a BLF header")
+            return
+        header = _blf.FILE_HEADER_STRUCT.unpack_from(data)
+        if header[0] != BLF_MAGIC:
+            report.add("garbage", "byte 0", "no LOGG signature: header damaged")
+        else:
+            expected = header[_FH_OBJECT_COUNT]
+        if _blf.FILE_HEADER_STRUCT.size <= header[1] < len(data) \
+                and data[header[1]:header[1] + 4] == OBJ_SIGNATURE:
+            hsize = header[1]
+        elif header[1] != hsize:
+            report.add("garbage", "byte 4", f"header size {header[1]} is not plausible")
+        if header[0] == BLF_MAGIC:
+            try:
+                start = _blf.systemtime_to_timestamp(header[_FH_START_TIME])
+            except (OverflowError, ValueError, OSError):
+                start = 0.0
+            self.start_ns = int(round(start * 1000)) * 1_000_000
+        pos = hsize
+        tail = b""
+        n = len(data)
+        container = 0
+        resync = False
+        while pos + _BASE.size <= n:
+            sig, ohsize, hver, osize, otype = _BASE.unpack_from(data, pos)
+            if sig != OBJ_SIGNATURE or osize < _BASE.size:
+                nxt = data.find(OBJ_SIGNATURE, pos + 1)
+                report.add("garbage", f"byte {pos}",
+                           f"{(nxt if nxt >= 0 else n) - pos} bytes that are no BLF object")
+                tail, resync = b"", True
+                if nxt < 0:
+                    break
+                pos = nxt
+                continue
+            end = pos + osize
+            cut = end > n
+            if otype == _blf.LOG_CONTAINER:
+                container += 1
+                where = f"container {container} (byte {pos})"
+                method, usize = _CONTAINER.unpack_from(data, pos + _BASE.size) \
+                    if pos + _CONTAINER_HEADER <= n else (-1, 0)
+                payload = data[pos + _CONTAINER_HEADER:min(end, n)]
+                chunk = None
+                if usize <= self.max_container:
+                    try:
+                        if method not in _COMPRESSION:
+                            raise InflateError(f"compression method {method}")
+                        chunk = inflate(_COMPRESSION[method], payload, self.max_container + 1)
+                    except InflateError as exc:
+                        # the deflate output cannot be trusted anywhere once its checksum fails
+                        # (back-references copy damage forward): the container is dropped whole
+                        report.add("bad_crc", where, f"container damaged ({exc}): dropped")
+                        tail, resync = b"", True
+                        pos = end + (osize % OBJ_ALIGN)
+                        continue
+                if chunk is None or len(chunk) > self.max_container:
+                    report.add("oversized", where,
+                               f"container inflates to over {self.max_container} bytes (the "
+                               f"cap; it declares {usize}): skipped")
+                    tail, resync = b"", True
+                    pos = end + (osize % OBJ_ALIGN)
+                    continue
+                if cut:
+                    report.add("truncated", where,
+                               f"the file ends {end - n} bytes inside this container")
+                if resync:
+                    first = chunk.find(OBJ_SIGNATURE)
+                    if first != 0:
+                        report.add("incomplete", where,
+                                   "object continued from a lost container")
+                    chunk = chunk[first:] if first >= 0 else b""
+                    resync = False
+                tail = self.inner(tail + chunk if tail else chunk, where, container)
+            else:
+                if cut:
+                    report.add("truncated", f"byte {pos}", "the file ends inside an object")
+                    break
+                where = f"byte {pos}"
+                self.objects += self.other(data, pos, ohsize, hver, osize, otype, where)
+            if cut:
+                break
+            pos = end + (osize % OBJ_ALIGN)
+        if tail:
+            report.add("truncated", "end of file", f"a {len(tail)}-byte object is cut short")
+        if expected is not None and expected > self.objects:
+            missing = expected - self.objects
+            cut = any(i.kind == "truncated" for i in report.issues)
+            report.add("truncated" if cut else "garbage", "end of file",
+                       f"the BLF header counts {expected} objects, {self.objects} were read"
+                       + ("" if cut else " (lost in damaged containers)"), missing)
+
+
+def read_blf(data: bytes, asm: CanFrameAssembler, report: DecodeReport,
+             max_container_bytes: int) -> None:
+    """Feed every CAN message of a BLF file (its bytes) to ``asm``; damage goes to ``report``.
+
+    max_container_bytes: a container that would inflate to more is skipped (``oversized``).
+    """
+    walker = _BlfWalker(asm, report, max_container_bytes)
+    asm.locate = walker.locate
+    walker.walk(data)
