@@ -67,6 +67,7 @@ ZSTD_LEVEL = 3
 LIBRARY = f"sdanc-ground/{__version__}"
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
+_MCAP_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP's message sequence field is a u32 (the stream index)
 
 
 def write_mcap(
@@ -242,7 +243,7 @@ class _FileWriter:
             if entries is None:
                 entries = index[channel] = []
             entries.append((t, size))
-            header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & 0xFFFFFFFF, t, t)
+            header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & _MCAP_SEQUENCE_MASK, t, t)
             parts.append(header)
             parts.append(data)
             size += 31 + len(data)

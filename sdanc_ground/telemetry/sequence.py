@@ -7,10 +7,10 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Sequence
 
+from .contract import wire
 from .frames import AccSample, ClockCorrelation, Frame, Housekeeping, SunPulse
 from .report import DecodeReport
 
-SEQ_MODULUS = 256
 DEFAULT_CYCLE_MS = 50
 
 
@@ -18,10 +18,11 @@ def infer_cycle_ms(frames: Sequence[Frame]) -> int:
     """The control cycle, ms: the most common SCLK step between consecutive accelerometer
     samples whose sequence counter advanced by one (``DEFAULT_CYCLE_MS`` when there are none)."""
     steps: Counter[int] = Counter()
+    modulus = wire().seq_modulus
     prev = None
     for frame in frames:
         if isinstance(frame, AccSample):
-            if prev is not None and (frame.seq - prev.seq) % SEQ_MODULUS == 1:
+            if prev is not None and (frame.seq - prev.seq) % modulus == 1:
                 dt = frame.sclk_ms - prev.sclk_ms
                 if dt > 0:
                     steps[dt] += 1
@@ -35,14 +36,16 @@ def check_sequence(frames: Sequence[Frame], report: DecodeReport,
                    cycle_ms: int | None = None) -> None:
     """Add every sequence irregularity of ``frames`` to ``report``.
 
-    Accelerometer samples (every cycle, with the 8-bit wrapping ``seq``): a counter step of n > 1
-    is a ``sequence_gap`` of n - 1 frames (the SCLK step disambiguates gaps longer than a counter
-    period); a wrap 255 -> 0 is a ``sequence_wrap``; an SCLK step other than n cycles is a
-    ``clock_jump``; an SCLK at or before the newest one seen is ``duplicate`` (same frame, or the
-    same SCLK again) or ``out_of_order``. Housekeeping, sun pulses and clock correlations are
+    Accelerometer samples (every cycle, ``seq`` wrapping modulo ``wire().seq_modulus``): a
+    counter step of n > 1 is a ``sequence_gap`` of n - 1 frames (the SCLK step disambiguates gaps
+    longer than a counter period); a wrap (to a lower seq) is a ``sequence_wrap``; an SCLK step
+    other than n cycles is a ``clock_jump``; an SCLK at or before the newest one seen is
+    ``duplicate`` (same frame, or the same SCLK again) or ``out_of_order``. Housekeeping, sun
+    pulses and clock correlations are
     checked for duplicates and order on their own clocks.
     """
     cycle = cycle_ms or infer_cycle_ms(frames)
+    modulus = wire().seq_modulus
     prev_acc: AccSample | None = None
     before_jump: AccSample | None = None  # the reference before the latest forward clock jump
     newest: dict[type, tuple[int, Frame]] = {}
@@ -53,7 +56,7 @@ def check_sequence(frames: Sequence[Frame], report: DecodeReport,
             if prev_acc is not None:
                 # the common case, one cycle on: nothing to report
                 if (frame.sclk_ms - prev_acc.sclk_ms == cycle
-                        and (frame.seq - prev_acc.seq) % SEQ_MODULUS == 1 and frame.seq):
+                        and (frame.seq - prev_acc.seq) % modulus == 1 and frame.seq):
                     prev_acc = frame
                     continue
                 where = f"frame {i}"
@@ -102,19 +105,20 @@ def _order(frame: Frame, clock: int, last: Frame, last_clock: int, where: str,
 def _continues(prev: AccSample, cur: AccSample, cycle: int) -> bool:
     """True when ``cur`` follows ``prev`` by whole cycles matching the sequence counter."""
     dt = cur.sclk_ms - prev.sclk_ms
-    return dt > 0 and dt % cycle == 0 and (dt // cycle) % SEQ_MODULUS == (
-        cur.seq - prev.seq) % SEQ_MODULUS
+    modulus = wire().seq_modulus
+    return dt > 0 and dt % cycle == 0 and (dt // cycle) % modulus == (cur.seq - prev.seq) % modulus
 
 
 def _acc_step(prev: AccSample, cur: AccSample, cycle: int, where: str,
               report: DecodeReport) -> bool:
     """Report the step from ``prev`` to ``cur``; False when it was a clock jump."""
-    dseq = (cur.seq - prev.seq) % SEQ_MODULUS
+    modulus = wire().seq_modulus
+    dseq = (cur.seq - prev.seq) % modulus
     dt = cur.sclk_ms - prev.sclk_ms
     if cur.seq < prev.seq:
         report.add("sequence_wrap", where, f"seq {prev.seq} -> {cur.seq}", 0, cur.sclk_ms)
     n_cycles = dt // cycle if dt % cycle == 0 else None
-    if n_cycles is not None and n_cycles % SEQ_MODULUS == dseq and n_cycles >= 1:
+    if n_cycles is not None and n_cycles % modulus == dseq and n_cycles >= 1:
         if n_cycles > 1:
             report.add("sequence_gap", where,
                        f"seq {prev.seq} -> {cur.seq}, SCLK {prev.sclk_ms} -> {cur.sclk_ms}: "
