@@ -67,6 +67,8 @@ _KNOWN = frozenset(int(op) for op in Opcode)
 # A record header whose length is below 2^32: a resync candidate (overlapping matches).
 _CANDIDATE = re.compile(rb"(?=[\x01-\x0f][\x00-\xff]{4}\x00\x00\x00\x00)")
 _SCAN_BLOCK = 1 << 20
+_MAX_UNKNOWN_RUN = 64
+"""Records of unknown opcodes in a row that may be skipped as a later spec's (more: garbage)."""
 
 
 class BadRecord(ValueError):
@@ -261,7 +263,13 @@ class _Decoder:
             header = f.read(9)
             opcode, length = _HDR.unpack(header)
             body_end = pos + 9 + length
-            if opcode == 0 or (0x0F < opcode < 0x80):
+            if opcode not in _KNOWN:
+                if self._unknown_record(f, pos, end):
+                    # a record type of a later spec (or a private one): skipped, as the spec says
+                    f.seek(pos + 9)
+                    self.crc = zlib.crc32(f.read(length), zlib.crc32(header, self.crc))
+                    pos = body_end
+                    continue
                 pos = self._garbage(f, pos, end, f"unknown opcode 0x{opcode:02x}")
                 continue
             if body_end > end:
@@ -383,6 +391,25 @@ class _Decoder:
                     return candidate
             p += _SCAN_BLOCK
         return None
+
+    def _unknown_record(self, f, at: int, end: int) -> bool:
+        """True when a record of an unknown opcode at ``at`` is a real one: it and the unknown
+        records right after it fit, and lead to a plausible known record (or the end)."""
+        p = at
+        for _ in range(_MAX_UNKNOWN_RUN):
+            if p == end:
+                return True
+            f.seek(p)
+            head = f.read(9)
+            if len(head) < 9:
+                return False
+            opcode, length = _HDR.unpack(head)
+            if opcode in _KNOWN:
+                return self._plausible(f, p, end)
+            if opcode == 0 or p + 9 + length > end:
+                return False
+            p += 9 + length
+        return False
 
     def _plausible(self, f, at: int, end: int) -> bool:
         """A record header at ``at`` that fits, followed by another one (or the end)."""
