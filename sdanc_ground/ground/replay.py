@@ -13,13 +13,14 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ..params import RPM, ControllerParams
-from ..telemetry.can_codec import default_codec, grid_specs
+from ..telemetry import contract
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
 from .best_estimate import BestEstimate
@@ -69,16 +70,8 @@ def replay_parameters(recording: Recording, params_file: Path | None,
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
-    """Vectorised on-grid for housekeeping fields (the arithmetic of ``fast_on_grid``)."""
-    specs = {g.field: g for g in grid_specs(default_codec(), "housekeeping")}
-
-    def grid(name: str, values: np.ndarray) -> np.ndarray:
-        g = specs[name]
-        v = np.clip(np.asarray(values, dtype=float),
-                    -np.inf if g.lo is None else g.lo, np.inf if g.hi is None else g.hi)
-        return np.round((v - g.offset) / g.scale) * g.scale + g.offset
-
-    return grid
+    """The wire grid of housekeeping fields, vectorised (``telemetry.contract.grid``)."""
+    return partial(contract.grid, "housekeeping")
 
 
 def reconstruction_table(cycles: PassCycles, rr: RerunTrack, best: BestEstimate,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...params import ControllerParams
-from ...telemetry.can_codec import default_codec, grid_specs
+from ...telemetry.contract import wire
 from ..best_estimate import BestEstimate
 from ..cycles import PassCycles
 from ..events import runs
@@ -61,10 +61,10 @@ def counter_steps(counts: np.ndarray, bits: int) -> np.ndarray:
 
 def _wrap_bits(field: str) -> int:
     """The wrap width of a housekeeping counter, from the DBC."""
-    spec = next(g for g in grid_specs(default_codec(), "housekeeping") if g.field == field)
-    if spec.wrap_bits is None:
+    rule = wire().rule("housekeeping", field)
+    if rule.modulus is None:
         raise ValueError(f"housekeeping field {field!r} is not a wrapping counter")
-    return spec.wrap_bits
+    return rule.bits
 
 
 def after_gap(t: np.ndarray, filled: np.ndarray, settle_s: float) -> np.ndarray:

@@ -39,7 +39,8 @@ from mcap.writer import CompressionType, Writer
 from telemetry_schemas import dbc_text
 
 from ... import __version__
-from ...telemetry.mcap_codec import METADATA_NAME, topic_of, write_mcap
+from ...telemetry.mcap_channels import METADATA_NAME, topic_of
+from ...telemetry.mcap_writer import write_mcap
 from ...telemetry.recording import Recording
 from ..events import Anomaly
 from .ground_channels import (
