@@ -15,8 +15,8 @@ H_t/H_z = 1e-4 (tending to 1/H_z), and H_t^2/D, homogeneous of degree 0 in (wx, 
 scaling (wx, wy) when their squares would underflow. At wx = wy = 0 exactly the added terms are 0.
 The model needs H_z > 0 (eq. 43 divides by wz) and D != 0 (a prolate or an oblate body).
 
-The derivative functions made here are the hot loop's right-hand side: plain Python floats on
-purpose (a numpy call per scalar costs more than the arithmetic).
+The hot loop's arithmetic (right-hand side, sink gain) lives in ``kernel``, compiled; this module
+builds its coefficients and keeps the truth quantities.
 """
 
 from __future__ import annotations
@@ -25,16 +25,13 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..params import Inertia
+from . import kernel
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
-
-_SERIES_BELOW = 1e-4
-"""Below this H_t / H_z, theta/H_t = (1 - u^2/3) / H_z (relative truncation error u^4/5)."""
-
-_HT2_SCALE_BELOW = 1e-280
-"""Below this H_t^2 (kg^2 m^4 / s^2), H_t^2 / D is evaluated on scaled rates (no underflow)."""
 
 
 @dataclass(frozen=True)
@@ -72,36 +69,35 @@ def check_sink_body(inertia: Inertia) -> None:
 
 
 def sink_gain(inertia: Inertia, lam: float, wx: float, wy: float, wz: float) -> float:
-    """k = (dT/dt) / D, 1/s: the multiplier of wx and wy in eqs. 41-42.
+    """k = (dT/dt) / D, 1/s: the multiplier of wx and wy in eqs. 41-42 (``kernel.sink_gain``).
 
-    Finite at every transverse rate and 0 when lam == 0 or wx == wy == 0. A reference helper: the
-    hot loop inlines the same arithmetic and calls this only when H_t^2 would underflow.
+    Finite at every transverse rate and 0 when lam == 0 or wx == wy == 0.
     """
-    if lam == 0.0 or (wx == 0.0 and wy == 0.0):
-        return 0.0
-    ix, iy, iz = inertia.ix, inertia.iy, inertia.iz
-    dx, dy = sink_coefficients(inertia)
-    wx2, wy2 = wx * wx, wy * wy
-    ht2 = ix * ix * wx2 + iy * iy * wy2
-    if ht2 > _HT2_SCALE_BELOW:
-        ratio = ht2 / (dx * wx2 + dy * wy2)
-        ht = math.sqrt(ht2)
-    else:
-        m = max(abs(wx), abs(wy))
-        ux, uy = wx / m, wy / m
-        n2 = ix * ix * ux * ux + iy * iy * uy * uy
-        ratio = n2 / (dx * ux * ux + dy * uy * uy)
-        ht = m * math.sqrt(n2)
-    toh = _theta_over_ht(ht, iz * wz)
-    return -lam * toh * toh * ratio
+    zero = (0.0, 0.0, 0.0)
+    c = rhs_coefficients(RhsTerms(inertia, lam, zero, (zero, zero), (0.0, 0.0, 1.0), (0.0, 0.0)))
+    return kernel.sink_gain(c, float(wx), float(wy), float(wz))
 
 
-def _theta_over_ht(ht: float, hz: float) -> float:
-    """theta / H_t with theta = atan2(H_t, H_z), 1/(N*m*s); the limit 1/H_z at H_t -> 0."""
-    if ht < _SERIES_BELOW * hz:
-        u = ht / hz
-        return (1.0 - u * u / 3.0) / hz
-    return math.atan2(ht, hz) / ht
+def rhs_coefficients(terms: RhsTerms) -> np.ndarray:
+    """The flat coefficient array of ``kernel.rhs`` for one segment (slots named there)."""
+    ine = terms.inertia
+    ix, iy, iz = ine.ix, ine.iy, ine.iz
+    c = np.zeros(kernel.N_RHS)
+    c[kernel.EX], c[kernel.EY], c[kernel.EZ] = (iy - iz) / ix, (iz - ix) / iy, (ix - iy) / iz
+    mx, my, mz = terms.torque
+    c[kernel.BX], c[kernel.BY], c[kernel.BZ] = mx / ix, my / iy, mz / iz
+    r1, r2 = terms.acc_r
+    cx, cy, cz = terms.acc_c
+    c[kernel.R1:kernel.R1 + 3] = r1
+    c[kernel.R2:kernel.R2 + 3] = r2
+    c[kernel.CX], c[kernel.CY], c[kernel.CZ] = cx, cy, cz
+    c[kernel.RC1] = r1[0] * cx + r1[1] * cy + r1[2] * cz
+    c[kernel.RC2] = r2[0] * cx + r2[1] * cy + r2[2] * cz
+    c[kernel.CA1], c[kernel.CA2] = terms.acc_ca0
+    c[kernel.LAM] = terms.sink_lambda
+    c[kernel.DX], c[kernel.DY] = sink_coefficients(ine)
+    c[kernel.IX2], c[kernel.IY2], c[kernel.IZ] = ix * ix, iy * iy, iz
+    return c
 
 
 def make_rhs(terms: RhsTerms) -> Callable[..., tuple[float, ...]]:
@@ -112,82 +108,17 @@ def make_rhs(terms: RhsTerms) -> Callable[..., tuple[float, ...]]:
     u_i' = (omega . r_i)(omega . c) - |omega|^2 (r_i . c) + c . a0. The omega-dot part
     c . (omega' x r_i) = omega' . (r_i x c) integrates exactly to (r_i x c) . delta omega under
     the same RK4 (its stages are the omega stages), so V_i = u_i + (r_i x c) . (omega - omega_0)
-    is the RK4 integral of the full c . a_i.
+    is the RK4 integral of the full c . a_i. The arithmetic is ``kernel.rhs`` (the integrator
+    calls that directly).
     """
-    ine = terms.inertia
-    ix, iy, iz = ine.ix, ine.iy, ine.iz
-    ex, ey, ez = (iy - iz) / ix, (iz - ix) / iy, (ix - iy) / iz
-    mx, my, mz = terms.torque
-    bx, by, bz = mx / ix, my / iy, mz / iz
-    (r1x, r1y, r1z), (r2x, r2y, r2z) = terms.acc_r
-    cx, cy, cz = terms.acc_c
-    rc1 = r1x * cx + r1y * cy + r1z * cz
-    rc2 = r2x * cx + r2y * cy + r2z * cz
-    ca1, ca2 = terms.acc_ca0
-    lam = terms.sink_lambda
+    if terms.sink_lambda != 0.0:
+        check_sink_body(terms.inertia)
+    c = rhs_coefficients(terms)
 
-    # Two closures on purpose: this is the integrator's innermost call (four per RK4 step), and
-    # without an energy sink the sink terms and their branch are left out altogether.
-    if lam == 0.0:
+    def rhs(wx, wy, wz, q0, q1, q2, q3):
+        return kernel.rhs(c, wx, wy, wz, q0, q1, q2, q3)
 
-        def rhs(wx, wy, wz, q0, q1, q2, q3):
-            hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz
-            wc = cx * wx + cy * wy + cz * wz
-            w2 = wx * wx + wy * wy + wz * wz
-            return (
-                ex * wy * wz + bx,
-                ey * wz * wx + by,
-                ez * wx * wy + bz,
-                -(q1 * hx + q2 * hy + q3 * hz),
-                q0 * hx + q2 * hz - q3 * hy,
-                q0 * hy + q3 * hx - q1 * hz,
-                q0 * hz + q1 * hy - q2 * hx,
-                (r1x * wx + r1y * wy + r1z * wz) * wc - rc1 * w2 + ca1,
-                (r2x * wx + r2y * wy + r2z * wz) * wc - rc2 * w2 + ca2,
-            )
-
-        return rhs
-
-    check_sink_body(ine)
-    dx, dy = sink_coefficients(ine)
-    ix2, iy2 = ix * ix, iy * iy
-    sqrt, atan2 = math.sqrt, math.atan2
-    series_below, scale_below = _SERIES_BELOW, _HT2_SCALE_BELOW
-
-    def rhs_sink(wx, wy, wz, q0, q1, q2, q3):
-        wx2, wy2 = wx * wx, wy * wy
-        ht2 = ix2 * wx2 + iy2 * wy2
-        hzm = iz * wz
-        if ht2 > scale_below:
-            ht = sqrt(ht2)
-            if ht < series_below * hzm:
-                u = ht / hzm
-                toh = (1.0 - u * u / 3.0) / hzm
-            else:
-                toh = atan2(ht, hzm) / ht
-            k = -lam * toh * toh * ht2 / (dx * wx2 + dy * wy2)
-            kz = k * ht2 / (iz * hzm)
-        elif wx == 0.0 and wy == 0.0:
-            k = kz = 0.0
-        else:
-            k = sink_gain(ine, lam, wx, wy, wz)
-            kz = 0.0  # k * H_t^2 / (Iz H_z) < 1e-280 k: below the last bit of wz'
-        hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz
-        wc = cx * wx + cy * wy + cz * wz
-        w2 = wx2 + wy2 + wz * wz
-        return (
-            ex * wy * wz + bx + k * wx,
-            ey * wz * wx + by + k * wy,
-            ez * wx * wy + bz - kz,
-            -(q1 * hx + q2 * hy + q3 * hz),
-            q0 * hx + q2 * hz - q3 * hy,
-            q0 * hy + q3 * hx - q1 * hz,
-            q0 * hz + q1 * hy - q2 * hx,
-            (r1x * wx + r1y * wy + r1z * wz) * wc - rc1 * w2 + ca1,
-            (r2x * wx + r2y * wy + r2z * wz) * wc - rc2 * w2 + ca2,
-        )
-
-    return rhs_sink
+    return rhs
 
 
 # --- truth quantities (not in the hot loop) ----------------------------------------------------

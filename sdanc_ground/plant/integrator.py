@@ -34,17 +34,14 @@ in 120 s drifts |H| by 1.6e-9 (2e-10 over the first 60 s, to 10 deg); 0.0315 rad
 20-fold at twice the cost. h_max = 0.05 s (one control cycle) bounds the step at low spin, where the
 transverse dynamics (nutation frequency 0.4 omega_z) are slower still; h_min = 0.1 ms is a floor.
 
-The stepping loop is hand-written in plain Python floats: it is the hot loop of every simulation,
-and per-scalar numpy calls would cost several times the arithmetic.
+The stepping loop itself is ``kernel.rk4_scan`` (compiled, with the sun-fan scan fused in): it is
+the hot loop of every simulation. This module keeps the step policy.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
-
-State = tuple[float, float, float, float, float, float, float, float, float]
 
 THETA_STEP_RAD = 0.063
 """Default largest body rotation per step, rad (10 ms at 60 rpm)."""
@@ -91,47 +88,4 @@ def step_times(t_a: float, t_b: float, n: int) -> list[float]:
     h = (t_b - t_a) / n
     out = [t_a + k * h for k in range(1, n)]
     out.append(t_b)
-    return out
-
-
-def rk4_segment(rhs: Callable[..., tuple[float, ...]], y: State, h: float, n: int) -> list[State]:
-    """n classical RK4 steps of size h from y; returns the state after every step.
-
-    ``rhs(wx, wy, wz, q0, q1, q2, q3)`` gives the 9 derivatives (the u's do not feed back).
-    """
-    wx, wy, wz, q0, q1, q2, q3, u1, u2 = y
-    hh = 0.5 * h
-    h6 = h / 6.0
-    sqrt = math.sqrt
-    out: list[State] = []
-    append = out.append
-    for _ in range(n):
-        a0, a1, a2, a3, a4, a5, a6, a7, a8 = rhs(wx, wy, wz, q0, q1, q2, q3)
-        b0, b1, b2, b3, b4, b5, b6, b7, b8 = rhs(
-            wx + hh * a0, wy + hh * a1, wz + hh * a2,
-            q0 + hh * a3, q1 + hh * a4, q2 + hh * a5, q3 + hh * a6,
-        )
-        c0, c1, c2, c3, c4, c5, c6, c7, c8 = rhs(
-            wx + hh * b0, wy + hh * b1, wz + hh * b2,
-            q0 + hh * b3, q1 + hh * b4, q2 + hh * b5, q3 + hh * b6,
-        )
-        d0, d1, d2, d3, d4, d5, d6, d7, d8 = rhs(
-            wx + h * c0, wy + h * c1, wz + h * c2,
-            q0 + h * c3, q1 + h * c4, q2 + h * c5, q3 + h * c6,
-        )
-        wx += h6 * (a0 + 2.0 * (b0 + c0) + d0)
-        wy += h6 * (a1 + 2.0 * (b1 + c1) + d1)
-        wz += h6 * (a2 + 2.0 * (b2 + c2) + d2)
-        q0 += h6 * (a3 + 2.0 * (b3 + c3) + d3)
-        q1 += h6 * (a4 + 2.0 * (b4 + c4) + d4)
-        q2 += h6 * (a5 + 2.0 * (b5 + c5) + d5)
-        q3 += h6 * (a6 + 2.0 * (b6 + c6) + d6)
-        u1 += h6 * (a7 + 2.0 * (b7 + c7) + d7)
-        u2 += h6 * (a8 + 2.0 * (b8 + c8) + d8)
-        s = 1.0 / sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        q0 *= s
-        q1 *= s
-        q2 *= s
-        q3 *= s
-        append((wx, wy, wz, q0, q1, q2, q3, u1, u2))
     return out

@@ -14,6 +14,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..errors import SdancError
 from ..params import DEG, RPM, PlantParams
 from ..scenario import Scenario
@@ -22,7 +24,8 @@ from .accelerometers import AccelerometerGeometry, AccelerometerPair
 from .actuators import ActuatorSet
 from .faults import AccFault, normalise_faults, sun_dropouts, thruster_faults
 from .initial import attitude_with_momentum_on_z, dissipation_lambda, initial_omega, sun_direction
-from .integrator import StepPolicy, rk4_segment, step_times
+from .integrator import StepPolicy, step_times
+from .kernel import rk4_scan, sink_gain
 from .sun_sensor import SunSensor
 
 Vec3 = tuple[float, float, float]
@@ -92,12 +95,13 @@ class Plant:
         qn = math.sqrt(sum(float(v) ** 2 for v in q0))
         qa, qb, qc, qd = (float(v) / qn for v in q0)
         self._omega0: Vec3 = (wx, wy, wz)
-        self._y = (wx, wy, wz, qa, qb, qc, qd, 0.0, 0.0)
+        self._y = np.array([wx, wy, wz, qa, qb, qc, qd, 0.0, 0.0])  # advanced in place by rk4_scan
         self._t = float(t0)
         self.sun_sensor = SunSensor(
             params.sun_sensor, tuple(sun_direction), eclipse_exit_s, self._t, self._y
         )
-        self._rhs_cache: dict[tuple[int, bool], Any] = {}
+        self._rhs_cache: dict[tuple[int, bool], np.ndarray] = {}
+        self._edges = np.empty((0, 2))  # rk4_scan's edge buffer, grown to 2 per step
         self._last_segments: list[tuple[float, float, int]] = []
         self.accelerometers.capture(self._t, self.accelerometer_velocities())
         self._awaiting_capture = self.accelerometers.awaiting_capture
@@ -108,7 +112,8 @@ class Plant:
         """Current time, s."""
         return self._t
 
-    def _rhs(self, axial: int, spin_on: bool):
+    def _rhs(self, axial: int, spin_on: bool) -> np.ndarray:
+        """The right-hand-side coefficients (``kernel.rhs``) under one actuator state."""
         key = (axial, spin_on)
         f = self._rhs_cache.get(key)
         if f is None:
@@ -119,7 +124,7 @@ class Plant:
                 self.inertia, self.sink_lambda, torque, self._acc_geometry.positions, c,
                 (ca0, ca0),
             )
-            f = self._rhs_cache[key] = dyn.make_rhs(terms)
+            f = self._rhs_cache[key] = dyn.rhs_coefficients(terms)
         return f
 
     def advance(
@@ -168,20 +173,23 @@ class Plant:
             self._segment(t_a, t_b, self._rhs(axial, spin_on))
             t_a = t_b
 
-    def _segment(self, t_a: float, t_b: float, rhs) -> None:
-        y = self._y
-        rate = math.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2)
+    def _segment(self, t_a: float, t_b: float, coefficients: np.ndarray) -> None:
+        wx, wy, wz = self._y[:3].tolist()
+        rate = math.sqrt(wx * wx + wy * wy + wz * wz)
         if self.sink_lambda > 0.0:
-            if not y[2] > 0.0:
+            if not wz > 0.0:
                 raise SdancError(
-                    f"energy-sink model left its domain at t = {t_a:.6f} s: omega_z = {y[2]!r} "
+                    f"energy-sink model left its domain at t = {t_a:.6f} s: omega_z = {wz!r} "
                     "rad/s (eqs. 41-43 need H_z > 0, a nutation angle below 90 deg)"
                 )
-            rate = max(rate, abs(dyn.sink_gain(self.inertia, self.sink_lambda, y[0], y[1], y[2])))
+            rate = max(rate, abs(sink_gain(coefficients, wx, wy, wz)))
         n = self.step_policy.n_steps(t_b - t_a, rate)
-        states = rk4_segment(rhs, y, (t_b - t_a) / n, n)
-        self.sun_sensor.observe(step_times(t_a, t_b, n), states)
-        self._y = states[-1]
+        if len(self._edges) < 2 * n:
+            self._edges = np.empty((2 * n, 2))
+        sun = self.sun_sensor
+        found = rk4_scan(coefficients, sun.geometry, self._y, t_a, t_b, n, sun.scan, self._edges)
+        if found:
+            sun.take_edges(self._edges[:found])
         self._t = t_b
         self._last_segments.append((t_a, t_b, n))
         if self._awaiting_capture:
@@ -200,7 +208,7 @@ class Plant:
     # --- outputs ------------------------------------------------------------------------------
     def truth(self) -> TruthSample:
         """The true state now."""
-        y = self._y
+        y = self._y.tolist()
         omega: Vec3 = (y[0], y[1], y[2])
         ine = self.inertia
         return TruthSample(
@@ -215,12 +223,12 @@ class Plant:
 
     def inertial_momentum(self) -> Vec3:
         """True angular momentum in the inertial frame, N*m*s (truth, for tests)."""
-        y = self._y
+        y = self._y.tolist()
         return dyn.inertial_momentum(self.inertia, (y[0], y[1], y[2]), (y[3], y[4], y[5], y[6]))
 
     def accelerometer_velocities(self) -> tuple[float, float]:
         """True integrated velocities V_1, V_2 along the sensing axes, m/s (truth, no faults)."""
-        y = self._y
+        y = self._y.tolist()
         return self.accelerometers.velocities((y[7], y[8]), (y[0], y[1], y[2]), self._omega0)
 
     def accelerometer_counts(self) -> tuple[tuple[int, int], tuple[bool, bool]]:
