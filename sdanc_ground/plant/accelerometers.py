@@ -110,6 +110,9 @@ class AccelerometerPair:
 
     def read(self, t: float, v: tuple[float, float]) -> tuple[tuple[int, int], tuple[bool, bool]]:
         """(raw wrapping counts, health bits) at time t for true velocities v (m/s)."""
+        if not self.faults:  # every simulated cycle reads: the fault-free case skips the scans
+            res, mod = self.geometry.resolution_mps, self._modulus
+            return (math.floor(v[0] / res) % mod, math.floor(v[1] / res) % mod), (True, True)
         raws = []
         for i in (0, 1):
             count = self._count(i, t, v[i])

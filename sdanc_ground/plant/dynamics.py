@@ -25,8 +25,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..params import Inertia
 from . import kernel
 
@@ -78,11 +76,11 @@ def sink_gain(inertia: Inertia, lam: float, wx: float, wy: float, wz: float) -> 
     return kernel.sink_gain(c, float(wx), float(wy), float(wz))
 
 
-def rhs_coefficients(terms: RhsTerms) -> np.ndarray:
-    """The flat coefficient array of ``kernel.rhs`` for one segment (slots named there)."""
+def rhs_coefficients(terms: RhsTerms) -> tuple[float, ...]:
+    """The flat coefficient tuple of ``kernel.rhs`` for one segment (slots named there)."""
     ine = terms.inertia
     ix, iy, iz = ine.ix, ine.iy, ine.iz
-    c = np.zeros(kernel.N_RHS)
+    c = [0.0] * kernel.N_RHS
     c[kernel.EX], c[kernel.EY], c[kernel.EZ] = (iy - iz) / ix, (iz - ix) / iy, (ix - iy) / iz
     mx, my, mz = terms.torque
     c[kernel.BX], c[kernel.BY], c[kernel.BZ] = mx / ix, my / iy, mz / iz
@@ -97,7 +95,7 @@ def rhs_coefficients(terms: RhsTerms) -> np.ndarray:
     c[kernel.LAM] = terms.sink_lambda
     c[kernel.DX], c[kernel.DY] = sink_coefficients(ine)
     c[kernel.IX2], c[kernel.IY2], c[kernel.IZ] = ix * ix, iy * iy, iz
-    return c
+    return tuple(float(v) for v in c)
 
 
 def make_rhs(terms: RhsTerms) -> Callable[..., tuple[float, ...]]:
@@ -147,10 +145,9 @@ def momentum_magnitude(inertia: Inertia, omega: Vec3) -> float:
     return math.sqrt(hx * hx + hy * hy + hz * hz)
 
 
-def dissipation_power(inertia: Inertia, lam: float, omega: Vec3) -> float:
-    """-dT/dt = lambda theta_n^2, W (>= 0 when dissipating)."""
-    th = nutation_angle(inertia, omega)
-    return lam * th * th
+def dissipation_power(lam: float, nutation_rad: float) -> float:
+    """-dT/dt = lambda theta_n^2, W (>= 0 when dissipating); theta_n from ``nutation_angle``."""
+    return lam * nutation_rad * nutation_rad
 
 
 def rotate(q: Quat, v: Vec3) -> Vec3:

@@ -1,14 +1,11 @@
 """The plant's hot loop, written once: right-hand side, RK4 segment and sun-fan scan.
 
-Every function here is plain Python on floats and float64 arrays, in the subset numba compiles.
-``compiled`` jits it with ``cache=True`` (the machine code is kept beside this file in
-``__pycache__``, so only the first process on a machine pays the compile) and no fastmath, so the
-compiled code does the same IEEE operations in the same order as the Python source; the Python
-function stays reachable as ``.py_func``, the reference the tests compare against (equal within
-1e-12). Without numba the Python functions run as they are.
-
-Parameters travel as flat float64 arrays whose slots are named below (``rhs_coefficients`` and
-``SunSensor`` fill them). Units: rad/s, rad, s, m, m/s^2, kg*m^2, W/rad^2.
+Every function here is plain Python on floats and tuples of floats, in the subset numba compiles:
+it runs as it is (the reference, and the fast choice for short runs) or compiled by
+``kernel_jit`` (the same source through numba, for long runs), which the tests check equal within
+1e-12. Parameters and states travel as flat tuples whose slots are named below
+(``dynamics.rhs_coefficients`` and ``SunSensor`` fill them); results are returned, never written
+in place, except the edge buffer of ``rk4_scan``. Units: rad/s, rad, s, m, m/s^2, kg*m^2, W/rad^2.
 
 Energy sink (see ``dynamics``): k = (dT/dt) / D multiplies wx and wy; it is evaluated as
 -lambda (theta/H_t)^2 H_t^2 / D, with theta/H_t by a series below H_t/H_z = 1e-4 and H_t^2 / D on
@@ -18,19 +15,6 @@ scaled rates when H_t^2 would underflow.
 from __future__ import annotations
 
 import math
-
-try:
-    from numba import njit
-except ImportError:  # the Python functions are the reference implementation
-    njit = None
-
-
-def compiled(fn):
-    """``fn`` compiled by numba (cache on disk, no fastmath), or ``fn`` itself without numba."""
-    if njit is None:
-        return fn
-    return njit(cache=True, nogil=True)(fn)
-
 
 SERIES_BELOW = 1e-4
 """Below this H_t / H_z, theta/H_t = (1 - u^2/3) / H_z (relative truncation error u^4/5)."""
@@ -59,7 +43,6 @@ N_SCAN = 5
 TWO_PI = 2.0 * math.pi
 
 
-@compiled
 def theta_over_ht(ht, hz):
     """theta / H_t with theta = atan2(H_t, H_z), 1/(N*m*s); the limit 1/H_z at H_t -> 0."""
     if ht < SERIES_BELOW * hz:
@@ -68,7 +51,6 @@ def theta_over_ht(ht, hz):
     return math.atan2(ht, hz) / ht
 
 
-@compiled
 def sink_gain(c, wx, wy, wz):
     """k = (dT/dt) / D, 1/s: the multiplier of wx and wy in eqs. 41-42; 0 at wx = wy = 0."""
     lam = c[LAM]
@@ -89,7 +71,6 @@ def sink_gain(c, wx, wy, wz):
     return -lam * toh * toh * ratio
 
 
-@compiled
 def rhs(c, wx, wy, wz, q0, q1, q2, q3):
     """(wx', wy', wz', q0'..q3', u1', u2') for coefficients ``c`` (see ``dynamics.make_rhs``)."""
     wx2, wy2 = wx * wx, wy * wy
@@ -127,7 +108,6 @@ def rhs(c, wx, wy, wz, q0, q1, q2, q3):
     )
 
 
-@compiled
 def body_sun_xy(sun, q0, q1, q2, q3):
     """The x and y body components of the inertial sun direction, R(q)^T s (q body->inertial)."""
     sx, sy, sz = sun[SUN_X], sun[SUN_Y], sun[SUN_Z]
@@ -138,7 +118,6 @@ def body_sun_xy(sun, q0, q1, q2, q3):
     return bx, by
 
 
-@compiled
 def azimuth_rate(sun, wx, wy, wz, q0, q1, q2, q3):
     """d/dt of the sun's body azimuth atan2(s_y, s_x), rad/s (ds/dt = s x omega in body)."""
     bx, by = body_sun_xy(sun, q0, q1, q2, q3)
@@ -151,13 +130,11 @@ def azimuth_rate(sun, wx, wy, wz, q0, q1, q2, q3):
     return (bx * dy - by * dx) / rho2 if rho2 > 0.0 else 0.0
 
 
-@compiled
 def wrap(a):
     """a into [-pi, pi)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@compiled
 def hermite_root(f0, f1, m0, m1):
     """tau in [0, 1] where the cubic Hermite through (0, f0, m0), (1, f1, m1) vanishes.
 
@@ -188,14 +165,13 @@ def hermite_root(f0, f1, m0, m1):
     return tau
 
 
-@compiled
 def rk4_scan(c, sun, y, t_a, t_b, n, scan, edges):
-    """n classical RK4 steps of (t_b - t_a) / n from ``y``, watching the sun fan; edges found.
+    """n classical RK4 steps of (t_b - t_a) / n from ``y``, watching the sun fan.
 
-    c: right-hand-side coefficients. sun: sun geometry (N_SUN slots). y: the 9-float state
-    (omega, q, u1, u2), advanced in place; the quaternion is renormalised once per step.
-    scan: the sun scan state at t_a (N_SCAN slots), advanced in place. edges: (>= 2n, 2) buffer
-    receiving (edge time s, 1.0 entering / 0.0 leaving) in time order. Returns the edge count.
+    c: right-hand-side coefficients (N_RHS). sun: sun geometry (N_SUN). y: the 9-float state
+    (omega, q, u1, u2) at t_a; the quaternion is renormalised once per step. scan: the sun scan
+    state at t_a (N_SCAN). edges: a float64 (>= 2n, 2) array receiving (edge time s, 1.0 entering
+    / 0.0 leaving) in time order. Returns (state at t_b, scan state at t_b, number of edges).
     Step k ends at t_a + k h (the last exactly at t_b). An edge lies between two step ends where
     a fan boundary's relative azimuth changes sign by less than pi; it is placed by the cubic
     Hermite of the azimuth (values and exact rates at both ends).
@@ -203,11 +179,10 @@ def rk4_scan(c, sun, y, t_a, t_b, n, scan, edges):
     h = (t_b - t_a) / n
     hh = 0.5 * h
     h6 = h / 6.0
-    wx, wy, wz, q0, q1, q2, q3, u1, u2 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8]
+    wx, wy, wz, q0, q1, q2, q3, u1, u2 = y
     start, width = sun[FAN_START], sun[FAN_WIDTH]
     pi = math.pi
-    t_prev, az_prev, fa_prev, fb_prev = scan[SCAN_T], scan[SCAN_AZ], scan[SCAN_FA], scan[SCAN_FB]
-    inside = scan[SCAN_INSIDE]
+    t_prev, az_prev, fa_prev, fb_prev, inside = scan
     ne = 0
     for step in range(1, n + 1):
         pw = (wx, wy, wz, q0, q1, q2, q3)
@@ -271,7 +246,4 @@ def rk4_scan(c, sun, y, t_a, t_b, n, scan, edges):
                 edges[ne - 1, 0], edges[ne - 1, 1] = e0, e1
             inside = 1.0 if fa >= 0.0 > fb else 0.0
         t_prev, az_prev, fa_prev, fb_prev = t, az, fa, fb
-    y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8] = wx, wy, wz, q0, q1, q2, q3, u1, u2
-    scan[SCAN_T], scan[SCAN_AZ], scan[SCAN_FA], scan[SCAN_FB] = t_prev, az_prev, fa_prev, fb_prev
-    scan[SCAN_INSIDE] = inside
-    return ne
+    return (wx, wy, wz, q0, q1, q2, q3, u1, u2), (t_prev, az_prev, fa_prev, fb_prev, inside), ne

@@ -20,16 +20,29 @@ from ..errors import SdancError
 from ..params import DEG, RPM, PlantParams
 from ..scenario import Scenario
 from . import dynamics as dyn
+from . import kernel
 from .accelerometers import AccelerometerGeometry, AccelerometerPair
 from .actuators import ActuatorSet
 from .faults import AccFault, normalise_faults, sun_dropouts, thruster_faults
 from .initial import attitude_with_momentum_on_z, dissipation_lambda, initial_omega, sun_direction
 from .integrator import StepPolicy, step_times
-from .kernel import rk4_scan, sink_gain
 from .sun_sensor import SunSensor
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
+
+COMPILE_FROM_S = 3600.0
+"""Flight time from which ``plant_from_scenario`` runs the compiled kernel, s: numba's load (about
+0.45 s a process) exceeds what it saves (about 0.35 s per 900 s of flight) on shorter runs."""
+
+
+def _kernel(compiled: bool):
+    """The kernel's entry points: ``kernel_jit`` (numba) or ``kernel`` (the Python source)."""
+    if compiled:
+        from . import kernel_jit
+
+        return kernel_jit
+    return kernel
 
 
 @dataclass(frozen=True)
@@ -59,6 +72,7 @@ class Plant:
     or scenario ``[[faults]]`` dicts (accelerometer, axial-thruster and sun-dropout kinds).
     thrusters_enabled: False ignores every command.
     step_policy: the integrator's step (see ``integrator``).
+    compiled: run the kernel compiled by numba (same results within 1e-12; pays off on long runs).
     """
 
     def __init__(
@@ -73,6 +87,7 @@ class Plant:
         thrusters_enabled: bool = True,
         step_policy: StepPolicy | None = None,
         t0: float = 0.0,
+        compiled: bool = False,
     ):
         if not dissipation_lambda >= 0.0:
             raise ValueError(f"dissipation lambda must be >= 0 W/rad^2, got {dissipation_lambda}")
@@ -95,12 +110,13 @@ class Plant:
         qn = math.sqrt(sum(float(v) ** 2 for v in q0))
         qa, qb, qc, qd = (float(v) / qn for v in q0)
         self._omega0: Vec3 = (wx, wy, wz)
-        self._y = np.array([wx, wy, wz, qa, qb, qc, qd, 0.0, 0.0])  # advanced in place by rk4_scan
+        self._y = (wx, wy, wz, qa, qb, qc, qd, 0.0, 0.0)
         self._t = float(t0)
         self.sun_sensor = SunSensor(
             params.sun_sensor, tuple(sun_direction), eclipse_exit_s, self._t, self._y
         )
-        self._rhs_cache: dict[tuple[int, bool], np.ndarray] = {}
+        self._kernel = _kernel(compiled)
+        self._rhs_cache: dict[tuple[int, bool], tuple[float, ...]] = {}
         self._edges = np.empty((0, 2))  # rk4_scan's edge buffer, grown to 2 per step
         self._last_segments: list[tuple[float, float, int]] = []
         self.accelerometers.capture(self._t, self.accelerometer_velocities())
@@ -112,7 +128,7 @@ class Plant:
         """Current time, s."""
         return self._t
 
-    def _rhs(self, axial: int, spin_on: bool) -> np.ndarray:
+    def _rhs(self, axial: int, spin_on: bool) -> tuple[float, ...]:
         """The right-hand-side coefficients (``kernel.rhs``) under one actuator state."""
         key = (axial, spin_on)
         f = self._rhs_cache.get(key)
@@ -173,8 +189,8 @@ class Plant:
             self._segment(t_a, t_b, self._rhs(axial, spin_on))
             t_a = t_b
 
-    def _segment(self, t_a: float, t_b: float, coefficients: np.ndarray) -> None:
-        wx, wy, wz = self._y[:3].tolist()
+    def _segment(self, t_a: float, t_b: float, coefficients: tuple[float, ...]) -> None:
+        wx, wy, wz = self._y[:3]
         rate = math.sqrt(wx * wx + wy * wy + wz * wz)
         if self.sink_lambda > 0.0:
             if not wz > 0.0:
@@ -182,12 +198,14 @@ class Plant:
                     f"energy-sink model left its domain at t = {t_a:.6f} s: omega_z = {wz!r} "
                     "rad/s (eqs. 41-43 need H_z > 0, a nutation angle below 90 deg)"
                 )
-            rate = max(rate, abs(sink_gain(coefficients, wx, wy, wz)))
+            rate = max(rate, abs(self._kernel.sink_gain(coefficients, wx, wy, wz)))
         n = self.step_policy.n_steps(t_b - t_a, rate)
         if len(self._edges) < 2 * n:
             self._edges = np.empty((2 * n, 2))
         sun = self.sun_sensor
-        found = rk4_scan(coefficients, sun.geometry, self._y, t_a, t_b, n, sun.scan, self._edges)
+        self._y, sun.scan, found = self._kernel.rk4_scan(
+            coefficients, sun.geometry, self._y, t_a, t_b, n, sun.scan, self._edges
+        )
         if found:
             sun.take_edges(self._edges[:found])
         self._t = t_b
@@ -208,27 +226,28 @@ class Plant:
     # --- outputs ------------------------------------------------------------------------------
     def truth(self) -> TruthSample:
         """The true state now."""
-        y = self._y.tolist()
+        y = self._y
         omega: Vec3 = (y[0], y[1], y[2])
         ine = self.inertia
+        nutation = dyn.nutation_angle(ine, omega)
         return TruthSample(
             t=self._t,
             omega=omega,
             q=(y[3], y[4], y[5], y[6]),
-            nutation_rad=dyn.nutation_angle(ine, omega),
+            nutation_rad=nutation,
             energy_j=dyn.kinetic_energy(ine, omega),
             momentum_nms=dyn.momentum_magnitude(ine, omega),
-            dissipation_w=dyn.dissipation_power(ine, self.sink_lambda, omega),
+            dissipation_w=dyn.dissipation_power(self.sink_lambda, nutation),
         )
 
     def inertial_momentum(self) -> Vec3:
         """True angular momentum in the inertial frame, N*m*s (truth, for tests)."""
-        y = self._y.tolist()
+        y = self._y
         return dyn.inertial_momentum(self.inertia, (y[0], y[1], y[2]), (y[3], y[4], y[5], y[6]))
 
     def accelerometer_velocities(self) -> tuple[float, float]:
         """True integrated velocities V_1, V_2 along the sensing axes, m/s (truth, no faults)."""
-        y = self._y.tolist()
+        y = self._y
         return self.accelerometers.velocities((y[7], y[8]), (y[0], y[1], y[2]), self._omega0)
 
     def accelerometer_counts(self) -> tuple[tuple[int, int], tuple[bool, bool]]:
@@ -244,8 +263,13 @@ class Plant:
         return pulses
 
 
-def plant_from_scenario(scenario: Scenario) -> Plant:
-    """The true spacecraft of ``scenario`` at t = 0 (inertial +Z along the initial H)."""
+def plant_from_scenario(scenario: Scenario, compiled: bool | None = None) -> Plant:
+    """The true spacecraft of ``scenario`` at t = 0 (inertial +Z along the initial H).
+
+    compiled: the kernel choice (see ``Plant``); None: compiled from ``COMPILE_FROM_S`` of flight.
+    """
+    if compiled is None:
+        compiled = scenario.duration_s >= COMPILE_FROM_S
     params = scenario.plant_params()
     ini = scenario.section("initial")
     omega0 = initial_omega(
@@ -265,4 +289,5 @@ def plant_from_scenario(scenario: Scenario) -> Plant:
         eclipse_exit_s=sun["eclipse_exit_s"],
         faults=scenario.data.get("faults", ()),
         thrusters_enabled=scenario.section("actuators")["thrusters_enabled"],
+        compiled=compiled,
     )

@@ -48,11 +48,11 @@ class SunSensor:
         if not 0.0 < self.width < math.pi:
             raise ValueError("sun sensor clock width must be in (0, 180) deg")
         self.eclipse_exit_s = float(eclipse_exit_s)
-        self.geometry = np.array([*self.sun, self.start, self.width])
+        self.geometry = (*self.sun, self.start, self.width)
         bx, by = kernel.body_sun_xy(self.geometry, *(float(v) for v in state0[3:7]))
         az = math.atan2(by, bx)
         fa, fb = kernel.wrap(az - self.start), kernel.wrap(az - self.start - self.width)
-        self.scan = np.array([t0, az, fa, fb, 1.0 if fa >= 0.0 > fb else 0.0])
+        self.scan = (float(t0), az, fa, fb, 1.0 if fa >= 0.0 > fb else 0.0)  # rk4_scan's state
         self._lead: float | None = None  # a pulse already under way at start has no leading edge
         self._pulses: list[tuple[float, float]] = []
 
