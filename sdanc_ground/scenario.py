@@ -15,7 +15,6 @@ parameter load: what the onboard software assumes, its own copies of the nominal
 from __future__ import annotations
 
 import copy
-import json
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -25,11 +24,10 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-import telemetry_schemas
-
-from .errors import ScenarioError
+from .errors import ScenarioError, UsageError
 from .params import RPM, ControllerParams, PlantParams
 from .scenario_schema import FAULT_KEYS, SCHEMA, build, check_faults, merge, show
+from .telemetry.contract import check_sensor_config
 
 __all__ = ["BUILTINS", "FAULT_KEYS", "ONBOARD_LOAD_KEY", "SCHEMA", "Scenario", "builtin_names",
            "check_wire", "deep_update", "describe_builtins", "load_scenario", "loads_toml",
@@ -42,7 +40,6 @@ MAX_TOML_BYTES = 1 << 20
 """Largest scenario or parameter file read, bytes (a resolved scenario is about 1.5 KB)."""
 ONBOARD_LOAD_KEY = "onboard_parameters"
 """Recording metadata key of the onboard parameter load (``Scenario.onboard_toml``)."""
-ACC_COUNT_FIELDS = ("acc1", "acc2")
 """The acc_sample fields that carry the accelerometer accumulators."""
 
 
@@ -206,24 +203,16 @@ def onboard_params(load: Mapping[str, Any], default_spin_rpm: float) -> Controll
     return build(ControllerParams, {"controller": section})
 
 
-def acc_count_max() -> int:
-    """The largest accelerometer count the wire carries (the acc_sample JSON Schema)."""
-    schema = json.loads(telemetry_schemas.schema_path("acc_sample").read_text(encoding="utf-8"))
-    return min(int(schema["properties"][f]["maximum"]) for f in ACC_COUNT_FIELDS)
-
-
 def check_wire(data: Mapping[str, Any]) -> None:
-    """Refuse a scenario whose telemetry the wire contract cannot carry (one-line ScenarioError).
-
-    Today one fact matters: accelerometer accumulators of ``sensors.acc_counter_bits`` must fit
-    the schema's count range. (To be replaced by ``telemetry/contract.py``'s check when it lands.)
-    """
-    bits = data["sensors"]["acc_counter_bits"]
-    top = acc_count_max()
-    if (1 << bits) - 1 > top:
-        raise ScenarioError(
-            f"scenario key 'sensors.acc_counter_bits' = {bits}: the telemetry carries "
-            f"accelerometer counts 0..{top} ({top.bit_length()} bits) only")
+    """Refuse a scenario whose telemetry the wire contract cannot carry (one-line ScenarioError):
+    accelerometer counts of ``sensors.acc_counter_bits`` and stuck-bit faults must fit the
+    wire's count range (``telemetry.contract.check_sensor_config``)."""
+    stuck = [(int(f.get("mask", 0)), int(f.get("value", 0))) for f in data.get("faults", [])
+             if f.get("kind") == "acc_stuck_bits"]
+    try:
+        check_sensor_config(data["sensors"]["acc_counter_bits"], stuck)
+    except UsageError as exc:
+        raise ScenarioError(f"scenario key {exc}") from None
 
 
 # --- loading, overrides, dispersions -----------------------------------------------------------
