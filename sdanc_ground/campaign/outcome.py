@@ -1,0 +1,158 @@
+"""What a run produced, as flat row values: outcomes from truth, and the ground replay's results.
+
+This is the one module that reads simulate and replay results (``SimulationResult`` truth and
+onboard tables; ``ReplayResult.anomalies``, ``.reconstruction`` and ``.recording.report``): when
+their shapes change, only this adapter changes. Truth comes from the plant's state, never from
+the recording.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ..ground.events import KINDS, SEVERITIES
+
+
+@dataclass(frozen=True)
+class OutcomeConfig:
+    """How a run is judged from its truth.
+
+    settled_rate_rad_s: the transverse rate under which the nutation counts as removed (the
+    issue's 2 mrad/s, the final deadband). end_window_s: the end of the run averaged for the
+    final transverse rate and nutation (several nutation periods at 60 rpm, s).
+    """
+
+    settled_rate_rad_s: float = 2e-3
+    end_window_s: float = 10.0
+
+
+TRUTH_COLUMNS = {
+    "stable": "boolean",
+    "final_spin_error_rpm": "float64",
+    "settle_time_s": "float64",
+    "peak_nutation_deg": "float64",
+    "final_nutation_deg": "float64",
+    "final_transverse_rate_mrad_s": "float64",
+    "axial_on_s": "float64",
+    "spin_on_s": "float64",
+}
+"""Truth outcome columns and their dtypes (NaN / NA in a failed run)."""
+
+_ESTIMATES = (("spin_rpm", "spin_rpm"), ("nutation_deg", "nutation_deg"),
+              ("omega_x", "omega_x"), ("omega_y", "omega_y"))
+
+GROUND_COLUMNS: dict[str, str] = {
+    "frames_kept": "Int64", "records_lost": "Int64", "samples_missing": "Int64",
+    **{f"anomalies_{s}": "Int64" for s in SEVERITIES},
+    **{f"anomaly_{k}": "Int64" for k in KINDS},
+    "best_final_spin_rpm": "float64", "best_max_nutation_deg": "float64",
+    **{f"err_{name}_rms": "float64" for name, _ in _ESTIMATES},
+    **{f"nerr_{name}_rms": "float64" for name, _ in _ESTIMATES},
+}
+"""Ground result columns (replay against truth) and their dtypes; NA without a replay."""
+
+
+def truth_outcome(sim: Any, config: OutcomeConfig = OutcomeConfig()) -> dict[str, Any]:
+    """Outcome columns from a ``SimulationResult``: truth table (t s, omega_* rad/s,
+    nutation_deg, spin_rpm) and the onboard commands actually executed by the plant.
+
+    stable: the transverse rate at the end is no larger than at the start, or is settled.
+    final_spin_error_rpm: final true spin minus the target (the final spin rate when the
+    spin-down is enabled, else the initial spin). settle_time_s: when the transverse rate last
+    rose above the settled level (0 if never above, NaN if still above at the end).
+    """
+    truth, onboard, sc = sim.truth, sim.onboard, sim.scenario
+    t = truth["t"].to_numpy()
+    wt = np.hypot(truth["omega_x"].to_numpy(), truth["omega_y"].to_numpy())
+    end = t >= t[-1] - config.end_window_s
+    final_wt = float(np.sqrt(np.mean(wt[end] ** 2)))
+    above = np.flatnonzero(wt >= config.settled_rate_rad_s)
+    if above.size == 0:
+        settle = 0.0
+    elif above[-1] == len(t) - 1:
+        settle = math.nan
+    else:
+        settle = float(t[above[-1] + 1])
+    spin_down = sc.section("controller")["spin_down"] and sc.section("actuators")[
+        "thrusters_enabled"]
+    target = sc.section("controller")["final_spin_rpm"] if spin_down else sc.section(
+        "initial")["spin_rpm"]
+    cycle_s = sc.section("controller")["cycle_ms"] / 1000.0
+    return {
+        "stable": bool(final_wt <= max(wt[0], config.settled_rate_rad_s)),
+        "final_spin_error_rpm": float(truth["spin_rpm"].iloc[-1] - target),
+        "settle_time_s": settle,
+        "peak_nutation_deg": float(truth["nutation_deg"].max()),
+        "final_nutation_deg": float(truth["nutation_deg"].to_numpy()[end].mean()),
+        "final_transverse_rate_mrad_s": final_wt * 1000.0,
+        "axial_on_s": float(onboard["axial_on_ms"].sum() / 1000.0),
+        "spin_on_s": float(onboard["spin_thrusters_on"].astype(float).sum() * cycle_s),
+    }
+
+
+def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
+    """Ground columns from a ``ReplayResult`` measured against the run's truth table.
+
+    err_*_rms: RMS of best estimate minus truth over the pass (rpm, deg, rad/s); nerr_*_rms: RMS
+    of that error divided by the estimate's one-sigma (about 1 when the sigmas are honest).
+    """
+    rec = result.reconstruction
+    report = result.recording.report
+    row: dict[str, Any] = {
+        "frames_kept": report.frames_kept,
+        "records_lost": report.records_lost,
+        "samples_missing": report.samples_missing,
+    }
+    row.update({f"anomalies_{s}": sum(a.severity == s for a in result.anomalies)
+                for s in SEVERITIES})
+    row.update({f"anomaly_{k}": sum(a.kind == k for a in result.anomalies) for k in KINDS})
+    t = np.asarray(rec["t"], dtype=float)
+    row["best_final_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[-1])
+    row["best_max_nutation_deg"] = float(np.nanmax(np.asarray(rec["best_nutation_deg"])))
+    for name, truth_col in _ESTIMATES:
+        true = np.interp(t, truth["t"].to_numpy(), truth[truth_col].to_numpy())
+        err = np.asarray(rec[f"best_{name}"], dtype=float) - true
+        sigma = np.asarray(rec[f"sigma_{name}"], dtype=float)
+        ok = np.isfinite(err)
+        row[f"err_{name}_rms"] = float(np.sqrt(np.mean(err[ok] ** 2))) if ok.any() else math.nan
+        ok &= np.isfinite(sigma) & (sigma > 0.0)
+        row[f"nerr_{name}_rms"] = (float(np.sqrt(np.mean((err[ok] / sigma[ok]) ** 2)))
+                                   if ok.any() else math.nan)
+    return row
+
+
+def batch_outcome(result: Any) -> dict[str, Any]:
+    """replay-batch columns of one recording: decode totals, anomalies, key estimates."""
+    rec = result.reconstruction
+    report = result.recording.report
+    row: dict[str, Any] = {
+        "format": result.recording.format,
+        "pass_length_s": float(np.asarray(rec["t"])[-1]),
+        "frames_kept": report.frames_kept,
+        "records_lost": report.records_lost,
+        "samples_missing": report.samples_missing,
+    }
+    row.update({f"anomalies_{s}": sum(a.severity == s for a in result.anomalies)
+                for s in SEVERITIES})
+    row.update({f"anomaly_{k}": sum(a.kind == k for a in result.anomalies) for k in KINDS})
+    row["best_first_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[0])
+    row["best_final_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[-1])
+    row["best_max_nutation_deg"] = float(np.nanmax(np.asarray(rec["best_nutation_deg"])))
+    row["report"] = str(result.report_path)
+    return row
+
+
+BATCH_COLUMNS: dict[str, str] = {
+    "format": "string", "pass_length_s": "float64",
+    "frames_kept": "Int64", "records_lost": "Int64", "samples_missing": "Int64",
+    **{f"anomalies_{s}": "Int64" for s in SEVERITIES},
+    **{f"anomaly_{k}": "Int64" for k in KINDS},
+    "best_first_spin_rpm": "float64", "best_final_spin_rpm": "float64",
+    "best_max_nutation_deg": "float64", "report": "string",
+}
+"""replay-batch result columns and their dtypes (NA for a recording that failed)."""
