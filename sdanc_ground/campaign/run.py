@@ -60,7 +60,8 @@ def failed_row(spec: CampaignSpec, index: int, error: str) -> dict[str, Any]:
             "rerun": rerun_command(spec, index)}
 
 
-def _worker_name() -> str:
+def worker_name() -> str:
+    """The Dask worker's address, or 'local' outside a worker."""
     from distributed import get_worker
 
     try:
@@ -86,7 +87,7 @@ def run_task(spec: CampaignSpec, index: int, campaign_dir: str) -> dict[str, Any
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.move(str(work), str(target))
     row["wall_s"] = time.perf_counter() - t0
-    row["worker"] = _worker_name()
+    row["worker"] = worker_name()
     return row
 
 

@@ -55,3 +55,14 @@ def _register_telemetry() -> None:
 
 
 _register_telemetry()
+
+
+def _register_campaign() -> None:
+    from .campaign_cmd import campaign_cmd, campaigns_cmd, replay_batch_cmd
+
+    cli.add_command(campaign_cmd)
+    cli.add_command(campaigns_cmd)
+    cli.add_command(replay_batch_cmd)
+
+
+_register_campaign()
