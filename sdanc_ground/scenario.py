@@ -496,6 +496,8 @@ def load_scenario(
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"{path}: not a valid TOML scenario: {exc}") from None
+        except RecursionError:
+            raise ScenarioError(f"{path}: not a valid TOML scenario: nested too deeply") from None
         data.setdefault("name", path.stem)
     data = deep_update(data, parse_set(overrides))
     if seed is not None:

@@ -1,33 +1,61 @@
 """The ``sdanc-ground`` command group. Commands are thin: parse, call the library, print.
 
 Exit codes: 0 done, 1 anomalies at or above --fail-on (replay) or a failed check, 2 usage,
-3 input unreadable. Every ``SdancError`` becomes one line on stderr, never a traceback.
+3 input unreadable. Every ``SdancError``, every bad option and every failed write becomes one
+line on stderr naming the file, key or option, never a traceback or click's usage block.
 """
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from .. import __version__
-from ..errors import SdancError
+from ..errors import SdancError, UsageError
+
+PROG = "sdanc-ground"
+
+
+def _one_line(text: str) -> str:
+    """A message on one line: a parser's multi-line text joined with '; '."""
+    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def _fail(message: str, exit_code: int) -> None:
+    click.echo(f"{PROG}: error: {_one_line(message)}", err=True)
+    sys.exit(exit_code)
 
 
 class _Group(click.Group):
     """A click group that turns the toolkit's errors into one line and an exit code."""
 
+    def main(self, *args, **kwargs):
+        """Run in click's non-standalone mode so its usage errors become one line, exit 2."""
+        kwargs["standalone_mode"] = False
+        try:
+            code = super().main(*args, **kwargs)
+        except click.exceptions.NoArgsIsHelpError as exc:  # no arguments: show the help
+            click.echo(exc.ctx.get_help() if exc.ctx is not None else exc.format_message())
+            sys.exit(UsageError.exit_code)
+        except click.ClickException as exc:  # bad option or argument: a usage error
+            _fail(exc.format_message(), UsageError.exit_code)
+        except click.Abort:
+            _fail("aborted", UsageError.exit_code)
+        sys.exit(code if isinstance(code, int) else 0)
+
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except SdancError as exc:
-            click.echo(f"sdanc-ground: error: {exc}", err=True)
-            ctx.exit(exc.exit_code)
-        except OSError as exc:
-            click.echo(f"sdanc-ground: error: {exc}", err=True)
-            ctx.exit(1)
+            _fail(str(exc), exc.exit_code)
+        except OSError as exc:  # inputs are mapped where they are read: an output or a file
+            where = f"{exc.filename}: " if exc.filename is not None else ""  # named by an option
+            _fail(f"{where}{exc.strerror or exc}", UsageError.exit_code)
 
 
 @click.group(cls=_Group)
-@click.version_option(__version__, prog_name="sdanc-ground")
+@click.version_option(__version__, prog_name=PROG)
 def cli() -> None:
     """Ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""
 

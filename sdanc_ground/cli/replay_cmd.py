@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from ..ground.events import SEVERITIES, severity_rank
-from ..ground.replay import replay
+from .paths import check_input, check_output_dir, reading
+from .telemetry_cmds import max_chunk_option
 
 
 @click.command("replay")
@@ -23,13 +24,19 @@ from ..ground.replay import replay
 @click.option("--fail-on", type=click.Choice(SEVERITIES), default="critical", show_default=True,
               help="exit 1 when an anomaly at or above this severity is found")
 @click.option("--quiet", is_flag=True, help="no progress bar and no summary table")
+@max_chunk_option
 def replay_cmd(input_path: Path, out_dir: Path, params_file: Path | None,
-               overrides: tuple[str, ...], fail_on: str, quiet: bool) -> None:
+               overrides: tuple[str, ...], fail_on: str, quiet: bool,
+               max_chunk_mb: float | None) -> None:
     """Decode INPUT (MCAP or a CAN log), rerun the SDANC, smooth, detect anomalies, report.
 
     Writes reconstruction.csv/.parquet, anomalies.json, report.html and PNG figures into --out.
     Exit codes: 0 done, 1 anomalies at or above --fail-on, 2 usage, 3 nothing decodable.
     """
+    from ..ground.replay import replay  # the analysis stack: imported only when it runs
+
+    check_input(input_path)
+    check_output_dir(out_dir, "--out")
     show = not quiet and sys.stderr.isatty()
     with click.progressbar(length=100, label="replay", file=sys.stderr, hidden=not show,
                            item_show_func=lambda s: s) as bar:
@@ -42,8 +49,9 @@ def replay_cmd(input_path: Path, out_dir: Path, params_file: Path | None,
                 bar.update(step)
                 state["done"] += step
 
-        result = replay(input_path, out_dir, params_file=params_file, overrides=overrides,
-                        progress=progress)
+        with reading(input_path):
+            result = replay(input_path, out_dir, params_file=params_file, overrides=overrides,
+                            progress=progress, max_chunk_mb=max_chunk_mb)
     if not quiet:
         rows = result.summary
         width = max(len(k) for k, _ in rows)

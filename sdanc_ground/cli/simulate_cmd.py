@@ -7,8 +7,7 @@ from pathlib import Path
 
 import click
 
-from ..scenario import describe_builtins, load_scenario
-from ..simulate import save_run, simulate
+from .paths import check_output_dir, writing
 
 FORMATS = ("mcap", "blf", "asc", "log", "csv", "trc")
 
@@ -38,7 +37,11 @@ def simulate_cmd(scenario: str, out_dir: Path, overrides: tuple[str, ...], seed:
     Writes truth.csv (SI: s, rad/s, deg, rpm, J, N*m*s, W), onboard.csv, scenario.toml (the fully
     resolved scenario that reproduces the run) and telemetry.mcap plus the chosen CAN logs.
     """
+    from ..scenario import load_scenario  # the simulator: imported only when it runs
+    from ..simulate import save_run, simulate
+
     chosen = _formats(formats)
+    check_output_dir(out_dir, "--out")
     sc = load_scenario(scenario, overrides, seed)
     show = not quiet and sys.stderr.isatty()
     with click.progressbar(length=1000, label=f"simulating {sc.name} ({sc.duration_s:g} s)",
@@ -52,13 +55,17 @@ def simulate_cmd(scenario: str, out_dir: Path, overrides: tuple[str, ...], seed:
                 done[0] += step
 
         result = simulate(sc, progress)
-    for path in save_run(result, out_dir, chosen):
+    with writing(out_dir, "--out"):
+        paths = save_run(result, out_dir, chosen)
+    for path in paths:
         click.echo(str(path))
 
 
 @click.command("scenarios")
 def scenarios_cmd() -> None:
     """List the built-in scenarios, one line each."""
+    from ..scenario import describe_builtins
+
     names = describe_builtins()
     width = max(len(name) for name, _ in names)
     for name, description in names:

@@ -13,8 +13,23 @@ from ..errors import UsageError
 from ..telemetry.frames import ClockCorrelation, frame_sclk_ms
 from ..telemetry.recording import Recording
 from ..telemetry.stream import FORMATS, open_stream, write_stream
+from .paths import check_input, check_output_file, reading, writing
 
 MAX_ISSUES_SHOWN = 20
+
+max_chunk_option = click.option(
+    "--max-chunk-mb", type=click.FloatRange(min=0.0, min_open=True), default=None,
+    help="cap on the decompressed size of one MCAP chunk or BLF container, MiB; a larger one is "
+         "skipped and counted as damage (default: the reader's, from our writer's largest)")
+
+
+def read_input(path: Path, max_chunk_mb: float | None = None) -> Recording:
+    """``open_stream`` behind the input boundary: unreadable input is one line, exit code 3."""
+    check_input(path)
+    with reading(path):
+        if max_chunk_mb is None:
+            return open_stream(path)
+        return open_stream(path, max_chunk_mb=max_chunk_mb)
 
 
 def _utc_text(ns: int) -> str:
@@ -48,9 +63,10 @@ def summary(rec: Recording) -> dict[str, Any]:
 @click.command("inspect")
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="print one JSON document")
-def inspect_cmd(input_path: Path, as_json: bool) -> None:
+@max_chunk_option
+def inspect_cmd(input_path: Path, as_json: bool, max_chunk_mb: float | None) -> None:
     """Format, schema version, time span, frames per kind and the DecodeReport of INPUT."""
-    rec = open_stream(input_path)
+    rec = read_input(input_path, max_chunk_mb)
     info = summary(rec)
     if as_json:
         click.echo(json.dumps(info, indent=2))
@@ -87,7 +103,8 @@ def inspect_cmd(input_path: Path, as_json: bool) -> None:
 @click.argument("input_path", metavar="INPUT", type=click.Path(path_type=Path))
 @click.option("--out", "out_path", required=True, type=click.Path(path_type=Path),
               help="FRAMES.csv or FRAMES.parquet")
-def decode_cmd(input_path: Path, out_path: Path) -> None:
+@max_chunk_option
+def decode_cmd(input_path: Path, out_path: Path, max_chunk_mb: float | None) -> None:
     """Decode INPUT into a table, one row per frame in engineering units.
 
     Columns: kind, sclk_ms, sclk_s, utc, then every signal (rad/s, rad/s^2, rad, mrad, us, ms,
@@ -97,14 +114,16 @@ def decode_cmd(input_path: Path, out_path: Path) -> None:
 
     suffix = out_path.suffix.lower()
     if suffix not in (".csv", ".parquet"):
-        raise UsageError(f"{out_path}: --out must end in .csv or .parquet")
-    rec = open_stream(input_path)
+        raise UsageError(f"--out {out_path}: must end in .csv or .parquet")
+    check_output_file(out_path, "--out")
+    rec = read_input(input_path, max_chunk_mb)
     table = frames_table(rec.frames)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".csv":
-        table.to_csv(out_path, index=False)
-    else:
-        table.to_parquet(out_path, index=False)
+    with writing(out_path, "--out"):
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        if suffix == ".csv":
+            table.to_csv(out_path, index=False)
+        else:
+            table.to_parquet(out_path, index=False)
     rep = rec.report
     click.echo(f"{out_path}: {len(table)} frames from {input_path} ({rec.format}); "
                f"{len(rep.issues)} decode issues, {rep.frames_lost} frames lost", err=True)
@@ -125,11 +144,13 @@ def convert_cmd(input_path: Path, output_path: Path, fmt: str | None) -> None:
     if fmt not in FORMATS:
         raise UsageError(f"{output_path}: cannot tell the output format from the suffix; "
                          f"use --to with one of {', '.join(FORMATS)}")
-    rec = open_stream(input_path)
+    check_output_file(output_path, "OUTPUT")
+    rec = read_input(input_path)
     metadata = dict(rec.metadata)
     metadata.setdefault("converted_from", f"{input_path.name} ({rec.format})")
-    output_path.parent.mkdir(parents=True, exist_ok=True)
-    write_stream(rec.frames, output_path, fmt, metadata)
+    with writing(output_path, "OUTPUT"):
+        output_path.parent.mkdir(parents=True, exist_ok=True)
+        write_stream(rec.frames, output_path, fmt, metadata)
     rep = rec.report
     click.echo(f"{output_path}: {len(rec.frames)} frames ({rec.format} -> {fmt}); "
                f"{len(rep.issues)} decode issues in the input, {rep.frames_lost} frames lost",

@@ -8,8 +8,6 @@ from pathlib import Path
 
 import click
 
-from ..validate import Validation
-
 
 @click.command("validate")
 @click.option("--json", "as_json", is_flag=True, help="print the rows as a JSON list")
@@ -22,6 +20,8 @@ def validate_cmd(as_json: bool, out_dir: Path, workers: int) -> None:
 
     Also writes figures like the paper's Figs. 4-10 (PNG, units on the axes) into --out.
     """
+    from ..validate import Validation  # the paper's cases: imported only when they run
+
     def progress(message: str) -> None:
         if not as_json and sys.stderr.isatty():
             click.echo(f"... {message}", err=True)

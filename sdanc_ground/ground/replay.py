@@ -71,13 +71,15 @@ def replay_parameters(recording: Recording, params_file: Path | None,
     if text:
         try:
             data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
+        except (tomllib.TOMLDecodeError, RecursionError):
             data = {}
     if params_file is not None:
         try:
             deep_update(data, tomllib.loads(params_file.read_text(encoding="utf-8")))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
+        except RecursionError:
+            raise UsageError(f"{params_file}: cannot read parameters: nested too deeply") from None
     given = parse_set(overrides)
     det = given.pop("detectors", {})
     deep_update(data, given)
@@ -169,8 +171,10 @@ def replay(
     params_file: Path | None = None,
     overrides: Sequence[str] = (),
     progress: Callable[[str, float], None] | None = None,
+    max_chunk_mb: float | None = None,
 ) -> ReplayResult:
-    """Run the whole replay of ``input_path`` into ``out_dir``. ``progress(stage, fraction)``."""
+    """Run the whole replay of ``input_path`` into ``out_dir``. ``progress(stage, fraction)``;
+    ``max_chunk_mb`` caps one decompressed chunk or container (MiB; None: the reader's default)."""
     timings: dict[str, float] = {}
 
     def stage(name: str, t0: float) -> float:
@@ -184,7 +188,8 @@ def replay(
 
     t0 = time.perf_counter()
     tell("decoding", 0.0)
-    recording = open_stream(input_path)
+    recording = open_stream(input_path) if max_chunk_mb is None else \
+        open_stream(input_path, max_chunk_mb=max_chunk_mb)
     params, config = replay_parameters(recording, params_file, overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
     t0 = stage("decoding", t0)
