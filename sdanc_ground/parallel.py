@@ -1,21 +1,155 @@
 """Forked worker processes for the two places that use both cores (replay, validate).
 
 Forking is cheap (no re-import) but unsafe in a process that runs other threads: a lock held by
-one of them at the fork stays held in the child forever. ``fork_pool`` therefore gives a pool
-only on a multi-core machine, in a process with a single thread; callers run sequentially
+one of them at the fork stays held in the child forever. ``fork_pool`` and ``beside`` therefore
+fork only on a multi-core machine, in a process with a single thread; callers run sequentially
 otherwise, with identical results.
+
+A worker can never be orphaned: it asks the kernel to kill it when its parent dies (Linux
+``PR_SET_PDEATHSIG``, which also covers a SIGKILL of the parent) and, as a fallback where that is
+unavailable, a watchdog thread polls the parent's pid. A worker that stalls is killed after a
+timeout and its job rerun in the caller's process; the job is a pure function, so the result is
+the same.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
+import pickle
+import select
+import signal
+import sys
 import threading
+import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+from typing import Any
+
+PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+WATCHDOG_PERIOD_S = 0.5  # how often the fallback watchdog looks for its parent; a dead parent's
+# worker lingers at most this long
+READ_BLOCK = 1 << 20  # bytes read from a worker's result pipe at a time
 
 
 def fork_pool(workers: int) -> ProcessPoolExecutor | None:
-    """A pool of ``workers`` forked processes, or None where that is unsafe or pointless."""
-    if workers < 1 or (os.cpu_count() or 1) < 2 or threading.active_count() > 1:
+    """A pool of ``workers`` forked processes that die with this one, or None where forking is
+    unsafe or pointless."""
+    if not _can_fork(workers):
         return None
-    return ProcessPoolExecutor(workers, mp_context=get_context("fork"))
+    return ProcessPoolExecutor(workers, mp_context=get_context("fork"),
+                               initializer=die_with_parent, initargs=(os.getpid(),))
+
+
+def _can_fork(workers: int) -> bool:
+    return workers >= 1 and (os.cpu_count() or 1) >= 2 and threading.active_count() == 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a child: exit when ``parent_pid`` dies (kernel signal on Linux, watchdog elsewhere)."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+            if os.getppid() != parent_pid:  # the parent died before the request took effect
+                os._exit(1)
+            return
+    watch_parent(parent_pid, WATCHDOG_PERIOD_S)
+
+
+def watch_parent(parent_pid: int, period_s: float) -> threading.Thread:
+    """Start a daemon thread that ends this process once its parent is no longer ``parent_pid``
+    (an orphan is re-parented to init or a subreaper), checking every ``period_s`` seconds."""
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(period_s)
+        os._exit(1)
+
+    thread = threading.Thread(target=watch, name="parent-watchdog", daemon=True)
+    thread.start()
+    return thread
+
+
+class Beside:
+    """One job running in a forked worker while the caller does other work.
+
+    ``result()`` returns the worker's value; if the worker sends nothing for ``timeout_s`` seconds
+    (counted from its start, then from each block it sends: a stall), or dies, it is killed and
+    the job is rerun here: same function, same arguments, same result. ``ran_in_worker`` tells
+    afterwards which happened.
+    """
+
+    def __init__(self, fn: Callable[..., Any], args: tuple, timeout_s: float) -> None:
+        self.fn, self.args, self.timeout_s = fn, args, timeout_s
+        self.ran_in_worker = False
+        parent = os.getpid()
+        read_fd, write_fd = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the worker
+            os.close(read_fd)
+            _worker(parent, write_fd, fn, args)
+        os.close(write_fd)
+        self.pid, self._fd = pid, read_fd
+        self._started = time.monotonic()
+
+    def result(self) -> Any:
+        """The job's value, from the worker if it delivers within the timeout, else rerun here."""
+        data = self._collect()
+        self._reap()
+        if data is None:
+            return self.fn(*self.args)
+        self.ran_in_worker = True
+        return pickle.loads(data)
+
+    def _collect(self) -> bytes | None:
+        """The pickled result, or None when the worker stalled or died without one."""
+        parts: list[bytes] = []
+        last = self._started
+        try:
+            while True:
+                wait = self.timeout_s - (time.monotonic() - last)
+                if wait <= 0 or not select.select([self._fd], [], [], wait)[0]:
+                    os.kill(self.pid, signal.SIGKILL)
+                    return None
+                block = os.read(self._fd, READ_BLOCK)
+                if not block:
+                    break
+                parts.append(block)
+                last = time.monotonic()
+        finally:
+            os.close(self._fd)
+        data = b"".join(parts)
+        if not data.startswith(b"ok"):
+            return None
+        return data[2:]
+
+    def _reap(self) -> None:
+        os.waitpid(self.pid, 0)
+
+
+def _worker(parent: int, fd: int, fn: Callable[..., Any], args: tuple) -> None:
+    """The forked child: compute, send ``b"ok" + pickle``, exit without running the parent's
+    cleanup (atexit handlers, buffered files belong to the parent)."""
+    code = 1
+    try:
+        die_with_parent(parent)
+        payload = b"ok" + pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
+        view = memoryview(payload)
+        while view:
+            view = view[os.write(fd, view):]
+        code = 0
+    except BaseException:  # the caller reruns the job and meets the error itself
+        code = 1
+    finally:
+        os._exit(code)
+
+
+def beside(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | None:
+    """Start ``fn(*args)`` in a forked worker that dies with this process; None where forking is
+    unsafe or pointless (the caller then runs ``fn`` itself). ``timeout_s``: the longest the
+    worker may go without delivering, from its start or its last block sent, before it is killed
+    and the job rerun in-process (s)."""
+    if not _can_fork(1):
+        return None
+    return Beside(fn, args, timeout_s)

@@ -1,0 +1,128 @@
+"""Forked workers with real processes: they die with their parent (SIGKILL included), and a
+stalled worker is timed out and its job rerun in-process with the same result."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sdanc_ground.parallel import beside
+
+GONE_WITHIN_S = 5.0  # generous on a loaded 2-core machine; the kernel signal is immediate
+pytestmark = pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="forking needs two cores")
+
+
+def _table(n: int) -> np.ndarray:
+    return np.sin(np.arange(n, dtype=float)) * 1e3
+
+
+def _stalls_in_worker(caller: int, n: int) -> np.ndarray:
+    if os.getpid() != caller:
+        time.sleep(120.0)
+    return _table(n)
+
+
+def _fails(x: int) -> int:
+    raise ValueError(f"bad {x}")
+
+
+def _gone(pid: int) -> bool:
+    """True when ``pid`` no longer runs (absent, or a zombie nobody reaped yet)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return True
+    return stat.rsplit(")", 1)[1].split()[0] in ("Z", "X")
+
+
+def _wait_gone(pid: int) -> bool:
+    deadline = time.monotonic() + GONE_WITHIN_S
+    while time.monotonic() < deadline:
+        if _gone(pid):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_worker_result_equals_in_process() -> None:
+    job = beside(_table, 100_000, timeout_s=60.0)
+    assert job is not None
+    got = job.result()
+    assert job.ran_in_worker
+    np.testing.assert_array_equal(got, _table(100_000))
+
+
+def test_stalled_worker_is_killed_and_job_rerun_here() -> None:
+    t0 = time.monotonic()
+    job = beside(_stalls_in_worker, os.getpid(), 5000, timeout_s=0.5)
+    got = job.result()
+    assert time.monotonic() - t0 < 30.0
+    assert not job.ran_in_worker
+    np.testing.assert_array_equal(got, _table(5000))
+    assert _gone(job.pid)
+
+
+def test_a_failing_job_fails_in_the_caller() -> None:
+    job = beside(_fails, 7, timeout_s=30.0)
+    with pytest.raises(ValueError, match="bad 7"):
+        job.result()
+
+
+def _orphan_check(script: str) -> None:
+    """Run ``script`` as a parent that prints its worker's pid; SIGKILL it; the worker must go."""
+    parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent(script)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        line = parent.stdout.readline().strip()
+        assert line.isdigit(), f"parent printed {line!r}"
+        worker = int(line)
+        assert not _gone(worker)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(timeout=30)
+        assert _wait_gone(worker), f"worker {worker} outlived its killed parent"
+    finally:
+        parent.kill()
+        parent.wait()
+
+
+def test_beside_worker_dies_with_its_sigkilled_parent() -> None:
+    _orphan_check("""
+        import time
+        from sdanc_ground.parallel import beside
+        job = beside(time.sleep, 120, timeout_s=300)
+        print(job.pid, flush=True)
+        time.sleep(120)
+    """)
+
+
+def test_pool_worker_dies_with_its_sigkilled_parent() -> None:
+    _orphan_check("""
+        import os, time
+        from sdanc_ground.parallel import fork_pool
+        pool = fork_pool(1)
+        print(pool.submit(os.getpid).result(), flush=True)
+        time.sleep(120)
+    """)
+
+
+def test_watchdog_ends_an_orphan_without_the_kernel_signal() -> None:
+    _orphan_check("""
+        import os, time
+        from sdanc_ground.parallel import watch_parent
+        parent = os.getpid()
+        pid = os.fork()
+        if pid == 0:
+            watch_parent(parent, 0.05)
+            time.sleep(120)
+            os._exit(0)
+        print(pid, flush=True)
+        time.sleep(120)
+    """)
