@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from datetime import UTC, datetime
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ from ..telemetry.stream import FORMATS, open_stream, write_stream
 from .paths import check_input, check_output_file, reading, writing
 
 MAX_ISSUES_SHOWN = 20
+EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
 
 max_chunk_option = click.option(
     "--max-chunk-mb", type=click.FloatRange(min=0.0, min_open=True), default=None,
@@ -33,7 +34,11 @@ def read_input(path: Path, max_chunk_mb: float | None = None) -> Recording:
 
 
 def _utc_text(ns: int) -> str:
-    stamp = datetime.fromtimestamp(ns // 1_000_000_000, tz=UTC)
+    """ISO 8601 UTC of a time in ns since 1970, or a note when no calendar date has it."""
+    try:
+        stamp = EPOCH + timedelta(microseconds=ns // 1000)
+    except OverflowError:
+        return f"out of range ({ns} ns since 1970)"
     return stamp.strftime("%Y-%m-%dT%H:%M:%S") + f".{(ns % 1_000_000_000) // 1_000_000:03d}Z"
 
 

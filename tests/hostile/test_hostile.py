@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from fixtures.regenerate import GOLDEN
+
 from .corpus import Case, build, million_frame_log
 from .harness import Outcome, command, run_bounded
 
@@ -25,6 +27,8 @@ PARALLEL = 3  # cases at once: most of a case's time is interpreter start-up and
 _ROOT = Path(tempfile.mkdtemp(prefix="sdanc-hostile-"))
 atexit.register(shutil.rmtree, _ROOT, True)
 CASES = {c.name: c for c in build(_ROOT / "corpus")}
+GOLDEN_ISSUES = [i["kind"] for i in json.loads((GOLDEN / "report.mcap.json").read_text())["issues"]]
+"""What the golden pass itself reports (a sequence counter wrap): a valid variant reports it too."""
 
 
 def run_case(case: Case, cwd: Path) -> Outcome:
@@ -59,7 +63,8 @@ def check(case: Case, out: Outcome) -> None:
         decode = json.loads(out.stdout)["decode"]
         assert decode["frames_kept"] >= case.min_frames, f"{decode}; {what}"
         if case.clean:
-            assert not decode["issues"], f"a valid file called damaged: {decode['issues']}"
+            kinds = [i["kind"] for i in decode["issues"]]
+            assert kinds == GOLDEN_ISSUES, f"a valid file called damaged: {decode['issues']}"
 
 
 @pytest.mark.parametrize("name", list(CASES))
