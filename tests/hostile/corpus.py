@@ -50,7 +50,6 @@ class Case:
     shell: bool = False
     timeout_s: float = PARSE_TIMEOUT_S
     rss_mb: float = RSS_MB
-    slow: bool = False
 
 
 def _codes(*codes: int) -> frozenset[int]:
@@ -330,6 +329,7 @@ def _conformance(d: Path) -> list[Case]:
 def million_frame_log(d: Path) -> Case:
     """A million-frame candump log, written a tile at a time (the golden pass, log times moved
     on by its length per tile: its SCLKs repeat, which the sequence checks may report)."""
+    d.mkdir(parents=True, exist_ok=True)
     lines = (GOLDEN / "run.log").read_text(encoding="utf-8").splitlines()
     stamps = [float(line[1:line.index(")")]) for line in lines]
     rest = [line[line.index(")"):] for line in lines]
@@ -340,4 +340,4 @@ def million_frame_log(d: Path) -> Case:
             shift = tile * span
             f.write("".join(f"({s + shift:.6f}{r}\n" for s, r in zip(stamps, rest, strict=True)))
     return Case("million_frame_log", ("inspect", "--json", str(path)), SALVAGE,
-                GOLDEN_FRAMES * TILES, timeout_s=LARGE_TIMEOUT_S, slow=True)
+                GOLDEN_FRAMES * TILES, timeout_s=LARGE_TIMEOUT_S)
