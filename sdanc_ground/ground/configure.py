@@ -42,9 +42,9 @@ from ..telemetry.recording import Recording
 
 V1_SCENARIO_KEY = "scenario"
 """Metadata key under which a v1 recording carries its whole (truth-bearing) scenario."""
-TUNABLE_TABLES = ("detectors", "smoother", "spin_fit", "sdanc")
+TUNABLE_TABLES = ("detectors", "smoother", "spin_fit", "worker", "sdanc")
 """Top-level tables of tunables that configure passes on to the stages that own them."""
-ESTIMATOR_TABLES = ("smoother", "spin_fit")
+ESTIMATOR_TABLES = ("smoother", "spin_fit", "worker")
 """The tunable tables of the estimate stage."""
 V1_FILL: dict[str, tuple[tuple[str, str], ...]] = {
     "acc_resolution_mps": (("sensors", "acc_resolution_mps"),),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parallel import fork_pool
+from ..parallel import beside
 from ..params import ControllerParams
 from ..sdanc.tunables import SdancTunables
 from .best_estimate import BestEstimate, best_estimate, measurement
@@ -50,8 +50,10 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     The smoother's prior is the telemetered onboard spin where housekeeping covers more than
     half of the pass, else the rerun's; the choice does not depend on the machine. With the
     telemetered prior the two are independent, so on two cores the rerun runs in a forked
-    worker beside the smoother. Where the rerun fell back to one accelerometer the pass is
-    smoothed again on what it trusted.
+    worker beside the smoother (``parallel.beside``: it dies with this process, and one that
+    stalls past ``settings.worker`` is killed and the rerun done here, with the same result).
+    Where the rerun fell back to one accelerometer the pass is smoothed again on what it
+    trusted.
     """
     y, common = measurement(cycles, params)
     onboard_spin = cycles.onboard.spin_rate_hat
@@ -63,13 +65,13 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
         return best, time.perf_counter() - t0
 
-    pool = fork_pool(1) if telemetered else None
-    if pool is not None:
-        with pool:
-            job = pool.submit(_timed_rerun, cycles, params, settings.sdanc)
-            best, smoothing_s = smooth_from(
-                np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
-            track, rerun_s = job.result()
+    timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
+    job = beside(_timed_rerun, cycles, params, settings.sdanc, timeout_s=timeout_s) \
+        if telemetered else None
+    if job is not None:
+        best, smoothing_s = smooth_from(
+            np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
+        track, rerun_s = job.result()
     else:
         track, rerun_s = _timed_rerun(cycles, params, settings.sdanc)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \

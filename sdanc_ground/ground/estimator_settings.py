@@ -69,12 +69,28 @@ class SpinFitSettings:
 
 
 @dataclass(frozen=True)
+class WorkerSettings:
+    """The forked worker that runs the rerun beside the smoother (``--set worker.<field>``).
+
+    A worker that delivers nothing within floor_s + per_cycle_s * cycles is killed and the rerun
+    done in-process, with the same result."""
+
+    floor_s: float = setting(
+        60.0, "a short pass may still wait for a loaded machine: never time out sooner",
+        unit="s", lo=0.1)
+    per_cycle_s: float = setting(
+        2e-3, "the rerun costs 20-50 us a cycle on the 2-core reference machine: 40x margin",
+        unit="s", lo=0.0)
+
+
+@dataclass(frozen=True)
 class EstimatorSettings:
     """Every tunable of the estimate stage: the ground estimators' and the rerun SDANC's
     (``--set sdanc.<field>``: a what-if rerun with other onboard gates and thresholds)."""
 
     smoother: SmootherSettings = SmootherSettings()
     spin_fit: SpinFitSettings = SpinFitSettings()
+    worker: WorkerSettings = WorkerSettings()
     sdanc: SdancTunables = SdancTunables()
 
 

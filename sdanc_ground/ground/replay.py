@@ -136,9 +136,11 @@ def replay(
     params_file: Path | None = None,
     overrides: Sequence[str] = (),
     progress: Callable[[str, float], None] | None = None,
+    max_chunk_mb: float | None = None,
 ) -> ReplayResult:
     """Replay ``input_path`` into ``out_dir``: decode -> configure -> assemble -> estimate ->
-    detect -> write. ``progress(stage, fraction)`` is told as each stage starts."""
+    detect -> write. ``progress(stage, fraction)`` is told as each stage starts;
+    ``max_chunk_mb`` caps one decompressed chunk or container (MiB; None: the reader's default)."""
     timings: dict[str, float] = {}
 
     def tell(name: str, fraction: float) -> float:
@@ -147,7 +149,7 @@ def replay(
         return time.perf_counter()
 
     t0 = tell("decoding", 0.0)
-    recording = open_stream(input_path)
+    recording = open_stream(input_path, max_chunk_mb=max_chunk_mb)
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
