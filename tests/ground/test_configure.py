@@ -44,7 +44,7 @@ def test_recording_carries_the_fixture_onboard_load(golden):
     assert cfg.controller == load_scenario("fixture").controller_params()
     assert cfg.notes == ()
     assert cfg.detectors == {} and cfg.sdanc == {}
-    assert cfg.estimators == {"smoother": {}, "spin_fit": {}}
+    assert cfg.estimators == {"smoother": {}, "spin_fit": {}, "worker": {}}
 
 
 def test_v1_recording_gives_the_same_parameters_and_hides_its_truth(golden, legacy):
@@ -100,7 +100,7 @@ def test_can_log_takes_the_params_file_then_set(tmp_path):
                                 "spin_fit.knot_s=12", "sdanc.gate=0.5"])
     assert cfg.controller.deadband_final_rad == pytest.approx(0.004)
     assert cfg.detectors == {"dissipation": {"limit_w": 2.0, "x": 5}}
-    assert cfg.estimators == {"smoother": {"q": 1.5}, "spin_fit": {"knot_s": 12}}
+    assert cfg.estimators == {"smoother": {"q": 1.5}, "spin_fit": {"knot_s": 12}, "worker": {}}
     assert cfg.sdanc == {"gate": 0.5}
 
 
