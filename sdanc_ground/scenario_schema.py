@@ -115,7 +115,7 @@ _P, _C = PlantParams, ControllerParams
 SCHEMA: dict[str, Any] = {
     "name": Key("custom", str, doc="scenario name"),
     "description": Key("", str),
-    "duration_s": Key(120.0, _NUM, 0.05, 36000.0, doc="simulated time, s"),
+    "duration_s": Key(120.0, _NUM, 0.05, 172800.0, doc="simulated time, s (up to two days)"),
     "seed": Key(0, int, 0, 2**63 - 1, doc="seed of every random draw"),
     "spacecraft": {
         "ix_kgm2": param(_P, "inertia.ix", doc="true inertia, kg*m^2"),

@@ -13,9 +13,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
+from functools import cached_property
 from pathlib import Path
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from . import __version__
 from .params import RPM
@@ -35,6 +35,9 @@ from .telemetry.frames import (
 )
 from .telemetry.stream import write_stream
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 TRUTH_COLUMNS = (
     "t", "omega_x", "omega_y", "omega_z", "q0", "q1", "q2", "q3", "nutation_deg", "spin_rpm",
     "energy_j", "momentum_nms", "dissipation_w",
@@ -49,12 +52,30 @@ CLOCK_CORRELATION_PERIOD_S = 60.0
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """One closed-loop run: truth and onboard tables (one row per control cycle) and the frames."""
+    """One closed-loop run: truth and onboard rows (one per control cycle) and the frames.
+
+    ``truth`` and ``onboard`` are the rows as pandas tables, built on first use (``save_run``
+    writes the rows without them, so ``simulate`` never imports pandas).
+    """
 
     scenario: Scenario
-    truth: pd.DataFrame
-    onboard: pd.DataFrame
+    truth_rows: list[tuple]
+    onboard_rows: list[tuple]
     frames: list[Frame]
+
+    @cached_property
+    def truth(self) -> pd.DataFrame:
+        """truth.csv's table: TRUTH_COLUMNS, SI units."""
+        import pandas as pd
+
+        return pd.DataFrame(self.truth_rows, columns=list(TRUTH_COLUMNS))
+
+    @cached_property
+    def onboard(self) -> pd.DataFrame:
+        """onboard.csv's table: ONBOARD_COLUMNS."""
+        import pandas as pd
+
+        return pd.DataFrame(self.onboard_rows, columns=list(ONBOARD_COLUMNS))
 
 
 def utc_epoch_ns(text: str) -> int:
@@ -133,12 +154,7 @@ def simulate(
             axial_on_s=out.axial_on_ms / 1000.0,
             spin_on=out.spin_thrusters_on,
         )
-    return SimulationResult(
-        scenario,
-        pd.DataFrame(truth_rows, columns=list(TRUTH_COLUMNS)),
-        pd.DataFrame(onboard_rows, columns=list(ONBOARD_COLUMNS)),
-        frames,
-    )
+    return SimulationResult(scenario, truth_rows, onboard_rows, frames)
 
 
 def recording_metadata(scenario: Scenario) -> dict[str, str]:
@@ -153,14 +169,27 @@ def recording_metadata(scenario: Scenario) -> dict[str, str]:
     }
 
 
+def write_csv(columns: tuple[str, ...], rows: list[tuple], path: Path) -> None:
+    """``rows`` (floats, ints, bools) as CSV under the header ``columns``: byte for byte what
+    ``pandas.DataFrame(rows).to_csv(path, index=False)`` writes (shortest round-trip floats,
+    NaN as an empty cell), several times faster than pandas' cell-by-cell float formatting."""
+    with open(path, "w", encoding="utf-8", newline="") as f:
+        f.write(",".join(columns) + "\n")
+        for row in rows:
+            line = ",".join(map(repr, row))
+            if "nan" in line:
+                line = ",".join("" if v != v else repr(v) for v in row)
+            f.write(line + "\n")
+
+
 def save_run(
     result: SimulationResult, out_dir: Path, formats: tuple[str, ...] = ("mcap",)
 ) -> list[Path]:
     """Write truth.csv, onboard.csv, scenario.toml and the telemetry files; returns their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / "truth.csv", out_dir / "onboard.csv", out_dir / "scenario.toml"]
-    result.truth.to_csv(paths[0], index=False)
-    result.onboard.to_csv(paths[1], index=False)
+    write_csv(TRUTH_COLUMNS, result.truth_rows, paths[0])
+    write_csv(ONBOARD_COLUMNS, result.onboard_rows, paths[1])
     paths[2].write_text(result.scenario.to_toml(), encoding="utf-8")
     metadata = recording_metadata(result.scenario)
     for fmt in dict.fromkeys(("mcap", *formats)):
