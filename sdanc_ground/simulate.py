@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from datetime import datetime
 from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from . import __version__
 from .params import RPM
@@ -23,7 +25,7 @@ from .plant import plant_from_scenario
 from .scenario import ONBOARD_LOAD_KEY, Scenario
 from .sdanc.controller import Sdanc
 from .sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
-from .telemetry.can_codec import fast_on_grid
+from .telemetry import contract
 from .telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -99,9 +101,10 @@ def simulate(
     utc0 = utc_epoch_ns(tel["utc_epoch"])
     corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
     progress_every = max(1, n_cycles // 100)
-    on_grid = fast_on_grid("housekeeping")
 
-    frames: list[Frame] = []
+    frames: list[Frame | None] = []
+    housekeeping: list[tuple] = []
+    housekeeping_at: list[int] = []
     truth_rows: list[tuple] = []
     onboard_rows: list[tuple] = []
     pending: list[SunPulseEdge] = []
@@ -127,11 +130,13 @@ def simulate(
         if out.spin_thrusters_on != spin_state:
             spin_state = out.spin_thrusters_on
             frames.append(SpinThrusterState(sclk, spin_state))
-        frames.append(on_grid(Housekeeping(
+        housekeeping_at.append(len(frames))
+        frames.append(None)  # the cycle's housekeeping, put on the wire grid after the loop
+        housekeeping.append((
             sclk, out.spin_rate_hat, out.alpha_z_hat, out.omega_x_hat, out.omega_y_hat,
             out.misalignment_hat, out.deadband_rad * 1000.0, out.mode, out.zcd_count,
             out.sun_count,
-        )))
+        ))
 
         truth = plant.truth()
         wx, wy, wz = truth.omega
@@ -154,7 +159,21 @@ def simulate(
             axial_on_s=out.axial_on_ms / 1000.0,
             spin_on=out.spin_thrusters_on,
         )
+    for at, frame in zip(housekeeping_at, housekeeping_frames(housekeeping), strict=True):
+        frames[at] = frame
     return SimulationResult(scenario, truth_rows, onboard_rows, frames)
+
+
+def housekeeping_frames(rows: list[tuple]) -> list[Housekeeping]:
+    """Housekeeping frames of ``rows`` (their fields in order) on the wire grid, in bulk:
+    ``contract.grid`` per column equals ``contract.on_grid`` per frame value for value, at a
+    tenth of the cost."""
+    if not rows:
+        return []
+    names = [f.name for f in fields(Housekeeping)]
+    columns = [contract.grid("housekeeping", name, np.asarray(column)).tolist()
+               for name, column in zip(names, zip(*rows, strict=True), strict=True)]
+    return [Housekeeping(*values) for values in zip(*columns, strict=True)]
 
 
 def recording_metadata(scenario: Scenario) -> dict[str, str]:
