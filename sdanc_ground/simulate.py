@@ -10,7 +10,7 @@ beside them for tests and validation only (DESIGN.md principle 3), and the recor
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from datetime import datetime
 from functools import cached_property
@@ -35,7 +35,7 @@ from .telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from .telemetry.stream import write_stream
+from .telemetry.stream_writer import open_frame_writer
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -50,6 +50,9 @@ ONBOARD_COLUMNS = (
 )
 CLOCK_CORRELATION_PERIOD_S = 60.0
 """How often the spacecraft sends a clock-correlation frame, s."""
+BLOCK_CYCLES = 6000
+"""Control cycles per block written by ``simulate_to`` (60 s of flight at 10 ms, ~5 MB of rows
+and frames): memory stays flat, and the writers' per-block costs stay negligible."""
 
 
 @dataclass(frozen=True)
@@ -86,10 +89,55 @@ def utc_epoch_ns(text: str) -> int:
     return int(round(stamp.timestamp())) * 1_000_000_000 + stamp.microsecond * 1000
 
 
+@dataclass(frozen=True)
+class RunBlock:
+    """A run's rows and frames over consecutive control cycles (``simulate_to`` writes a run
+    block by block; ``simulate`` joins them)."""
+
+    truth_rows: list[tuple]
+    onboard_rows: list[tuple]
+    frames: list[Frame]
+
+
 def simulate(
     scenario: Scenario, progress: Callable[[float], None] | None = None
 ) -> SimulationResult:
-    """Run ``scenario`` in closed loop. ``progress`` (if given) is called with the fraction done."""
+    """Run ``scenario`` in closed loop, in memory (for short runs: about 270 MB per hour of
+    flight; ``simulate_to`` writes a run of any length in bounded memory). ``progress`` (if
+    given) is called with the fraction done."""
+    truth_rows: list[tuple] = []
+    onboard_rows: list[tuple] = []
+    frames: list[Frame] = []
+    for block in run_blocks(scenario, progress):
+        truth_rows += block.truth_rows
+        onboard_rows += block.onboard_rows
+        frames += block.frames
+    return SimulationResult(scenario, truth_rows, onboard_rows, frames)
+
+
+def simulate_to(
+    scenario: Scenario, out_dir: Path, formats: tuple[str, ...] = ("mcap",),
+    progress: Callable[[float], None] | None = None, block_cycles: int = BLOCK_CYCLES,
+) -> list[Path]:
+    """Run ``scenario`` in closed loop and write its files as it goes (``save_run``'s files, byte
+    for byte), holding one block of ``block_cycles`` cycles at a time; returns the paths."""
+    files = RunFiles(scenario, out_dir, formats)
+    try:
+        for block in run_blocks(scenario, progress, block_cycles):
+            files.write(block)
+    except BaseException:
+        files.abort()
+        raise
+    files.close()
+    return files.paths
+
+
+def run_blocks(
+    scenario: Scenario, progress: Callable[[float], None] | None = None,
+    block_cycles: int = BLOCK_CYCLES,
+) -> Iterator[RunBlock]:
+    """The closed loop, one ``RunBlock`` per ``block_cycles`` control cycles (the last may be
+    shorter)."""
     plant = plant_from_scenario(scenario)
     cp = scenario.controller_params()
     controller = Sdanc(cp)
@@ -101,6 +149,7 @@ def simulate(
     utc0 = utc_epoch_ns(tel["utc_epoch"])
     corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
     progress_every = max(1, n_cycles // 100)
+    block_cycles = max(1, int(block_cycles))
 
     frames: list[Frame | None] = []
     housekeeping: list[tuple] = []
@@ -118,23 +167,29 @@ def simulate(
             pending.append(
                 SunPulseEdge(epoch_ms * 1000 + int(round(edge_s * 1e6)), int(round(width_s * 1e6)))
             )
-        due = tuple(p for p in pending if pulse_due(p, sclk))
-        pending = [p for p in pending if not pulse_due(p, sclk)]
+        if pending:
+            due = tuple(p for p in pending if pulse_due(p, sclk))
+            if due:
+                pending = [p for p in pending if not pulse_due(p, sclk)]
+        else:
+            due = ()
         raw, healthy = plant.accelerometer_counts()
         out, _ = controller.step(CycleInput(sclk, raw, healthy, due))
 
         frames.append(AccSample(k % 256, sclk, raw[0], raw[1], healthy[0], healthy[1]))
-        frames.extend(SunPulse(p.edge_us, p.width_us) for p in due)
+        if due:
+            frames.extend(SunPulse(p.edge_us, p.width_us) for p in due)
         if out.axial_on_ms > 0:
             frames.append(AxialCommand(sclk, out.axial_thruster, out.axial_on_ms))
         if out.spin_thrusters_on != spin_state:
             spin_state = out.spin_thrusters_on
             frames.append(SpinThrusterState(sclk, spin_state))
         housekeeping_at.append(len(frames))
-        frames.append(None)  # the cycle's housekeeping, put on the wire grid after the loop
+        frames.append(None)  # the cycle's housekeeping, put on the wire grid once per block
+        deadband_mrad = out.deadband_rad * 1000.0
         housekeeping.append((
             sclk, out.spin_rate_hat, out.alpha_z_hat, out.omega_x_hat, out.omega_y_hat,
-            out.misalignment_hat, out.deadband_rad * 1000.0, out.mode, out.zcd_count,
+            out.misalignment_hat, deadband_mrad, out.mode, out.zcd_count,
             out.sun_count,
         ))
 
@@ -146,11 +201,16 @@ def simulate(
         ))
         onboard_rows.append((
             t, out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat / RPM, out.alpha_z_hat,
-            out.misalignment_hat, out.deadband_rad * 1000.0, out.mode, out.axial_on_ms,
+            out.misalignment_hat, deadband_mrad, out.mode, out.axial_on_ms,
             out.spin_thrusters_on,
         ))
         if progress is not None and k % progress_every == 0:
             progress(k / n_cycles if n_cycles else 1.0)
+        if k == n_cycles or len(truth_rows) == block_cycles:
+            for at, frame in zip(housekeeping_at, housekeeping_frames(housekeeping), strict=True):
+                frames[at] = frame
+            yield RunBlock(truth_rows, onboard_rows, frames)
+            frames, housekeeping, housekeeping_at, truth_rows, onboard_rows = [], [], [], [], []
         if k == n_cycles:
             break
         plant.advance(
@@ -159,9 +219,6 @@ def simulate(
             axial_on_s=out.axial_on_ms / 1000.0,
             spin_on=out.spin_thrusters_on,
         )
-    for at, frame in zip(housekeeping_at, housekeeping_frames(housekeeping), strict=True):
-        frames[at] = frame
-    return SimulationResult(scenario, truth_rows, onboard_rows, frames)
 
 
 def housekeeping_frames(rows: list[tuple]) -> list[Housekeeping]:
@@ -188,31 +245,73 @@ def recording_metadata(scenario: Scenario) -> dict[str, str]:
     }
 
 
-def write_csv(columns: tuple[str, ...], rows: list[tuple], path: Path) -> None:
-    """``rows`` (floats, ints, bools) as CSV under the header ``columns``: byte for byte what
-    ``pandas.DataFrame(rows).to_csv(path, index=False)`` writes (shortest round-trip floats,
-    NaN as an empty cell), several times faster than pandas' cell-by-cell float formatting."""
-    with open(path, "w", encoding="utf-8", newline="") as f:
-        f.write(",".join(columns) + "\n")
+class CsvRows:
+    """A CSV file written row block by row block: byte for byte what
+    ``pandas.DataFrame(rows).to_csv(path, index=False)`` writes of all the rows (shortest
+    round-trip floats, NaN as an empty cell), several times faster than pandas' cell-by-cell
+    float formatting."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...]) -> None:
+        self.file = open(path, "w", encoding="utf-8", newline="")  # noqa: SIM115 - close()
+        self.file.write(",".join(columns) + "\n")
+
+    def write(self, rows: list[tuple]) -> None:
+        """Append ``rows`` (floats, ints, bools)."""
+        lines = []
         for row in rows:
             line = ",".join(map(repr, row))
             if "nan" in line:
                 line = ",".join("" if v != v else repr(v) for v in row)
-            f.write(line + "\n")
+            lines.append(line)
+        if lines:
+            self.file.write("\n".join(lines) + "\n")
+
+    def close(self) -> None:
+        self.file.close()
+
+    abort = close
+
+
+class RunFiles:
+    """A run's files, written block by block: truth.csv, onboard.csv, scenario.toml and the
+    telemetry files (``telemetry.mcap`` always, then each of ``formats``)."""
+
+    def __init__(self, scenario: Scenario, out_dir: Path, formats: tuple[str, ...]) -> None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        self.paths = [out_dir / "truth.csv", out_dir / "onboard.csv", out_dir / "scenario.toml"]
+        self.paths[2].write_text(scenario.to_toml(), encoding="utf-8")
+        self.truth = CsvRows(self.paths[0], TRUTH_COLUMNS)
+        self.onboard = CsvRows(self.paths[1], ONBOARD_COLUMNS)
+        metadata = recording_metadata(scenario)
+        self.telemetry = []
+        for fmt in dict.fromkeys(("mcap", *formats)):
+            path = out_dir / f"telemetry.{fmt}"
+            self.telemetry.append(open_frame_writer(path, fmt, metadata))
+            self.paths.append(path)
+
+    def write(self, block: RunBlock) -> None:
+        """Append one block of rows and frames to every file."""
+        self.truth.write(block.truth_rows)
+        self.onboard.write(block.onboard_rows)
+        for writer in self.telemetry:
+            writer.write(block.frames)
+
+    def close(self) -> None:
+        """Finish every file."""
+        for writer in (self.truth, self.onboard, *self.telemetry):
+            writer.close()
+
+    def abort(self) -> None:
+        """Close every file as it is (the run did not complete)."""
+        for writer in (self.truth, self.onboard, *self.telemetry):
+            writer.abort()
 
 
 def save_run(
     result: SimulationResult, out_dir: Path, formats: tuple[str, ...] = ("mcap",)
 ) -> list[Path]:
     """Write truth.csv, onboard.csv, scenario.toml and the telemetry files; returns their paths."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = [out_dir / "truth.csv", out_dir / "onboard.csv", out_dir / "scenario.toml"]
-    write_csv(TRUTH_COLUMNS, result.truth_rows, paths[0])
-    write_csv(ONBOARD_COLUMNS, result.onboard_rows, paths[1])
-    paths[2].write_text(result.scenario.to_toml(), encoding="utf-8")
-    metadata = recording_metadata(result.scenario)
-    for fmt in dict.fromkeys(("mcap", *formats)):
-        path = out_dir / f"telemetry.{fmt}"
-        write_stream(result.frames, path, fmt, metadata)
-        paths.append(path)
-    return paths
+    files = RunFiles(result.scenario, out_dir, formats)
+    files.write(RunBlock(result.truth_rows, result.onboard_rows, result.frames))
+    files.close()
+    return files.paths

@@ -38,7 +38,7 @@ def simulate_cmd(scenario: str, out_dir: Path, overrides: tuple[str, ...], seed:
     resolved scenario that reproduces the run) and telemetry.mcap plus the chosen CAN logs.
     """
     from ..scenario import load_scenario  # the simulator: imported only when it runs
-    from ..simulate import save_run, simulate
+    from ..simulate import simulate_to
 
     chosen = _formats(formats)
     check_output_dir(out_dir, "--out")
@@ -54,9 +54,8 @@ def simulate_cmd(scenario: str, out_dir: Path, overrides: tuple[str, ...], seed:
                 bar.update(step)
                 done[0] += step
 
-        result = simulate(sc, progress)
-    with writing(out_dir, "--out"):
-        paths = save_run(result, out_dir, chosen)
+        with writing(out_dir, "--out"):
+            paths = simulate_to(sc, out_dir, chosen, progress)
     for path in paths:
         click.echo(str(path))
 

@@ -1,6 +1,7 @@
-"""CAN text logs: ASC, candump ``.log``, python-can CSV and PEAK TRC, read and written.
+"""CAN text logs: ASC, candump ``.log``, python-can CSV and PEAK TRC, read (written by
+``can_text_writer``).
 
-Writers and readers are python-can's. Reading goes over a line source that knows which line each
+Readers are python-can's. Reading goes over a line source that knows which line each
 message came from: a line the reader rejects (it raises one of ``_LINE_ERRORS``) or passes over
 in silence is reported as ``garbage`` with its line number, and reading resumes after it.
 """
@@ -8,12 +9,8 @@ in silence is reported as ``garbage`` with its line number, and reading resumes 
 from __future__ import annotations
 
 import binascii
-import io
 import logging
-import os
 import re
-from datetime import UTC, datetime
-from pathlib import Path
 
 import can
 
@@ -27,58 +24,6 @@ TEXT_FORMATS = ("asc", "log", "csv", "trc")
 _LINE_ERRORS = (ValueError, IndexError, KeyError, binascii.Error, can.CanError)
 """What python-can's text readers raise on a line they cannot parse (bad numbers, missing
 fields, bad base64 in CSV, unknown TRC columns)."""
-
-
-# -- writing ---------------------------------------------------------------------------------
-
-
-def write_text(msgs: list[can.Message], path: Path, fmt: str) -> None:
-    """Write ``msgs`` as a text log of format ``fmt`` (byte-identical for identical messages)."""
-    buffer = _NamedStringIO(path.name)
-    if fmt == "asc":
-        writer = can.ASCWriter(buffer)
-    elif fmt == "log":
-        writer = can.CanutilsLogWriter(buffer, channel="can0")
-    elif fmt == "csv":
-        writer = can.CSVWriter(buffer)
-    elif fmt == "trc":
-        writer = can.TRCWriter(buffer)
-    else:
-        raise ValueError(f"not a CAN text log format: {fmt!r}")
-    for msg in msgs:
-        writer.on_message_received(msg)
-    writer.stop()
-    text = buffer.getvalue()
-    if buffer.newline != "\n":
-        text = text.replace("\n", buffer.newline)
-    # byte-identical output for identical frames: python-can puts the wall-clock time (ASC) and
-    # the absolute output path (TRC) in the header; use the first message's time and the name
-    if fmt == "asc" and text.startswith("date "):
-        first = datetime.fromtimestamp(msgs[0].timestamp, tz=UTC)
-        stamp = first.strftime(can.ASCWriter.FORMAT_DATE.format(f"{first.microsecond // 1000:03d}"))
-        text = f"date {stamp}" + text[text.index("\n"):]
-        # python-can writes the trigger block's milliseconds unpadded ("18:00:00.1" for 1 ms),
-        # which its reader takes for 100 ms
-        text = re.sub(r"(?m)^Begin Triggerblock .*$", f"Begin Triggerblock {stamp}", text, count=1)
-    elif fmt == "trc":
-        text = text.replace(f";   {os.path.abspath(path.name)}\r", f";   {path.name}\r", 1)
-    path.write_bytes(text.encode("utf-8"))
-
-
-class _NamedStringIO(io.StringIO):
-    """An in-memory text file with a ``name`` (python-can's TRC writer prints it)."""
-
-    def __init__(self, name: str) -> None:
-        super().__init__()
-        self.name = name
-        self.newline = "\n"
-
-    def reconfigure(self, newline: str = "\n", **_kwargs) -> None:
-        """Like ``TextIOWrapper.reconfigure``: the TRC writer asks for CRLF line ends."""
-        self.newline = newline
-
-    def close(self) -> None:  # keep the text readable after the writer's stop()
-        return None
 
 
 # -- reading ---------------------------------------------------------------------------------

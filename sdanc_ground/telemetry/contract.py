@@ -12,7 +12,8 @@ Nothing here restates a width: ``wire()`` reads them once per process. Use
   both, and both equal a cantools encode / decode round trip (tests check it);
 * ``violation(frame)`` / ``check_frame(frame)``: readers turn a value outside the contract into
   damage, writers refuse it with ``WireRangeError``;
-* ``receive_times_ns(frames, ...)``: the ground receive time both writers put in their logs;
+* ``receive_times_ns(frames, ...)`` / ``ReceiveClock``: the ground receive time both writers put
+  in their logs (whole stream / block by block);
 * ``check_sensor_config(...)``: whether a scenario's accelerometer settings fit the wire.
 """
 
@@ -289,26 +290,56 @@ def receive_times_ns(frames: Sequence[Frame], *, latency_ns: int, edge_ms: bool)
     ``latency_ns``, never below 0. Without any clock correlation the SCLK itself is taken as time
     since the epoch. A sun pulse's clock is its leading edge, floored to its SCLK ms when
     ``edge_ms`` (the CAN writer's choice since v1, kept so recordings stay byte-identical).
+    ``ReceiveClock`` gives the same times to a stream written block by block.
     """
-    wrap_ns = wire().sclk_wrap_ms * _NS_PER_MS
-    half = wrap_ns // 2
+    clock = ReceiveClock(latency_ns=latency_ns, edge_ms=edge_ms)
+    return clock.push(frames)[1] + clock.flush()[1]
 
-    def clock_ns(frame: Frame) -> int:
+
+class ReceiveClock:
+    """``receive_times_ns`` of a stream given block by block, equal to it over the whole stream.
+
+    ``push(block)`` returns the frames it can time now and their times; frames before the
+    stream's first clock correlation wait (they are timed by it) until one arrives or ``flush()``
+    (the end of the stream: without any correlation the SCLK itself is their time).
+    """
+
+    def __init__(self, *, latency_ns: int, edge_ms: bool) -> None:
+        self.latency_ns = latency_ns
+        self.edge_ms = edge_ms
+        self.wrap_ns = wire().sclk_wrap_ms * _NS_PER_MS
+        self.base: tuple[int, int] | None = None  # (SCLK ns, UTC ns) of the correlation in force
+        self.waiting: list[Frame] = []
+
+    def _clock_ns(self, frame: Frame) -> int:
         if type(frame) is SunPulse:
-            if edge_ms:
+            if self.edge_ms:
                 return frame.edge_us // 1000 * _NS_PER_MS
             return frame.edge_us * _NS_PER_US
         return frame.sclk_ms * _NS_PER_MS
 
-    corr = next((f for f in frames if type(f) is ClockCorrelation), None)
-    if corr is None:
-        return [max(0, clock_ns(f) + latency_ns) for f in frames]
-    out = []
-    base_ns, base_utc = corr.sclk_ms * _NS_PER_MS, corr.utc_ns
-    for frame in frames:
-        if type(frame) is ClockCorrelation:
-            base_ns, base_utc = frame.sclk_ms * _NS_PER_MS, frame.utc_ns
-        delta = (clock_ns(frame) - base_ns + half) % wrap_ns - half
-        out.append(max(0, base_utc + delta + latency_ns))
-    return out
+    def push(self, frames: Sequence[Frame]) -> tuple[list[Frame], list[int]]:
+        """(frames timed now, in stream order, and their receive times, ns)."""
+        if self.base is None:
+            corr = next((f for f in frames if type(f) is ClockCorrelation), None)
+            if corr is None:
+                self.waiting.extend(frames)
+                return [], []
+            self.base = (corr.sclk_ms * _NS_PER_MS, corr.utc_ns)
+            frames, self.waiting = [*self.waiting, *frames], []
+        wrap_ns, latency_ns, clock_ns = self.wrap_ns, self.latency_ns, self._clock_ns
+        half = wrap_ns // 2
+        base_ns, base_utc = self.base
+        out = []
+        for frame in frames:
+            if type(frame) is ClockCorrelation:
+                base_ns, base_utc = frame.sclk_ms * _NS_PER_MS, frame.utc_ns
+            delta = (clock_ns(frame) - base_ns + half) % wrap_ns - half
+            out.append(max(0, base_utc + delta + latency_ns))
+        self.base = (base_ns, base_utc)
+        return list(frames), out
 
+    def flush(self) -> tuple[list[Frame], list[int]]:
+        """The end of the stream: the frames still waiting (no correlation came), SCLK-timed."""
+        frames, self.waiting = self.waiting, []
+        return frames, [max(0, self._clock_ns(f) + self.latency_ns) for f in frames]

@@ -55,7 +55,6 @@ from .mcap_channels import (
     METADATA_NAME,
     SCHEMA_ENCODING,
     SEQUENCE_NOTE,
-    ChannelSpec,
     channel_specs,
 )
 from .mcap_codec import encode_texts
@@ -79,7 +78,7 @@ def write_mcap(
     log_times_ns: Sequence[int] | None = None,
     chunk_size: int = DEFAULT_CHUNK_SIZE,
 ) -> None:
-    """Write ``frames`` (in stream order) to an MCAP file at ``path``.
+    """Write ``frames`` (in stream order) to an MCAP file at ``path`` (``McapWriter`` in one go).
 
     metadata: string key/values for the ``sdanc`` metadata record, e.g. ``scenario`` (TOML text),
         ``scenario_name``, ``software_version`` (defaults to this package's version).
@@ -95,26 +94,11 @@ def write_mcap(
     Raises WireRangeError (one line naming kind, field and value) for a value the wire contract
     cannot carry (out of range, non-finite), TypeError / ValueError for arguments that cannot be
     written (a non-frame, a field of the wrong type, a non-string metadata value, a log_times_ns
-    of the wrong length).
+    of the wrong length); nothing is written then.
     """
-    specs = channel_specs()
-    meta = _metadata_record(metadata)
-    kind_of = {spec.cls: i for i, spec in enumerate(specs)}
-    try:
-        kinds = [kind_of[type(frame)] for frame in frames]
-    except KeyError as exc:
-        raise TypeError(f"write_mcap: not a frame record: {exc.args[0]!r}") from None
-    texts = encode_texts(frames, kinds, specs)
-    if log_times_ns is None:
-        times = contract.receive_times_ns(frames, latency_ns=0, edge_ms=False)
-    else:
-        if len(log_times_ns) != len(frames):
-            raise ValueError(f"write_mcap: {len(log_times_ns)} log times for {len(frames)} frames")
-        times = [int(t) for t in log_times_ns]
-    times = _monotonic_per_channel(times, kinds, len(specs))
-
-    with open(path, "wb") as stream:
-        _FileWriter(stream, specs, chunk_size).write(kinds, texts, times, meta, dbc_text)
+    writer = McapWriter(path, metadata=metadata, dbc_text=dbc_text, chunk_size=chunk_size)
+    writer.write(frames, log_times_ns)
+    writer.close()
 
 
 def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
@@ -132,31 +116,101 @@ def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
     return meta
 
 
-def _monotonic_per_channel(times: list[int], kinds: list[int], n_channels: int) -> list[int]:
-    last = [0] * n_channels
-    out = []
-    for t, k in zip(times, kinds, strict=True):
-        if t < last[k]:
-            t = last[k]
-        elif t >= 1 << 64:
-            raise ValueError(f"write_mcap: log time {t} does not fit MCAP's u64")
-        last[k] = t
-        out.append(t)
-    return out
+class McapWriter:
+    """An MCAP file written block by block: ``write(frames)`` any number of times, then
+    ``close()`` (or ``abort()`` to drop the handle without the summary).
 
+    The file is byte-identical to ``write_mcap`` of the whole stream: the receive clock, the
+    per-channel monotonic log times, the open chunk, the message sequence, the indexes and the
+    statistics are carried across blocks. The file is created by the first ``write`` (or by
+    ``close``), after that block is encoded: a block refused by the contract writes nothing.
+    """
 
-class _FileWriter:
-    """Writes the records, keeping the offsets, indexes, statistics and data section CRC."""
-
-    def __init__(self, stream, specs: tuple[ChannelSpec, ...], chunk_size: int):
-        self.stream = stream
-        self.specs = specs
+    def __init__(self, path: str | PathLike[str], *, metadata: dict[str, str], dbc_text: str,
+                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
+        self.path = path
+        self.specs = channel_specs()
+        self.meta = _metadata_record(metadata)
+        self.dbc_text = dbc_text
+        self.kind_of = {spec.cls: i for i, spec in enumerate(self.specs)}
+        self.clock = contract.ReceiveClock(latency_ns=0, edge_ms=False)
         self.chunk_size = max(1, int(chunk_size))
+        self.stream = None
         self.offset = 0
         self.crc = 0
         self.compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
         self.chunk_indexes: list[ChunkIndex] = []
-        self.channel_counts = {i + 1: 0 for i in range(len(specs))}
+        self.channel_counts = {i + 1: 0 for i in range(len(self.specs))}
+        self.last_times = [0] * len(self.specs)  # per channel, for the monotonic log times
+        self.sequence = 0
+        self.time_span: tuple[int, int] | None = None  # (first, last) log time written
+        self.attachment: Attachment | None = None
+        self.meta_at = self.att_at = (0, 0)
+        # the open chunk: message records, index entries per channel, uncompressed size
+        self.parts: list[bytes] = []
+        self.index: dict[int, list[tuple[int, int]]] = {}
+        self.size = 0
+
+    def write(self, frames: Sequence[Frame], log_times_ns: Sequence[int] | None = None) -> None:
+        """Append ``frames`` (the next block of the stream) with their receive times (derived
+        from the clock correlation frames when None; see ``write_mcap``)."""
+        self._kinds(frames)  # a non-frame is refused before the clock reads it
+        if log_times_ns is not None:
+            if len(log_times_ns) != len(frames):
+                raise ValueError(
+                    f"write_mcap: {len(log_times_ns)} log times for {len(frames)} frames")
+            times = [int(t) for t in log_times_ns]
+        else:
+            frames, times = self.clock.push(frames)
+        self._write(frames, times)
+
+    def close(self) -> None:
+        """Write the frames still waiting for a clock, the last chunk, the summary and the
+        footer, and close the file."""
+        self._write(*self.clock.flush())
+        self._open(0)
+        if self.parts:
+            self._chunk()
+        self._record(DataEnd(data_section_crc=self.crc))
+        self._summary()
+        self.stream.close()
+
+    def abort(self) -> None:
+        """Close the file as it is (no summary): the stream could not be completed."""
+        if self.stream is not None:
+            self.stream.close()
+
+    def _kinds(self, frames: Sequence[Frame]) -> list[int]:
+        kind_of = self.kind_of
+        try:
+            return [kind_of[type(frame)] for frame in frames]
+        except KeyError as exc:
+            raise TypeError(f"write_mcap: not a frame record: {exc.args[0]!r}") from None
+
+    def _write(self, frames: Sequence[Frame], times: list[int]) -> None:
+        kinds = self._kinds(frames)
+        texts = encode_texts(frames, kinds, self.specs)
+        times = self._monotonic_per_channel(times, kinds)
+        if not texts:
+            return
+        self._open(times[0])
+        lo, hi = min(times), max(times)
+        if self.time_span is not None:
+            lo, hi = min(lo, self.time_span[0]), max(hi, self.time_span[1])
+        self.time_span = (lo, hi)
+        self._messages(kinds, texts, times)
+
+    def _monotonic_per_channel(self, times: list[int], kinds: list[int]) -> list[int]:
+        last = self.last_times
+        out = []
+        for t, k in zip(times, kinds, strict=True):
+            if t < last[k]:
+                t = last[k]
+            elif t >= 1 << 64:
+                raise ValueError(f"write_mcap: log time {t} does not fit MCAP's u64")
+            last[k] = t
+            out.append(t)
+        return out
 
     def _put(self, data: bytes) -> None:
         self.stream.write(data)
@@ -171,48 +225,25 @@ class _FileWriter:
         self._put(data)
         return start, len(data)
 
-    def write(self, kinds, texts, times, meta: dict[str, str], dbc_text: str) -> None:
-        first_time = times[0] if times else 0
+    def _open(self, first_time: int) -> None:
+        """Create the file and write everything before the first chunk (once)."""
+        if self.stream is not None:
+            return
+        self.stream = open(self.path, "wb")  # noqa: SIM115 - closed by close() / abort()
         self._put(MAGIC)
         self._record(Header(profile="", library=LIBRARY))
         schemas, channels = self._schemas_channels()
         for record in (*schemas, *channels):
             self._record(record)
-        meta_at = self._record(Metadata(name=METADATA_NAME, metadata=meta))
-        attachment = Attachment(
+        self.meta_at = self._record(Metadata(name=METADATA_NAME, metadata=self.meta))
+        self.attachment = Attachment(
             create_time=0,  # byte-identical outputs for identical inputs: no wall clock
             log_time=first_time,
             name=DBC_ATTACHMENT_NAME,
             media_type=DBC_MEDIA_TYPE,
-            data=dbc_text.encode("utf-8"),
+            data=self.dbc_text.encode("utf-8"),
         )
-        att_at = self._record(attachment)
-        self._chunks(kinds, texts, times)
-        self._record(DataEnd(data_section_crc=self.crc))
-        stats = Statistics(
-            message_count=len(texts),
-            schema_count=len(schemas),
-            channel_count=len(channels),
-            attachment_count=1,
-            metadata_count=1,
-            chunk_count=len(self.chunk_indexes),
-            message_start_time=min(times) if times else 0,
-            message_end_time=max(times) if times else 0,
-            channel_message_counts={k: v for k, v in self.channel_counts.items() if v},
-        )
-        indexes = [
-            AttachmentIndex(
-                offset=att_at[0],
-                length=att_at[1],
-                log_time=attachment.log_time,
-                create_time=attachment.create_time,
-                data_size=len(attachment.data),
-                name=attachment.name,
-                media_type=attachment.media_type,
-            ),
-            MetadataIndex(offset=meta_at[0], length=meta_at[1], name=METADATA_NAME),
-        ]
-        self._summary(schemas, channels, stats, indexes)
+        self.att_at = self._record(self.attachment)
 
     def _schemas_channels(self) -> tuple[list[Schema], list[Channel]]:
         schemas, channels = [], []
@@ -231,30 +262,34 @@ class _FileWriter:
             )
         return schemas, channels
 
-    def _chunks(self, kinds, texts, times) -> None:
+    def _messages(self, kinds, texts, times) -> None:
         pack = _MSG_HEADER.pack
-        parts: list[bytes] = []
-        index: dict[int, list[tuple[int, int]]] = {}
-        size = 0
+        parts, index, size = self.parts, self.index, self.size
         counts = self.channel_counts
-        for seq, (k, data, t) in enumerate(zip(kinds, texts, times, strict=True)):
+        chunk_size = self.chunk_size
+        seq = self.sequence
+        for k, data, t in zip(kinds, texts, times, strict=True):
             channel = k + 1
             entries = index.get(channel)
             if entries is None:
                 entries = index[channel] = []
             entries.append((t, size))
             header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & _MCAP_SEQUENCE_MASK, t, t)
+            seq += 1
             parts.append(header)
             parts.append(data)
             size += 31 + len(data)
             counts[channel] += 1
-            if size >= self.chunk_size:
-                self._chunk(parts, index)
-                parts, index, size = [], {}, 0
-        if parts:
-            self._chunk(parts, index)
+            if size >= chunk_size:
+                self.parts, self.index = parts, index
+                self._chunk()
+                parts, index, size = self.parts, self.index, 0
+        self.parts, self.index, self.size, self.sequence = parts, index, size, seq
 
-    def _chunk(self, parts: list[bytes], index: dict[int, list[tuple[int, int]]]) -> None:
+    def _chunk(self) -> None:
+        """Write the open chunk and its message indexes; start a new one."""
+        parts, index = self.parts, self.index
+        self.parts, self.index, self.size = [], {}, 0
         body = b"".join(parts)
         compressed = self.compressor.compress(body)
         log_times = [t for entries in index.values() for t, _ in entries]
@@ -285,7 +320,33 @@ class _FileWriter:
             )
         )
 
-    def _summary(self, schemas, channels, stats, indexes) -> None:
+    def _summary(self) -> None:
+        schemas, channels = self._schemas_channels()
+        first, last = self.time_span or (0, 0)
+        stats = Statistics(
+            message_count=self.sequence,
+            schema_count=len(schemas),
+            channel_count=len(channels),
+            attachment_count=1,
+            metadata_count=1,
+            chunk_count=len(self.chunk_indexes),
+            message_start_time=first,
+            message_end_time=last,
+            channel_message_counts={k: v for k, v in self.channel_counts.items() if v},
+        )
+        attachment = self.attachment
+        indexes = [
+            AttachmentIndex(
+                offset=self.att_at[0],
+                length=self.att_at[1],
+                log_time=attachment.log_time,
+                create_time=attachment.create_time,
+                data_size=len(attachment.data),
+                name=attachment.name,
+                media_type=attachment.media_type,
+            ),
+            MetadataIndex(offset=self.meta_at[0], length=self.meta_at[1], name=METADATA_NAME),
+        ]
         summary_start = self.offset
         builder = RecordBuilder()
         groups = []
