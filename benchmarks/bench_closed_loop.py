@@ -2,7 +2,8 @@
 
 Prints wall seconds and times real time for ``simulate(load_scenario("nominal"))`` (900 s of
 flight at the 50 ms control cycle), best of three, and the share of the onboard controller.
-Reference (issue 3): faster than Basilisk 2.12's bare-hub 900 s integration, about 2.6 s here.
+Reference (issue 11): Basilisk's bare rigid hub over the same 900 s at a 10 ms step, 3.0-3.5 s
+whole process on this 2-core machine (``bench_simulate.py`` gives the whole-process figures).
 Run: ``python benchmarks/bench_closed_loop.py``.
 """
 
@@ -14,7 +15,8 @@ from sdanc_ground.scenario import load_scenario
 from sdanc_ground.sdanc.controller import Sdanc
 from sdanc_ground.simulate import simulate
 
-BASILISK_BARE_HUB_S = 2.6
+BASILISK_BARE_HUB_S = (3.0, 3.5)
+"""Basilisk integrating a bare rigid hub over 900 s at a 10 ms step, whole process (issue 11)."""
 
 
 def main() -> None:
@@ -40,8 +42,9 @@ def main() -> None:
     print(f"  wall {best:.2f} s (best of 3) = {flight / best:.0f} x real time")
     print(f"  of which the onboard SDANC: {ctrl_s:.2f} s ({ctrl_s / len(inputs) * 1e6:.1f} us "
           "per cycle)")
-    print(f"  reference: Basilisk 2.12 bare rigid hub, 900 s at 10 ms RK4: about "
-          f"{BASILISK_BARE_HUB_S} s (+1.3 s import) on this 2-core machine")
+    print(f"  reference: Basilisk bare rigid hub, 900 s at 10 ms RK4: "
+          f"{BASILISK_BARE_HUB_S[0]}-{BASILISK_BARE_HUB_S[1]} s whole process on this 2-core "
+          "machine (issue 11)")
     final = result.truth.iloc[-1]
     print(f"  final spin {final.spin_rpm:.4f} rpm, nutation {final.nutation_deg:.3f} deg")
 

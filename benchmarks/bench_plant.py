@@ -32,8 +32,8 @@ from sdanc_ground.plant.initial import (  # noqa: E402
     sun_direction,
 )
 
-BASILISK_S = 2.6
-BASILISK_IMPORT_S = 1.3
+BASILISK_S = (3.0, 3.5)
+"""Basilisk integrating a bare rigid hub over 900 s at a 10 ms step, whole process (issue 11)."""
 CYCLE_S = 0.05
 
 
@@ -172,9 +172,9 @@ def main() -> None:
     wall_f, steps_f, *_ = spin_down_run(fixed)
     print(f"  fixed 10 ms RK4 (Basilisk's step, {steps_f} steps): wall {wall_f:.2f} s = "
           f"{900.0 / wall_f:.0f} x real time")
-    print(f"  reference: Basilisk 2.12 (C++ core), bare rigid hub, 900 s at 10 ms RK4: "
-          f"~{BASILISK_S} s (+{BASILISK_IMPORT_S} s import) on this 2-core machine "
-          "(figure from the brief, not measured here)")
+    print(f"  reference: Basilisk (C++ core), bare rigid hub, 900 s at 10 ms RK4: "
+          f"{BASILISK_S[0]}-{BASILISK_S[1]} s, whole process on this 2-core machine "
+          "(issue 11's figure, not measured here)")
 
     print("accuracy of the default step (torque-free 60 rpm, 3 deg, 120 s, vs DOP853 rtol 1e-12):")
     row, ref = accuracy(StepPolicy().theta_step_rad)

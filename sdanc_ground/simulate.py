@@ -9,6 +9,7 @@ beside them for tests and validation only (DESIGN.md principle 3), and the recor
 
 from __future__ import annotations
 
+import gc
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
@@ -137,7 +138,24 @@ def run_blocks(
     block_cycles: int = BLOCK_CYCLES,
 ) -> Iterator[RunBlock]:
     """The closed loop, one ``RunBlock`` per ``block_cycles`` control cycles (the last may be
-    shorter)."""
+    shorter).
+
+    The cyclic garbage collector is paused while the loop runs (its automatic passes rescan
+    every live object, about a tenth of a 900 s run; the loop makes almost no cycles) and run
+    over the young generations once per block instead, so memory stays flat.
+    """
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield from _blocks(scenario, progress, block_cycles)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _blocks(
+    scenario: Scenario, progress: Callable[[float], None] | None, block_cycles: int
+) -> Iterator[RunBlock]:
     plant = plant_from_scenario(scenario)
     cp = scenario.controller_params()
     controller = Sdanc(cp)
@@ -174,7 +192,7 @@ def run_blocks(
         else:
             due = ()
         raw, healthy = plant.accelerometer_counts()
-        out, _ = controller.step(CycleInput(sclk, raw, healthy, due))
+        out, _ = controller.step(CycleInput(sclk, raw, healthy, due), debug=False)
 
         frames.append(AccSample(k % 256, sclk, raw[0], raw[1], healthy[0], healthy[1]))
         if due:
@@ -211,6 +229,7 @@ def run_blocks(
                 frames[at] = frame
             yield RunBlock(truth_rows, onboard_rows, frames)
             frames, housekeeping, housekeeping_at, truth_rows, onboard_rows = [], [], [], [], []
+            gc.collect(1)
         if k == n_cycles:
             break
         plant.advance(

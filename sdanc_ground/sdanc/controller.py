@@ -219,9 +219,11 @@ class Sdanc:
 
     # -- the cycle --------------------------------------------------------------------------
 
-    def step(self, inp: CycleInput) -> tuple[CycleOutput, SdancDebug]:
+    def step(self, inp: CycleInput, *, debug: bool = True
+             ) -> tuple[CycleOutput, SdancDebug | None]:
         """Run one control cycle on ``inp``: the commands for the coming cycle and the debug
-        record of this one."""
+        record of this one (None when ``debug`` is False: the simulator has no use for it, and
+        building it is a tenth of the cycle's cost)."""
         p = self.params
         first = self.t0_ms is None
         if first:
@@ -250,11 +252,11 @@ class Sdanc:
         self.t_prev = t
 
         mode = self._mode(t, spin_on, rs.source)
-        debug = SdancDebug(
+        record = SdancDebug(
             t, dt, rs.v, rs.y, rs.residual, (tre.x1, tre.x2, tre.x3, tre.x4), om_mid, rs.gains,
             rs.source, self.events.source, tc, sun_times, self.ncl.threshold(om_now), valid,
             mode,
-        )
+        ) if debug else None
         out = CycleOutput(
             axial_thruster=thr,
             axial_on_ms=on_ms,
@@ -269,4 +271,4 @@ class Sdanc:
             zcd_count=self.zcd_count,
             sun_count=self.events.sun_count,
         )
-        return out, debug
+        return out, record

@@ -13,7 +13,7 @@ Message texts come from the JSON codec (``mcap_codec.encode_texts``). The messag
 the frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
 
 The record layouts come from the ``mcap`` library's record classes; only Message records and the
-chunk body are packed here directly, for speed.
+chunk body (with its MessageIndex records) are packed here directly, for speed.
 """
 
 from __future__ import annotations
@@ -35,7 +35,6 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
-    MessageIndex,
     Metadata,
     MetadataIndex,
     Schema,
@@ -146,9 +145,10 @@ class McapWriter:
         self.time_span: tuple[int, int] | None = None  # (first, last) log time written
         self.attachment: Attachment | None = None
         self.meta_at = self.att_at = (0, 0)
-        # the open chunk: message records, index entries per channel, uncompressed size
+        # the open chunk: message records, index entries per channel (log time, offset, ...
+        # flat), uncompressed size
         self.parts: list[bytes] = []
-        self.index: dict[int, list[tuple[int, int]]] = {}
+        self.index: dict[int, list[int]] = {}
         self.size = 0
 
     def write(self, frames: Sequence[Frame], log_times_ns: Sequence[int] | None = None) -> None:
@@ -273,7 +273,8 @@ class McapWriter:
             entries = index.get(channel)
             if entries is None:
                 entries = index[channel] = []
-            entries.append((t, size))
+            entries.append(t)
+            entries.append(size)
             header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & _MCAP_SEQUENCE_MASK, t, t)
             seq += 1
             parts.append(header)
@@ -292,7 +293,7 @@ class McapWriter:
         self.parts, self.index, self.size = [], {}, 0
         body = b"".join(parts)
         compressed = self.compressor.compress(body)
-        log_times = [t for entries in index.values() for t, _ in entries]
+        log_times = [t for entries in index.values() for t in entries[::2]]
         chunk = Chunk(
             compression="zstd",
             data=compressed,
@@ -305,7 +306,11 @@ class McapWriter:
         index_start = self.offset
         offsets = {}
         for channel in sorted(index):
-            offsets[channel], _ = self._record(MessageIndex(channel, index[channel]))
+            offsets[channel] = self.offset
+            flat = index[channel]
+            n = len(flat)
+            self._put(struct.pack(f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel, 8 * n,
+                                  *flat))
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=chunk.message_start_time,
