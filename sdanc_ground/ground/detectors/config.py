@@ -52,9 +52,15 @@ class DissipationConfig:
     correlation_s: float = setting(1.0, "the residuals count one independent sample per this "
                                    "long (nutation ripple and estimate noise correlate them)",
                                    unit="s", lo=0.0)
-    min_scaling_nutation_rad: float = setting(1e-4, "below this nutation the theta^2 scaling to "
-                                              "the reference is undefined (NaN)", unit="rad",
-                                              lo=0.0)
+    thrust_tolerance: float = setting(0.1, "the axial thrust level is known to this (the paper: "
+                                      "+-10%); also the sigma when it cannot be fitted", lo=0.0)
+    max_thrust_error: float = setting(0.3, "a fitted thrust level further than this from 1 is "
+                                      "not believed (the fit is confounded)", lo=0.0)
+    thrust_sigma_floor: float = setting(0.04, "the fitted thrust level is no better than this: "
+                                        "its fit leans on the damping transient and was "
+                                        "measured off by up to 7 %", lo=0.0)
+    model_floor: float = setting(0.01, "relative sigma floor of the power: what the smoothed "
+                                 "rates' amplitude error leaves (measured: about 1 %)", lo=0.0)
     min_nutation_deg: float = setting(0.2, "below this nutation H_t^2 is quantization noise: no "
                                       "verdict", unit="deg", lo=0.0)
 

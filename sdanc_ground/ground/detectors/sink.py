@@ -1,4 +1,17 @@
-"""Dissipated power from the growth of the transverse momentum, window by window (eq. 44)."""
+"""Dissipated power from the growth of the transverse momentum, window by window (eqs. 41-44).
+
+The energy sink of eqs. 41-43 scales omega_x and omega_y by the same rate k and takes from
+omega_z what keeps |H|: d(H_t^2)/dt = 2 k H_t^2 and dT/dt = k D with D = Dx wx^2 + Dy wy^2
+(Dx = Ix - Ix^2/Iz, Dy likewise). So exactly, at any nutation angle, P = -dT/dt =
+-D / (2 H_t^2) d(H_t^2)/dt, and with eq. 44 (P = lambda theta^2):
+d(H_t^2)/dt = lambda theta^2 (-2 H_t^2 / D). Integrated, H_t^2 less the firings' share is a
+straight line in R(t) = integral of theta^2 (-2 H_t^2 / D) dt whose slope is lambda; the power is
+lambda theta^2 over the window and lambda theta_ref^2 at the reference -- no small-angle step.
+
+The firings' share: a firing of impulse g J about y adds 2 H_y g J + g^2 J^2 to H_t^2, where J
+is the commanded (and effect-ratio corrected) impulse and g the axial thrust level, one number
+per pass, from the measured effect of the firings on the nutation (``firing.firing_effect``).
+"""
 
 from __future__ import annotations
 
@@ -8,15 +21,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...params import Inertia
-from ..best_estimate import sink_residual
 from .config import DissipationConfig
 
 
 @dataclass(frozen=True)
 class DissipationWindows:
     """Per coasting window (m windows): span t_start / t_end (s), dissipated power ``power_w``
-    and its one-sigma ``sigma_w`` (W), the window's nutation ``nutation_deg``, and the power
-    scaled to the reference nutation ``power_at_reference_w`` / ``sigma_at_reference_w`` (W)."""
+    and its one-sigma ``sigma_w`` (W), the window's nutation ``nutation_deg``, and the power at
+    the reference nutation ``power_at_reference_w`` / ``sigma_at_reference_w`` (W).
+    ``thrust_level`` / ``thrust_level_sigma``: the fitted axial thrust over the commanded one
+    (1 nominal) that the firings' share used, and its one-sigma (one per pass)."""
 
     t_start: np.ndarray
     t_end: np.ndarray
@@ -25,44 +39,90 @@ class DissipationWindows:
     nutation_deg: np.ndarray
     power_at_reference_w: np.ndarray
     sigma_at_reference_w: np.ndarray
+    thrust_level: float
+    thrust_level_sigma: float
+
+
+def _sink_regressor(wx: np.ndarray, wy: np.ndarray, ht2: np.ndarray, hz: np.ndarray,
+                    inertia: Inertia, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """theta^2 per cycle (rad^2) and R(t) = cumsum(theta^2 (-2 H_t^2 / D)) dt, (N m s)^2 / W."""
+    ix, iy, iz = inertia.ix, inertia.iy, inertia.iz
+    d = (ix - ix * ix / iz) * wx * wx + (iy - iy * iy / iz) * wy * wy
+    theta2 = np.arctan2(np.sqrt(np.maximum(ht2, 0.0)), np.abs(hz)) ** 2
+    # where the transverse rate vanishes, H_t^2 / D tends to its symmetric-body limit
+    sym = 2.0 * inertia.transverse * iz / (inertia.transverse - iz)
+    ratio = np.where(np.abs(d) > 1e-300, -2.0 * ht2 / np.where(d == 0, 1.0, d), sym)
+    rate = theta2 * ratio
+    return theta2, np.concatenate(([0.0], np.cumsum(rate[:-1]))) * dt
+
+
+def _firing_shares(wy: np.ndarray, impulse: np.ndarray, inertia: Inertia
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Cumulative 2 H_y J and J^2, (N m s)^2: a firing in cycle i shows from sample i + 1."""
+    lin = np.concatenate(([0.0], np.cumsum(2.0 * inertia.iy * wy * impulse)[:-1]))
+    sq = np.concatenate(([0.0], np.cumsum(impulse * impulse)[:-1]))
+    return lin, sq
+
+
+def thrust_level(gain: np.ndarray, sigma: np.ndarray, usable: np.ndarray,
+                 cfg: DissipationConfig) -> tuple[float, float]:
+    """The axial thrust level g (commanded = 1) and its one-sigma, from the firing-effect
+    windows (``gain`` / ``sigma`` per window, ``usable``: measurable and not broken).
+
+    The inverse-variance mean of the usable windows; its sigma is the larger of the formal one
+    the windows' scatter about it, and
+    ``cfg.thrust_sigma_floor``. Without usable windows, or further from 1 than
+    ``cfg.max_thrust_error``: g = 1 with the design's thrust tolerance as its sigma.
+    """
+    if not usable.any():
+        return 1.0, cfg.thrust_tolerance
+    w = 1.0 / np.maximum(sigma[usable], 1e-6) ** 2
+    g = float(np.sum(w * gain[usable]) / np.sum(w))
+    formal = 1.0 / math.sqrt(float(np.sum(w)))
+    scatter = math.sqrt(float(np.sum(w * (gain[usable] - g) ** 2) / np.sum(w)))
+    sg = max(formal, scatter / math.sqrt(max(int(usable.sum()) - 1, 1)), cfg.thrust_sigma_floor)
+    if abs(g - 1.0) > cfg.max_thrust_error:
+        return 1.0, cfg.thrust_tolerance
+    return g, min(sg, cfg.thrust_tolerance)
 
 
 def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: np.ndarray,
                         ht2: np.ndarray, hz: np.ndarray, impulse: np.ndarray, inertia: Inertia,
-                        cfg: DissipationConfig) -> DissipationWindows:
+                        thrust: tuple[float, float], cfg: DissipationConfig
+                        ) -> DissipationWindows:
     """Dissipated power per window of ``cfg.coast_window_s``, from the best omega_x / omega_y
-    (rad/s), H_t^2 ((N m s)^2), H_z (N m s) and the delivered axial impulse (N m s) per cycle.
+    (rad/s), H_t^2 ((N m s)^2), H_z (N m s), the delivered axial impulse (N m s) per cycle and
+    the axial thrust level ``thrust`` (g, its sigma) of :func:`thrust_level`.
 
-    The energy sink keeps |H| and moves momentum from the spin axis to the transverse plane: for
-    a near-symmetric body d(H_t^2)/dt = 2 P It Iz / (It - Iz), whatever the spin-down torque about
-    z does. Between firings that is the whole change; a firing of impulse J about y adds
-    2 H_y J + J^2, which is known from the delivered impulse and the smoothed omega_y, and taken
-    out. A straight-line fit of what remains over each window gives P and its uncertainty; P at
-    the reference nutation scales with theta^2 (eq. 44). Windows with filled cycles are skipped.
+    Per window a straight-line fit of H_t^2, less the firings' share at the fitted thrust level,
+    against R(t) gives lambda and its uncertainty; the sigma adds the thrust level's share and
+    the relative model floor ``cfg.model_floor``. Windows with filled cycles are skipped.
     """
-    it, iz = inertia.transverse, inertia.iz
-    gain = (it - iz) / (2.0 * it * iz)
-    residual = sink_residual(wx, wy, impulse, inertia)
-    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    theta2, r = _sink_regressor(wx, wy, ht2, hz, inertia, dt)
+    lin, sq = _firing_shares(wy, impulse, inertia)
+    g, sg = thrust
+    residual = ht2 - g * lin - g * g * sq
     rows = []
-    ref = math.radians(cfg.reference_deg)
+    ref2 = math.radians(cfg.reference_deg) ** 2
     n_win = max(int(round(cfg.coast_window_s / dt)), cfg.min_window_cycles)
+    inflate = math.sqrt(max(1.0, cfg.correlation_s / dt))
     for a in range(0, len(t) - n_win + 1, n_win):
         b = a + n_win
         if filled[a:b].any():
             continue
-        tt = t[a:b] - t[a:b].mean()
-        slope, icpt = np.polyfit(tt, residual[a:b], 1)
-        resid = residual[a:b] - (slope * tt + icpt)
-        # residuals are correlated (nutation ripple, the estimate's own noise): inflate to count
-        # roughly one independent sample per correlation time
-        s_slope = math.sqrt(float(resid @ resid) / max(len(tt) - 2, 1) / float(tt @ tt)) \
-            * math.sqrt(max(1.0, cfg.correlation_s / dt))
-        theta = math.atan2(math.sqrt(max(float(np.mean(ht2[a:b])), 0.0)),
-                           float(np.mean(np.abs(hz[a:b]))))
-        power = gain * slope
-        scale = (ref / theta) ** 2 if theta > cfg.min_scaling_nutation_rad else float("nan")
-        rows.append((t[a], t[b - 1], power, gain * s_slope, math.degrees(theta),
-                     power * scale, gain * s_slope * scale))
+        rr = r[a:b] - r[a:b].mean()
+        den = float(rr @ rr)
+        if den <= 0.0:
+            continue
+        lam = float(rr @ residual[a:b]) / den
+        resid = residual[a:b] - residual[a:b].mean() - lam * rr
+        s_stat = math.sqrt(float(resid @ resid) / max(n_win - 2, 1) / den) * inflate
+        # how lambda moves with g: the slope of the firings' share against R in this window
+        share = float(rr @ (lin[a:b] + 2.0 * g * sq[a:b])) / den
+        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (cfg.model_floor * lam) ** 2)
+        th2 = float(np.mean(theta2[a:b]))
+        rows.append((t[a], t[b - 1], lam * th2, s_lam * th2, math.degrees(math.sqrt(th2)),
+                     lam * ref2, s_lam * ref2))
     cols = np.array(rows, dtype=float).reshape(-1, 7).T
-    return DissipationWindows(*cols)
+    return DissipationWindows(*cols, thrust_level=g, thrust_level_sigma=sg)
