@@ -19,14 +19,8 @@ from ..cycles import PassCycles
 from ..events import runs
 from ..rerun import RerunTrack
 from .config import DetectorConfigs
-from .firing import (
-    FiringEffect,
-    broken_windows,
-    effect_ratio_per_cycle,
-    firing_effect,
-    measurable,
-)
-from .sink import DissipationWindows, dissipation_windows, thrust_level
+from .firing import FiringEffect, broken_windows, effect_ratio_per_cycle, firing_effect
+from .sink import DissipationWindows, dissipation_windows
 
 
 @dataclass(frozen=True)
@@ -100,12 +94,8 @@ def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
     # the impulse the firings actually delivered: the commanded one times the measured effect
     # ratio (a dead or swapped thruster must not read as dissipation)
     impulse = cycles.axial_impulse(params.axial_torque_nm) * ratio
-    # the thrust level from the healthy firings' measured effect (a 10 % level error must not
-    # read as dissipation)
-    usable = measurable(eff, configs.thrusters) & ~broken
-    thrust = thrust_level(eff.gain, eff.sigma, usable, configs.dissipation)
     windows = dissipation_windows(cycles.t, cycles.filled, wx, wy, ht2, hz, impulse, inertia,
-                                  thrust, configs.dissipation)
+                                  configs.dissipation)
     return PassAnalysis(
         after_gap=after_gap(cycles.t, cycles.filled, configs.telemetry.gap_settle_s),
         zcd_steps=counter_steps(rerun.zcd_count, zcd_bits),

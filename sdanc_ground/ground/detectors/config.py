@@ -56,9 +56,15 @@ class DissipationConfig:
                                       "+-10%); also the sigma when it cannot be fitted", lo=0.0)
     max_thrust_error: float = setting(0.3, "a fitted thrust level further than this from 1 is "
                                       "not believed (the fit is confounded)", lo=0.0)
-    thrust_sigma_floor: float = setting(0.04, "the fitted thrust level is no better than this: "
-                                        "its fit leans on the damping transient and was "
-                                        "measured off by up to 7 %", lo=0.0)
+    thrust_iterations: int = setting(3, "passes of the thrust-level fit (linearised in the "
+                                     "J^2 term)", lo=1)
+    thrust_sigma_floor: float = setting(0.01, "the fitted thrust level is no better than this "
+                                        "(measured: within 1.3 % from 0.5 to 4 W)", lo=0.0)
+    max_fit_nutation_deg: float = setting(8.0, "the thrust level is fitted below this nutation "
+                                          "(above, the estimated amplitude degrades)", unit="deg",
+                                          lo=0.0, hi=90.0)
+    edge_s: float = setting(5.0, "the smoother's start and end transients: no window and no "
+                            "thrust fit this close to the pass's ends", unit="s", lo=0.0)
     model_floor: float = setting(0.01, "relative sigma floor of the power: what the smoothed "
                                  "rates' amplitude error leaves (measured: about 1 %)", lo=0.0)
     min_nutation_deg: float = setting(0.2, "below this nutation H_t^2 is quantization noise: no "

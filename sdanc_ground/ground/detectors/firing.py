@@ -80,14 +80,14 @@ def firing_effect(cycles: PassCycles, spin: np.ndarray, y: np.ndarray, params: C
     return FiringEffect(cols[0], cols[1], cols[2], cols[3], cols[4], cols[5].astype(int), cols[6])
 
 
-def measurable(eff: FiringEffect, cfg: ThrustersConfig) -> np.ndarray:
+def _measurable(eff: FiringEffect, cfg: ThrustersConfig) -> np.ndarray:
     """Windows whose ratio can be told from the nutation's own change: duty low, sigma small."""
     return (eff.duty <= cfg.max_duty) & (eff.sigma < cfg.max_sigma)
 
 
 def broken_windows(eff: FiringEffect, cfg: ThrustersConfig) -> np.ndarray:
     """Windows whose firings clearly fall short of (or oppose) their command, two in a row."""
-    one = (eff.gain + cfg.sigmas * eff.sigma < cfg.healthy_ratio) & measurable(eff, cfg)
+    one = (eff.gain + cfg.sigmas * eff.sigma < cfg.healthy_ratio) & _measurable(eff, cfg)
     two = one & (np.roll(one, 1) | np.roll(one, -1))
     if len(two):
         two[0] = one[0] and len(one) > 1 and one[1]
@@ -101,9 +101,9 @@ def effect_ratio_per_cycle(t: np.ndarray, eff: FiringEffect, broken: np.ndarray,
     windows, and the unmeasurable ones after them), 1 elsewhere."""
     ratio = np.ones(len(t))
     current = 1.0
-    ok = measurable(eff, cfg)
+    measurable = _measurable(eff, cfg)
     for k in range(len(eff.gain)):
-        if ok[k]:
+        if measurable[k]:
             if broken[k]:
                 current = float(np.clip(eff.gain[k], -cfg.max_abs_ratio, cfg.max_abs_ratio))
             elif eff.gain[k] - cfg.sigmas * eff.sigma[k] > cfg.healthy_ratio:

@@ -10,7 +10,8 @@ lambda theta^2 over the window and lambda theta_ref^2 at the reference -- no sma
 
 The firings' share: a firing of impulse g J about y adds 2 H_y g J + g^2 J^2 to H_t^2, where J
 is the commanded (and effect-ratio corrected) impulse and g the axial thrust level, one number
-per pass, from the measured effect of the firings on the nutation (``firing.firing_effect``).
+per pass, fitted over the pass from the same relation: away from the smoother's start and end
+transients and below ``max_fit_nutation_deg``, where the estimate's amplitude holds.
 """
 
 from __future__ import annotations
@@ -64,44 +65,52 @@ def _firing_shares(wy: np.ndarray, impulse: np.ndarray, inertia: Inertia
     return lin, sq
 
 
-def thrust_level(gain: np.ndarray, sigma: np.ndarray, usable: np.ndarray,
-                 cfg: DissipationConfig) -> tuple[float, float]:
-    """The axial thrust level g (commanded = 1) and its one-sigma, from the firing-effect
-    windows (``gain`` / ``sigma`` per window, ``usable``: measurable and not broken).
+def _thrust_level(ht2: np.ndarray, r: np.ndarray, lin: np.ndarray, sq: np.ndarray,
+                  ok: np.ndarray, dt: float, cfg: DissipationConfig) -> tuple[float, float]:
+    """The axial thrust level g (commanded = 1) and its one-sigma, fitted over the ``ok`` cycles.
 
-    The inverse-variance mean of the usable windows; its sigma is the larger of the formal one
-    the windows' scatter about it, and
-    ``cfg.thrust_sigma_floor``. Without usable windows, or further from 1 than
-    ``cfg.max_thrust_error``: g = 1 with the design's thrust tolerance as its sigma.
+    H_t^2 = c + lambda R + g (2 H_y J) + g^2 J^2 (eq. 44's constant lambda over the fit),
+    linearised in the J^2 term about the last g. The sigma counts one independent residual per
+    ``cfg.correlation_s`` and is floored at ``cfg.thrust_sigma_floor``. Where the firings cannot
+    be told from the sink (too few cycles, no firing, a sigma beyond the design tolerance or a
+    level further than ``cfg.max_thrust_error`` from 1): g = 1 with the tolerance as its sigma.
     """
-    if not usable.any():
-        return 1.0, cfg.thrust_tolerance
-    w = 1.0 / np.maximum(sigma[usable], 1e-6) ** 2
-    g = float(np.sum(w * gain[usable]) / np.sum(w))
-    formal = 1.0 / math.sqrt(float(np.sum(w)))
-    scatter = math.sqrt(float(np.sum(w * (gain[usable] - g) ** 2) / np.sum(w)))
-    sg = max(formal, scatter / math.sqrt(max(int(usable.sum()) - 1, 1)), cfg.thrust_sigma_floor)
-    if abs(g - 1.0) > cfg.max_thrust_error:
-        return 1.0, cfg.thrust_tolerance
-    return g, min(sg, cfg.thrust_tolerance)
+    fallback = 1.0, cfg.thrust_tolerance
+    if ok.sum() < 3 * cfg.min_window_cycles or np.ptp(lin[ok]) == 0.0:
+        return fallback
+    g, sg = 1.0, cfg.thrust_tolerance
+    for _ in range(cfg.thrust_iterations):
+        design = np.column_stack([np.ones(int(ok.sum())), r[ok], lin[ok] + 2.0 * g * sq[ok]])
+        target = ht2[ok] + g * g * sq[ok]
+        coef, *_ = np.linalg.lstsq(design, target, rcond=None)
+        res = target - design @ coef
+        cov = np.linalg.pinv(design.T @ design) * float(res @ res) / max(len(res) - 3, 1)
+        sg = math.sqrt(max(cov[2, 2], 0.0) * max(1.0, cfg.correlation_s / dt))
+        g = float(coef[2])
+    if not (sg < cfg.thrust_tolerance and abs(g - 1.0) < cfg.max_thrust_error):
+        return fallback
+    return g, max(sg, cfg.thrust_sigma_floor)
 
 
 def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: np.ndarray,
                         ht2: np.ndarray, hz: np.ndarray, impulse: np.ndarray, inertia: Inertia,
-                        thrust: tuple[float, float], cfg: DissipationConfig
-                        ) -> DissipationWindows:
+                        cfg: DissipationConfig) -> DissipationWindows:
     """Dissipated power per window of ``cfg.coast_window_s``, from the best omega_x / omega_y
-    (rad/s), H_t^2 ((N m s)^2), H_z (N m s), the delivered axial impulse (N m s) per cycle and
-    the axial thrust level ``thrust`` (g, its sigma) of :func:`thrust_level`.
+    (rad/s), H_t^2 ((N m s)^2), H_z (N m s) and the delivered axial impulse (N m s) per cycle.
 
     Per window a straight-line fit of H_t^2, less the firings' share at the fitted thrust level,
     against R(t) gives lambda and its uncertainty; the sigma adds the thrust level's share and
-    the relative model floor ``cfg.model_floor``. Windows with filled cycles are skipped.
+    the relative model floor ``cfg.model_floor``. Windows with filled cycles, or within
+    ``cfg.edge_s`` of the pass's ends, are skipped.
     """
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     theta2, r = _sink_regressor(wx, wy, ht2, hz, inertia, dt)
     lin, sq = _firing_shares(wy, impulse, inertia)
-    g, sg = thrust
+    n_edge = int(round(cfg.edge_s / dt))
+    interior = np.zeros(len(t), dtype=bool)
+    interior[n_edge: len(t) - n_edge] = True
+    fit = interior & ~filled & (theta2 < math.radians(cfg.max_fit_nutation_deg) ** 2)
+    g, sg = _thrust_level(ht2, r, lin, sq, fit, dt, cfg)
     residual = ht2 - g * lin - g * g * sq
     rows = []
     ref2 = math.radians(cfg.reference_deg) ** 2
@@ -109,7 +118,7 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
     inflate = math.sqrt(max(1.0, cfg.correlation_s / dt))
     for a in range(0, len(t) - n_win + 1, n_win):
         b = a + n_win
-        if filled[a:b].any():
+        if filled[a:b].any() or not interior[a:b].all():
             continue
         rr = r[a:b] - r[a:b].mean()
         den = float(rr @ rr)
