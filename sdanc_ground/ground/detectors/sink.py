@@ -100,8 +100,9 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
 
     Per window a straight-line fit of H_t^2, less the firings' share at the fitted thrust level,
     against R(t) gives lambda and its uncertainty; the sigma adds the thrust level's share and
-    the relative model floor ``cfg.model_floor``. Windows with filled cycles, or within
-    ``cfg.edge_s`` of the pass's ends, are skipped.
+    the relative model error ``cfg.model_floor`` plus (theta / ``cfg.large_angle_deg``) **
+    ``cfg.large_angle_power``. Windows with filled cycles, or within ``cfg.edge_s`` of the pass's
+    ends, are skipped.
     """
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     theta2, r = _sink_regressor(wx, wy, ht2, hz, inertia, dt)
@@ -129,8 +130,10 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
         s_stat = math.sqrt(float(resid @ resid) / max(n_win - 2, 1) / den) * inflate
         # how lambda moves with g: the slope of the firings' share against R in this window
         share = float(rr @ (lin[a:b] + 2.0 * g * sq[a:b])) / den
-        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (cfg.model_floor * lam) ** 2)
         th2 = float(np.mean(theta2[a:b]))
+        model = cfg.model_floor + (math.sqrt(th2) / math.radians(cfg.large_angle_deg)) \
+            ** cfg.large_angle_power
+        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (model * lam) ** 2)
         rows.append((t[a], t[b - 1], lam * th2, s_lam * th2, math.degrees(math.sqrt(th2)),
                      lam * ref2, s_lam * ref2))
     cols = np.array(rows, dtype=float).reshape(-1, 7).T
