@@ -14,8 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sdanc_ground.parallel import beside
-
 GONE_WITHIN_S = 5.0  # generous on a loaded 2-core machine; the kernel signal is immediate
 pytestmark = pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="forking needs two cores")
 
@@ -52,28 +50,63 @@ def _wait_gone(pid: int) -> bool:
     return False
 
 
+def _run_fresh(body: str) -> None:
+    """Run ``body`` in a fresh single-threaded interpreter (``beside`` refuses to fork from a
+    process with threads, as the suite's process has after the Dask tests); it must exit 0."""
+    prelude = """
+        import os, time
+        import numpy as np
+        from sdanc_ground.parallel import beside
+        from tests.test_parallel import _fails, _gone, _stalls_in_worker, _table
+    """
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(prelude) + textwrap.dedent(body)],
+                          capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert done.returncode == 0, done.stderr
+
+
 def test_worker_result_equals_in_process() -> None:
-    job = beside(_table, 100_000, timeout_s=60.0)
-    assert job is not None
-    got = job.result()
-    assert job.ran_in_worker
-    np.testing.assert_array_equal(got, _table(100_000))
+    _run_fresh("""
+        job = beside(_table, 100_000, timeout_s=60.0)
+        assert job is not None
+        got = job.result()
+        assert job.ran_in_worker
+        np.testing.assert_array_equal(got, _table(100_000))
+    """)
 
 
 def test_stalled_worker_is_killed_and_job_rerun_here() -> None:
-    t0 = time.monotonic()
-    job = beside(_stalls_in_worker, os.getpid(), 5000, timeout_s=0.5)
-    got = job.result()
-    assert time.monotonic() - t0 < 30.0
-    assert not job.ran_in_worker
-    np.testing.assert_array_equal(got, _table(5000))
-    assert _gone(job.pid)
+    _run_fresh("""
+        t0 = time.monotonic()
+        job = beside(_stalls_in_worker, os.getpid(), 5000, timeout_s=0.5)
+        got = job.result()
+        assert time.monotonic() - t0 < 30.0
+        assert not job.ran_in_worker
+        np.testing.assert_array_equal(got, _table(5000))
+        assert _gone(job.pid)
+    """)
 
 
 def test_a_failing_job_fails_in_the_caller() -> None:
-    job = beside(_fails, 7, timeout_s=30.0)
-    with pytest.raises(ValueError, match="bad 7"):
-        job.result()
+    _run_fresh("""
+        job = beside(_fails, 7, timeout_s=30.0)
+        try:
+            job.result()
+        except ValueError as exc:
+            assert "bad 7" in str(exc)
+        else:
+            raise AssertionError("the job's error did not reach the caller")
+    """)
+
+
+def test_beside_refuses_to_fork_a_threaded_process() -> None:
+    _run_fresh("""
+        import threading
+        stop = threading.Event()
+        threading.Thread(target=stop.wait, daemon=True).start()
+        assert beside(_table, 10, timeout_s=5.0) is None
+        stop.set()
+    """)
 
 
 def _orphan_check(script: str) -> None:
