@@ -6,6 +6,8 @@ Exit codes: 0 done, 1 anomalies at or above --fail-on (replay) or a failed check
 
 from __future__ import annotations
 
+from importlib import import_module
+
 import click
 
 from .. import __version__
@@ -26,34 +28,48 @@ class _Group(click.Group):
             ctx.exit(1)
 
 
-@click.group(cls=_Group)
+_COMMANDS: dict[str, tuple[str, str, str]] = {
+    "simulate": ("simulate_cmd", "simulate_cmd",
+                 "Run SCENARIO (a built-in name or a TOML file) in..."),
+    "scenarios": ("simulate_cmd", "scenarios_cmd",
+                  "List the built-in scenarios, one line each."),
+    "replay": ("replay_cmd", "replay_cmd",
+               "Decode INPUT (MCAP or a CAN log), rerun the SDANC,..."),
+    "validate": ("validate_cmd", "validate_cmd",
+                 "Run the paper's cases; print claim, paper's value,..."),
+    "detectors": ("detectors_cmd", "detectors_cmd",
+                  "List the anomaly kinds (detector, severity) and..."),
+    "inspect": ("telemetry_cmds", "inspect_cmd",
+                "Format, schema version, time span, frames per kind..."),
+    "decode": ("telemetry_cmds", "decode_cmd",
+               "Decode INPUT into a table, one row per frame in..."),
+    "convert": ("telemetry_cmds", "convert_cmd",
+                "Convert a recording to another format (e.g."),
+}
+"""Command name -> (module in ``cli``, attribute, short help shown by ``--help``). The modules
+are imported only when their command runs, so ``--help`` stays fast (issue 11: <= 0.5 s);
+tests/test_cli_lazy.py checks each short help equals the command's own."""
+
+
+class _LazyGroup(_Group):
+    """A group whose commands are imported on first use (``_COMMANDS``)."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(_COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in _COMMANDS:
+            return None
+        module, attr, _ = _COMMANDS[cmd_name]
+        return getattr(import_module(f"{__package__}.{module}"), attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = [(name, _COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+@click.group(cls=_LazyGroup)
 @click.version_option(__version__, prog_name="sdanc-ground")
 def cli() -> None:
     """Ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""
-
-
-def _register() -> None:
-    from .detectors_cmd import detectors_cmd
-    from .replay_cmd import replay_cmd
-    from .simulate_cmd import scenarios_cmd, simulate_cmd
-    from .validate_cmd import validate_cmd
-
-    cli.add_command(simulate_cmd)
-    cli.add_command(scenarios_cmd)
-    cli.add_command(replay_cmd)
-    cli.add_command(validate_cmd)
-    cli.add_command(detectors_cmd)
-
-
-_register()
-
-
-def _register_telemetry() -> None:
-    from .telemetry_cmds import convert_cmd, decode_cmd, inspect_cmd
-
-    cli.add_command(inspect_cmd)
-    cli.add_command(decode_cmd)
-    cli.add_command(convert_cmd)
-
-
-_register_telemetry()
