@@ -1,69 +1,84 @@
-"""End-to-end replay of a one-hour pass (20 Hz cycle, about 170k frames) in MCAP and BLF.
+"""End-to-end replay of long passes (1, 6 and 24 h by default) in MCAP and BLF.
 
-Simulates a one-hour pass once (the nominal spin-down, then an hour's coast at 1 rpm), writes it
-as MCAP and BLF, and replays each in a fresh process so that peak memory (ru_maxrss) is the
-replay's own. Prints wall seconds, peak RSS and the share of each stage (decoding, estimation =
-the SDANC rerun, smoothing = the ground best estimate, detection, report).
-Targets (issue 5): under 5 s and under 500 MB on this 2-core machine.
-Run: ``python benchmarks/bench_replay.py [--hours H]``.
+For each duration the recording is made once by ``sdanc-ground simulate nominal`` (the nominal
+spin-down, then a coast), as MCAP and BLF, and each is replayed by ``sdanc-ground replay`` in a
+fresh process, so the wall time includes the imports (as a user runs it) and the peak RSS
+(``/usr/bin/time``-style ru_maxrss of the child) is the replay's own. A second, in-process run
+gives the share of each stage (``ReplayResult.timings``: decoding, estimation = the SDANC rerun,
+smoothing, detection, report = the write stage).
+Targets (issue 11): 1 h <= 3 s; 6 h <= 12 s with peak RSS <= 500 MB; 24 h completes <= 1 GB.
+Run: ``python benchmarks/bench_replay.py [--hours 1 6 24] [--keep DIR]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-CHILD = """
+FORMATS = ("mcap", "blf")
+STAGES_CHILD = """
 import json, resource, sys, time
 from pathlib import Path
-t0 = time.perf_counter()
 from sdanc_ground.ground.replay import replay
-t_import = time.perf_counter() - t0
-t0 = time.perf_counter()
 r = replay(Path(sys.argv[1]), Path(sys.argv[2]))
-wall = time.perf_counter() - t0
-print(json.dumps({"wall": wall, "import": t_import, "timings": r.timings,
-                  "frames": r.recording.report.frames_kept, "cycles": len(r.reconstruction),
-                  "maxrss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+print(json.dumps({"timings": r.timings, "frames": r.recording.report.frames_kept,
+                  "cycles": len(r.reconstruction)}))
 """
+
+
+def _run(cmd: list[str]) -> tuple[float, float, str]:
+    """Wall seconds, the child's peak RSS (MB) and stdout of one fresh process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.perf_counter()
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    # ru_maxrss of children is the largest of any child so far: only a new maximum is exact
+    rss = after / 1024 if after > before else float("nan")
+    return wall, rss, out.stdout
+
+
+def _cli() -> list[str]:
+    return [sys.executable, "-c", "import sys; from sdanc_ground.cli.main import cli; cli()"]
+
+
+def bench(hours: float, root: Path) -> None:
+    run_dir = root / f"{hours:g}h"
+    if not (run_dir / "telemetry.mcap").exists():
+        wall, rss, _ = _run([*_cli(), "simulate", "nominal", "--out", str(run_dir), "--quiet",
+                             "--set", f"duration_s={3600.0 * hours}", "--formats",
+                             ",".join(FORMATS)])
+        print(f"{hours:g} h: simulate {wall:.1f} s, peak RSS {rss:.0f} MB")
+    for fmt in FORMATS:
+        path = run_dir / f"telemetry.{fmt}"
+        wall, rss, _ = _run([*_cli(), "replay", str(path), "--out", str(run_dir / f"out-{fmt}"),
+                             "--quiet"])
+        _, _, stdout = _run([sys.executable, "-c", STAGES_CHILD, str(path),
+                             str(run_dir / f"stages-{fmt}")])
+        m = json.loads(stdout.strip().splitlines()[-1])
+        total = sum(m["timings"].values())
+        shares = ", ".join(f"{k} {v:.2f} s ({v / total * 100:.0f}%)"
+                           for k, v in m["timings"].items())
+        print(f"{hours:g} h {fmt}: {m['frames']} frames, {m['cycles']} cycles: replay "
+              f"{wall:.2f} s whole process, peak RSS {rss:.0f} MB ({path.stat().st_size / 1e6:.0f}"
+              f" MB file)\n  {shares}", flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--hours", type=float, default=1.0)
+    parser.add_argument("--hours", type=float, nargs="+", default=[1.0, 6.0, 24.0])
+    parser.add_argument("--keep", type=Path, help="keep the recordings here (reused if present)")
     args = parser.parse_args()
-    from sdanc_ground.scenario import load_scenario
-    from sdanc_ground.simulate import simulate
-    from sdanc_ground.telemetry.stream import write_stream
-
-    duration = 3600.0 * args.hours
     with tempfile.TemporaryDirectory() as tmp:
-        tmp_path = Path(tmp)
-        t0 = time.perf_counter()
-        result = simulate(load_scenario("nominal", [f"duration_s={duration}"]))
-        print(f"simulated {duration:g} s ({len(result.frames)} frames) in "
-              f"{time.perf_counter() - t0:.1f} s")
-        meta = {"scenario": result.scenario.to_toml(), "scenario_name": "nominal"}
-        for fmt in ("mcap", "blf"):
-            path = tmp_path / f"pass.{fmt}"
-            write_stream(result.frames, path, fmt, meta)
-            params = tmp_path / "scenario.toml"
-            params.write_text(result.scenario.to_toml())
-            out = subprocess.run(
-                [sys.executable, "-c", CHILD, str(path), str(tmp_path / f"out-{fmt}")],
-                check=True, capture_output=True, text=True)
-            m = json.loads(out.stdout.strip().splitlines()[-1])
-            total = sum(m["timings"].values())
-            shares = ", ".join(f"{k} {v:.2f} s ({v / total * 100:.0f}%)"
-                               for k, v in m["timings"].items())
-            print(f"{fmt}: {m['frames']} frames, {m['cycles']} cycles: replay {m['wall']:.2f} s "
-                  f"(+{m['import']:.2f} s imports), peak RSS {m['maxrss_mb']:.0f} MB")
-            print(f"  {shares}")
+        root = args.keep or Path(tmp)
+        for hours in sorted(args.hours):
+            bench(hours, root)
 
 
 if __name__ == "__main__":
