@@ -3,7 +3,7 @@
 For each duration the recording is made once by ``sdanc-ground simulate nominal`` (the nominal
 spin-down, then a coast), as MCAP and BLF, and each is replayed by ``sdanc-ground replay`` in a
 fresh process, so the wall time includes the imports (as a user runs it) and the peak RSS
-(``/usr/bin/time``-style ru_maxrss of the child) is the replay's own. A second, in-process run
+(the child's ru_maxrss from ``wait4``) is the replay's own. A second, in-process run
 gives the share of each stage (``ReplayResult.timings``: decoding, estimation = the SDANC rerun,
 smoothing, detection, report = the write stage).
 Targets (issue 11): 1 h <= 3 s; 6 h <= 12 s with peak RSS <= 500 MB; 24 h completes <= 1 GB.
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
+import os
 import subprocess
 import sys
 import tempfile
@@ -23,7 +23,7 @@ from pathlib import Path
 
 FORMATS = ("mcap", "blf")
 STAGES_CHILD = """
-import json, resource, sys, time
+import json, sys
 from pathlib import Path
 from sdanc_ground.ground.replay import replay
 r = replay(Path(sys.argv[1]), Path(sys.argv[2]))
@@ -33,15 +33,17 @@ print(json.dumps({"timings": r.timings, "frames": r.recording.report.frames_kept
 
 
 def _run(cmd: list[str]) -> tuple[float, float, str]:
-    """Wall seconds, the child's peak RSS (MB) and stdout of one fresh process."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    """Wall seconds, the child's own peak RSS (MB, from wait4) and stdout of one fresh process."""
     t0 = time.perf_counter()
-    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    # ru_maxrss of children is the largest of any child so far: only a new maximum is exact
-    rss = after / 1024 if after > before else float("nan")
-    return wall, rss, out.stdout
+    with tempfile.TemporaryFile("w+") as out:
+        child = subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL, text=True)
+        _, status, usage = os.wait4(child.pid, 0)
+        child.returncode = os.waitstatus_to_exitcode(status)
+        wall = time.perf_counter() - t0
+        if child.returncode != 0:
+            raise subprocess.CalledProcessError(child.returncode, cmd)
+        out.seek(0)
+        return wall, usage.ru_maxrss / 1024, out.read()
 
 
 def _cli() -> list[str]:
