@@ -5,7 +5,7 @@ spin-down, then a coast), as MCAP and BLF, and each is replayed by ``sdanc-groun
 fresh process, so the wall time includes the imports (as a user runs it) and the peak RSS
 (the child's ru_maxrss from ``wait4``) is the replay's own. A second, in-process run
 gives the share of each stage (``ReplayResult.timings``: decoding, estimation = the SDANC rerun,
-smoothing, detection, report = the write stage).
+smoothing, detection, report = the write stage, split by product).
 Targets (issue 11): 1 h <= 3 s; 6 h <= 12 s with peak RSS <= 500 MB; 24 h completes <= 1 GB.
 Run: ``python benchmarks/bench_replay.py [--hours 1 6 24] [--keep DIR]``.
 """
@@ -27,7 +27,8 @@ import json, sys
 from pathlib import Path
 from sdanc_ground.ground.replay import replay
 r = replay(Path(sys.argv[1]), Path(sys.argv[2]))
-print(json.dumps({"timings": r.timings, "frames": r.recording.report.frames_kept,
+print(json.dumps({"timings": r.timings, "write": r.write_seconds,
+                  "frames": r.recording.report.frames_kept,
                   "cycles": len(r.reconstruction)}))
 """
 
@@ -67,6 +68,8 @@ def bench(hours: float, root: Path) -> None:
         total = sum(m["timings"].values())
         shares = ", ".join(f"{k} {v:.2f} s ({v / total * 100:.0f}%)"
                            for k, v in m["timings"].items())
+        shares += "\n  write stage: " + ", ".join(
+            f"{k} {v:.2f} s ({v / total * 100:.0f}%)" for k, v in m["write"].items())
         print(f"{hours:g} h {fmt}: {m['frames']} frames, {m['cycles']} cycles: replay "
               f"{wall:.2f} s whole process, peak RSS {rss:.0f} MB ({path.stat().st_size / 1e6:.0f}"
               f" MB file)\n  {shares}", flush=True)

@@ -52,6 +52,8 @@ class ReplayResult:
     summary: list[tuple[str, str]]
     view: DetectionView
     timings: dict[str, float] = field(default_factory=dict)
+    write_seconds: dict[str, float] = field(default_factory=dict)
+    """The ``report`` (write) stage split by product (``products.Products.seconds``)."""
 
     def worst_severity(self) -> str | None:
         if not self.anomalies:
@@ -166,12 +168,15 @@ def replay(
     t0 = tell("writing the report", 0.85)
     rec = reconstruction_table(cycles, est.rerun, est.best, params)
     summary = summary_rows(input_path, recording, rec, anomalies, est.best)
-    report_path = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
-                        recording=recording, metadata=metadata, input_path=input_path,
-                        summary=summary).report
+    products = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
+                     recording=recording, metadata=metadata, input_path=input_path,
+                     summary=summary)
+    report_path = products.report
     timings["report"] = time.perf_counter() - t0
+    write_seconds = products.seconds
     tell("done", 1.0)
-    return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
+    return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings,
+                        dict(write_seconds))
 
 
 

@@ -40,6 +40,13 @@ def test_outputs_and_columns(nominal):
         assert (out / name).stat().st_size > 1000
 
 
+def test_timings_cover_every_stage_and_product(nominal):
+    assert set(nominal.timings) == {"decoding", "estimation", "smoothing", "detection", "report"}
+    assert set(nominal.write_seconds) == {"tables", "anomalies_json", "report",
+                                          "reconstruction_mcap"}
+    assert sum(nominal.write_seconds.values()) <= nominal.timings["report"]
+
+
 def test_nominal_raises_nothing_of_warning_or_critical(nominal):
     assert kinds(nominal, "warning") == set()
 

@@ -9,8 +9,9 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
@@ -26,13 +27,15 @@ from .tables import write_tables
 
 @dataclass(frozen=True)
 class Products:
-    """The paths of the files ``write`` produced."""
+    """The paths of the files ``write`` produced, and the seconds each writer took (keys
+    ``tables``, ``anomalies_json``, ``report``, ``reconstruction_mcap``)."""
 
     csv: Path
     parquet: Path
     anomalies_json: Path
     report: Path
     reconstruction_mcap: Path
+    seconds: Mapping[str, float] = field(default_factory=dict)
 
 
 def write(
@@ -55,16 +58,29 @@ def write(
     summary: (label, text) rows shown at the top of the report.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
+    seconds: dict[str, float] = {}
+    t0 = time.perf_counter()
     csv, parquet = write_tables(reconstruction, out_dir)
+    t0 = _lap(seconds, "tables", t0)
     doc = write_anomalies_json(out_dir, input_path, decode, anomalies)
+    t0 = _lap(seconds, "anomalies_json", t0)
     report = write_report(
         out_dir, title=input_path.name, rec=reconstruction, anomalies=anomalies,
         decode=decode.to_dict(), metadata=dict(metadata), summary=summary,
     )
+    t0 = _lap(seconds, "report", t0)
     mcap = write_reconstruction_mcap(out_dir, rec=reconstruction, anomalies=anomalies,
                                      recording=recording, metadata=metadata,
                                      input_path=input_path)
-    return Products(csv, parquet, doc, report, mcap)
+    _lap(seconds, "reconstruction_mcap", t0)
+    return Products(csv, parquet, doc, report, mcap, seconds)
+
+
+def _lap(seconds: dict[str, float], name: str, t0: float) -> float:
+    """Record the seconds since ``t0`` under ``name``; return now."""
+    now = time.perf_counter()
+    seconds[name] = now - t0
+    return now
 
 
 __all__ = ["Products", "write"]
