@@ -8,6 +8,7 @@ line on stderr naming the file, key or option, never a traceback or click's usag
 from __future__ import annotations
 
 import sys
+from importlib import import_module
 
 import click
 
@@ -54,45 +55,54 @@ class _Group(click.Group):
             _fail(f"{where}{exc.strerror or exc}", UsageError.exit_code)
 
 
-@click.group(cls=_Group)
+_COMMANDS: dict[str, tuple[str, str, str]] = {
+    "simulate": ("simulate_cmd", "simulate_cmd",
+                 "Run SCENARIO (a built-in name or a TOML file) in..."),
+    "scenarios": ("simulate_cmd", "scenarios_cmd",
+                  "List the built-in scenarios, one line each."),
+    "replay": ("replay_cmd", "replay_cmd",
+               "Decode INPUT (MCAP or a CAN log), rerun the SDANC,..."),
+    "validate": ("validate_cmd", "validate_cmd",
+                 "Run the paper's cases; print claim, paper's value,..."),
+    "detectors": ("detectors_cmd", "detectors_cmd",
+                  "List the anomaly kinds (detector, severity) and..."),
+    "inspect": ("telemetry_cmds", "inspect_cmd",
+                "Format, schema version, time span, frames per kind..."),
+    "decode": ("telemetry_cmds", "decode_cmd",
+               "Decode INPUT into a table, one row per frame in..."),
+    "convert": ("telemetry_cmds", "convert_cmd",
+                "Convert a recording to another format (e.g."),
+    "campaign": ("campaign_cmd", "campaign_cmd",
+                 "Run the campaign SPEC (a built-in name or a TOML..."),
+    "campaigns": ("campaign_cmd", "campaigns_cmd",
+                  "List the built-in campaigns, one line each."),
+    "replay-batch": ("campaign_cmd", "replay_batch_cmd",
+                     "Replay every INPUT recording on Dask: one row per..."),
+}
+"""Command name -> (module in ``cli``, attribute, short help shown by ``--help``). The modules
+are imported only when their command runs, so ``--help`` stays fast (issue 11: <= 0.5 s);
+tests/test_cli_lazy.py checks each short help equals the command's own."""
+
+
+class _LazyGroup(_Group):
+    """A group whose commands are imported on first use (``_COMMANDS``)."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(_COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in _COMMANDS:
+            return None
+        module, attr, _ = _COMMANDS[cmd_name]
+        return getattr(import_module(f"{__package__}.{module}"), attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        rows = [(name, _COMMANDS[name][2]) for name in self.list_commands(ctx)]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+@click.group(cls=_LazyGroup)
 @click.version_option(__version__, prog_name=PROG)
 def cli() -> None:
     """Ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""
-
-
-def _register() -> None:
-    from .detectors_cmd import detectors_cmd
-    from .replay_cmd import replay_cmd
-    from .simulate_cmd import scenarios_cmd, simulate_cmd
-    from .validate_cmd import validate_cmd
-
-    cli.add_command(simulate_cmd)
-    cli.add_command(scenarios_cmd)
-    cli.add_command(replay_cmd)
-    cli.add_command(validate_cmd)
-    cli.add_command(detectors_cmd)
-
-
-_register()
-
-
-def _register_telemetry() -> None:
-    from .telemetry_cmds import convert_cmd, decode_cmd, inspect_cmd
-
-    cli.add_command(inspect_cmd)
-    cli.add_command(decode_cmd)
-    cli.add_command(convert_cmd)
-
-
-_register_telemetry()
-
-
-def _register_campaign() -> None:
-    from .campaign_cmd import campaign_cmd, campaigns_cmd, replay_batch_cmd
-
-    cli.add_command(campaign_cmd)
-    cli.add_command(campaigns_cmd)
-    cli.add_command(replay_batch_cmd)
-
-
-_register_campaign()
