@@ -52,8 +52,8 @@ ONBOARD_COLUMNS = (
 CLOCK_CORRELATION_PERIOD_S = 60.0
 """How often the spacecraft sends a clock-correlation frame, s."""
 BLOCK_CYCLES = 6000
-"""Control cycles per block written by ``simulate_to`` (60 s of flight at 10 ms, ~5 MB of rows
-and frames): memory stays flat, and the writers' per-block costs stay negligible."""
+"""Control cycles per block written by ``simulate_to`` (5 min of flight at the 50 ms cycle, about
+20 MB of rows and frames): memory stays flat, and the writers' per-block costs stay negligible."""
 
 
 @dataclass(frozen=True)
@@ -140,9 +140,10 @@ def run_blocks(
     """The closed loop, one ``RunBlock`` per ``block_cycles`` control cycles (the last may be
     shorter).
 
-    The cyclic garbage collector is paused while the loop runs (its automatic passes rescan
-    every live object, about a tenth of a 900 s run; the loop makes almost no cycles) and run
-    over the young generations once per block instead, so memory stays flat.
+    The cyclic garbage collector is paused until the generator is exhausted or closed (its
+    automatic passes rescan every live object, about a tenth of a 900 s run; the loop makes
+    almost no cycles) and run over the young generations once per block instead, so memory
+    stays flat.
     """
     was_enabled = gc.isenabled()
     gc.disable()
