@@ -67,3 +67,25 @@ def test_receive_clock_without_any_correlation_times_by_the_sclk():
     timed, times = clock.flush()
     assert timed == frames
     assert times == [(1000 + 10 * i) * 1_000_000 + 7 for i in range(5)]
+
+
+def test_a_run_that_fails_midway_closes_its_files_and_restores_the_collector(tmp_path):
+    import gc
+
+    class Stop(Exception):
+        pass
+
+    def progress(fraction: float) -> None:
+        if fraction > 0.5:
+            raise Stop
+
+    assert gc.isenabled()
+    with pytest.raises(Stop):
+        simulate_to(load_scenario("fixture"), tmp_path, ("blf", "asc"), progress,
+                    block_cycles=50)
+    assert gc.isenabled()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "onboard.csv", "scenario.toml", "telemetry.asc", "telemetry.blf", "telemetry.mcap",
+        "truth.csv"]
+    lines = (tmp_path / "truth.csv").read_text().splitlines()
+    assert 50 < len(lines) < 401  # the blocks written before the failure, no more
