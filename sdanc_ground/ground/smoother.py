@@ -9,8 +9,8 @@ Speed: the gains are the steady-state ones for the local Omega (tabulated on a l
 grid from ``scipy.linalg.solve_discrete_are``, the nearest point taken), so the two passes only
 move four states per cycle. Omega changes slowly against the filter's time constants (less than
 1 deg/s^2 against seconds), which is what makes the steady-state gains the right ones. The
-per-cycle passes are hand-written scalar loops: a numpy call per cycle would cost more than the
-arithmetic.
+per-cycle passes are hand-written scalar loops (``smoother_kernel``: a numpy call per cycle would
+cost more than the arithmetic), compiled by numba on long passes.
 """
 
 from __future__ import annotations
@@ -22,6 +22,13 @@ import numpy as np
 from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 
 from ..params import Inertia
+from . import smoother_kernel
+
+COMPILE_FROM_CYCLES = 120_000
+"""Cycles (1.7 h at 20 Hz) from which ``smooth`` runs the compiled passes. Measured on the loaded
+2-core machine: numba's load is 2-2.5 s a process (import and cached code), the Python passes
+cost about 10 us a cycle and the compiled ones 0.2 us, and a replay smooths 3 times
+(``SmootherSettings.iterations`` + 1): compiling pays from about 80k cycles."""
 
 
 @dataclass(frozen=True)
@@ -115,57 +122,33 @@ def smooth(
     h: float,
     table: GainTable,
     x0: tuple[float, float, float, float],
+    compile_from_cycles: int = COMPILE_FROM_CYCLES,
 ) -> Smoothed:
     """Forward steady-state Kalman filter and backward RTS pass.
 
     y: measurements V/k_m per cycle (rad/s); u: alpha_y impulse over the cycle that starts at
     each sample (rad/s, i.e. the change of omega_y the axial firing makes); omega: spin rate per
     cycle (rad/s); h: cycle (s); table: the steady-state gains (``GainTable.build``) over the
-    range of omega; x0: prior state at the first sample.
+    range of omega; x0: prior state at the first sample; compile_from_cycles: from this many
+    cycles the passes run compiled (``smoother_kernel_jit``), below it as plain Python.
     """
     n = len(y)
     a, b = inertia.a, inertia.b
-    idx = table.nearest(omega).tolist()
-    ks = table.k.tolist()
-    cs = table.c.reshape(len(table.log_omega), 16).tolist()
+    idx = table.nearest(omega)
     # the transition of every cycle at once (exp(F h) in closed form, as ``transition``)
     om = np.abs(omega)
     lam = np.maximum(om * math.sqrt(-a * b), 1e-12)
     cos, sin = np.cos(lam * h), np.sin(lam * h)
-    p11 = cos.tolist()
-    p12 = (a * om * sin / lam).tolist()
-    p21 = (b * om * sin / lam).tolist()
-    p34 = (om * om * h).tolist()
-    ys, us = y.tolist(), u.tolist()
-    prior: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
-    post: list[tuple[float, float, float, float]] = [(0.0,) * 4] * n
-    innov = [0.0] * n
-    x1, x2, x3, x4 = x0
-    for i in range(n):
-        if i:
-            j = i - 1
-            x1, x2, x3 = (p11[j] * x1 + p12[j] * x2, p21[j] * x1 + p11[j] * x2 + us[j],
-                          x3 + p34[j] * x4)
-        prior[i] = (x1, x2, x3, x4)
-        nu = ys[i] - x1 - x3
-        k = ks[idx[i]]
-        x1 += k[0] * nu
-        x2 += k[1] * nu
-        x3 += k[2] * nu
-        x4 += k[3] * nu
-        post[i] = (x1, x2, x3, x4)
-        innov[i] = nu
-    out = [post[-1]] * n
-    s1, s2, s3, s4 = post[-1]
-    for i in range(n - 2, -1, -1):
-        c = cs[idx[i]]
-        q1, q2, q3, q4 = prior[i + 1]
-        d1, d2, d3, d4 = s1 - q1, s2 - q2, s3 - q3, s4 - q4
-        f1, f2, f3, f4 = post[i]
-        s1 = f1 + c[0] * d1 + c[1] * d2 + c[2] * d3 + c[3] * d4
-        s2 = f2 + c[4] * d1 + c[5] * d2 + c[6] * d3 + c[7] * d4
-        s3 = f3 + c[8] * d1 + c[9] * d2 + c[10] * d3 + c[11] * d4
-        s4 = f4 + c[12] * d1 + c[13] * d2 + c[14] * d3 + c[15] * d4
-        out[i] = (s1, s2, s3, s4)
-    sigma = np.sqrt(table.p_smooth_diag[np.asarray(idx)])
-    return Smoothed(np.array(out), sigma, np.array(innov))
+    inputs = (np.asarray(y, dtype=float), np.asarray(u, dtype=float), cos, a * om * sin / lam,
+              b * om * sin / lam, om * om * h, idx, table.k.ravel(), table.c.ravel(),
+              np.asarray(x0, dtype=float))
+    if n >= compile_from_cycles:
+        from . import smoother_kernel_jit
+
+        prior, post, out, innov = np.empty(4 * n), np.empty(4 * n), np.empty(4 * n), np.empty(n)
+        smoother_kernel_jit.passes(*inputs, prior, post, out, innov)
+    else:
+        prior, post, out, innov = [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * n
+        smoother_kernel.passes(*(v.tolist() for v in inputs), prior, post, out, innov)
+    sigma = np.sqrt(table.p_smooth_diag[idx])
+    return Smoothed(np.array(out).reshape(n, 4), sigma, np.array(innov, dtype=float))

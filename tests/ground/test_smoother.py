@@ -59,3 +59,21 @@ def test_smoother_input_moves_omega_y():
     assert np.abs(sm.x[:95]).max() < 1e-5  # nothing before the firing
     amplitude = np.hypot(sm.x[200:, 0], sm.x[200:, 1] * math.sqrt(INERTIA.a / -INERTIA.b))
     assert amplitude.max() == pytest.approx(1e-3, rel=0.05)
+
+
+def test_compiled_passes_equal_the_python_source():
+    h, n = 0.05, 3000
+    t, spin, wx, wy, y = nutating_pass(INERTIA, 40 * RPM, 0.0, 0.05, n, h)
+    spin = spin * np.linspace(1.0, 0.7, n)  # several gain-table rows
+    km = INERTIA.km(1.0)
+    model = SmootherModel(rate_psd=2e-8, bias_psd=1e-12, misalign_psd=1e-16, quantum=0.002 / km)
+    u = np.random.default_rng(3).normal(size=n) * 1e-4
+    table = GainTable.build(INERTIA, model, h, spin.min(), spin.max())
+    x0 = (wx[0], wy[0], -wx[0], -0.012 / km)
+    python = smooth(y, u, spin, INERTIA, h, table, x0, compile_from_cycles=n + 1)
+    compiled = smooth(y, u, spin, INERTIA, h, table, x0, compile_from_cycles=n)
+    assert len(np.unique(table.nearest(spin))) > 3
+    np.testing.assert_allclose(compiled.x, python.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(compiled.innovation, python.innovation, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(compiled.sigma, python.sigma)
+    assert np.abs(python.x).max() > 1e-3  # a real signal went through both
