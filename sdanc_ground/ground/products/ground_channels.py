@@ -64,13 +64,13 @@ def ground_channels() -> dict[str, GroundChannel]:
     }
 
 
-def _column_texts(rec: pd.DataFrame, spec: Mapping[str, Any]) -> list[str]:
-    """One property over all cycles, as JSON texts."""
-    values = rec[spec["x-column"]].to_numpy()
+def _column_texts(rec: pd.DataFrame, spec: Mapping[str, Any], rows: slice) -> list[str]:
+    """One property over the cycles ``rows``, as JSON texts."""
+    values = rec[spec["x-column"]].to_numpy()[rows]
     if "x-plus" in spec:
-        values = values + rec[spec["x-plus"]].to_numpy()
+        values = values + rec[spec["x-plus"]].to_numpy()[rows]
     if "x-minus" in spec:
-        values = values - rec[spec["x-minus"]].to_numpy()
+        values = values - rec[spec["x-minus"]].to_numpy()[rows]
     if "x-convert" in spec:
         values = values * CONVERSIONS[spec["x-convert"]]
     kind = spec["type"]
@@ -85,11 +85,14 @@ def _column_texts(rec: pd.DataFrame, spec: Mapping[str, Any]) -> list[str]:
     return texts
 
 
-def table_messages(channel: GroundChannel, rec: pd.DataFrame) -> list[bytes]:
-    """The JSON message of every row of the reconstruction table, for ``rerun`` or ``best``."""
+def table_messages(channel: GroundChannel, rec: pd.DataFrame, start: int = 0,
+                   stop: int | None = None) -> list[bytes]:
+    """The JSON message of rows ``start`` to ``stop`` (excluded; None: the last) of the
+    reconstruction table, for ``rerun`` or ``best``."""
     names = list(channel.properties)
     template = "{" + ",".join(f'"{name}":%s' for name in names) + "}"
-    columns = [_column_texts(rec, channel.properties[name]) for name in names]
+    rows = slice(start, stop)
+    columns = [_column_texts(rec, channel.properties[name], rows) for name in names]
     return [(template % row).encode() for row in zip(*columns, strict=True)]
 
 

@@ -4,13 +4,17 @@ Open it in Foxglove (with ``docs/foxglove-layout.json``) to plot onboard, rerun 
 estimates together:
 
 * the telemetry channels (``/sdanc/<kind>``) as the recording has them. An intact MCAP input is
-  copied record for record with the ``mcap`` library (schemas, channels, messages with their
-  ``log_time``, ``publish_time`` and ``sequence``, attachments such as the DBC). A CAN log, or an
-  MCAP whose framing was damaged (bad CRC, truncation, garbage: the library cannot walk it), is
-  re-encoded from its decoded frames by the project's MCAP writer, with the decoder's receive
-  times;
+  copied record for record (``mcap_records``): its schemas and channels with their ids, its
+  attachments such as the DBC, its chunks as they are (compressed bytes untouched, so every
+  message keeps its ``log_time``, ``publish_time``, ``sequence`` and data), messages outside
+  chunks into new chunks. A CAN log, or an MCAP whose framing was damaged (bad CRC, truncation,
+  garbage), is first re-encoded from its decoded frames by the project's MCAP writer, with the
+  decoder's receive times, and that file is copied;
 * the ground channels ``/sdanc/ground/rerun``, ``/sdanc/ground/best`` and
-  ``/sdanc/ground/anomalies`` (``ground_channels``);
+  ``/sdanc/ground/anomalies`` (``ground_channels``; ids after the input's), in new chunks placed
+  between the copied ones by log time: before each copied chunk, the ground messages earlier
+  than its first message. Their JSON texts are built ``BLOCK_CYCLES`` cycles at a time, so
+  neither the telemetry nor the ground messages are ever held whole;
 * metadata: ``sdanc`` (the recording's metadata, as decoded) and ``sdanc_ground`` (this product:
   software version, input, how the telemetry was carried over).
 
@@ -24,17 +28,15 @@ that of its first cycle. (A pass is assumed not to cross the 2^32 ms SCLK wrap, 
 
 from __future__ import annotations
 
-import heapq
-import json
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from tempfile import TemporaryDirectory
-from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
+from mcap.opcode import Opcode
+from mcap.records import Channel, Schema
 
 from telemetry_schemas import dbc_text
 
@@ -43,6 +45,7 @@ from ...telemetry.mcap_channels import METADATA_NAME, topic_of
 from ...telemetry.mcap_writer import write_mcap
 from ...telemetry.recording import Recording
 from ..events import Anomaly
+from . import mcap_records as mr
 from .ground_channels import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
@@ -57,15 +60,14 @@ FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage")
 """Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied."""
 CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
 """Telemetry channels that carry one message per control cycle with its ``sclk_ms``."""
+BLOCK_CYCLES = 4096
+"""Cycles whose ground messages are built at once: large enough for the per-column bulk
+conversion to pay, small enough to keep a few MB of texts."""
+_SCLK = re.compile(rb'"sclk_ms":(-?[0-9]+)')
+"""The ``sclk_ms`` of a clock message: a top-level integer of both schemas, the only key so
+named (checked against ``json.loads`` by the tests)."""
 _NS_PER_MS = 1_000_000
-
-
-class _Message(NamedTuple):
-    channel: int
-    log_time: int
-    data: bytes
-    publish_time: int
-    sequence: int
+_GROUND_KEYS = ("rerun", "best", "anomalies")
 
 
 def copies_input(recording: Recording) -> bool:
@@ -92,56 +94,100 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
             source = Path(tmp) / "telemetry.mcap"
             write_mcap(source, recording.frames, metadata={}, dbc_text=dbc_text(),
                        log_times_ns=recording.log_times_ns)
-        with open(source, "rb") as f, open(path, "wb") as out:
-            writer = Writer(out, compression=CompressionType.ZSTD)
-            writer.start(profile="", library=f"sdanc-ground/{__version__}")
-            telemetry, clock = _copy_definitions(make_reader(f), writer)
-            cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
-            ground = _ground_messages(writer, rec, anomalies, cycle_times, input_path.name)
-            for m in heapq.merge(telemetry, ground, key=lambda m: m.log_time):
-                writer.add_message(m.channel, m.log_time, m.data, m.publish_time, m.sequence)
+        with open(source, "rb") as f:
+            schemas, channels, clock = _scan(f)
+        cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
+        with open(source, "rb") as f, open(path, "wb") as stream:
+            out = mr.McapOut(stream, library=f"sdanc-ground/{__version__}")
+            for schema in schemas.values():
+                out.schema(schema)
+            for channel in channels.values():
+                out.channel(channel)
+            ids = _ground_definitions(out, max(schemas, default=0), max(channels, default=0))
+            ground = _ground_messages(ids, rec, anomalies, cycle_times, input_path.name)
+            _copy_data(f, out, ground)
             if metadata:
-                writer.add_metadata(METADATA_NAME, dict(metadata))
-            writer.add_metadata(PRODUCT_METADATA_NAME, {
+                out.metadata(METADATA_NAME, metadata)
+            out.metadata(PRODUCT_METADATA_NAME, {
                 "software_version": __version__,
                 "input": input_path.name,
                 "input_format": recording.format,
                 "telemetry": "copied from the input" if copied
                 else "re-encoded from the decoded frames",
             })
-            writer.finish()
+            out.finish()
     return path
 
 
-def _copy_definitions(reader, writer: Writer) -> tuple[list[_Message], tuple[np.ndarray, ...]]:
-    """Register the input's schemas and channels, copy its attachments; return its messages
-    (in log-time order, file order among equal times, on the new channel ids) and the
-    (sclk_ms, log_time) pairs of its per-cycle channels."""
-    schema_ids: dict[int, int] = {}
-    channel_ids: dict[int, int] = {}
-    messages: list[_Message] = []
+def _scan(f) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, np.ndarray]]:
+    """The input's schemas and channels by id, and the (sclk_ms, log_time) pairs of its
+    per-cycle channels: a first pass over its records."""
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
     sclk: list[int] = []
     log: list[int] = []
-    for schema, channel, message in reader.iter_messages(log_time_order=False):
-        if channel.id not in channel_ids:
-            schema_id = 0
-            if schema is not None:
-                if schema.id not in schema_ids:
-                    schema_ids[schema.id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data)
-                schema_id = schema_ids[schema.id]
-            channel_ids[channel.id] = writer.register_channel(
-                channel.topic, channel.message_encoding, schema_id, dict(channel.metadata))
-        messages.append(_Message(channel_ids[channel.id], message.log_time, message.data,
-                                 message.publish_time, message.sequence))
-        if channel.topic in CLOCK_TOPICS:
-            sclk.append(json.loads(message.data)["sclk_ms"])
-            log.append(message.log_time)
-    for attachment in reader.iter_attachments():
-        writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
-                              attachment.media_type, attachment.data)
-    messages.sort(key=lambda m: m.log_time)  # stable: file order among equal times
-    return messages, (np.array(sclk, dtype=np.int64), np.array(log, dtype=np.int64))
+
+    def definitions(records: Sequence[tuple[int, bytes]]) -> None:
+        for opcode, body in records:
+            if opcode == Opcode.SCHEMA:
+                schema = mr.parse(opcode, body)
+                schemas.setdefault(schema.id, schema)
+            elif opcode == Opcode.CHANNEL:
+                channel = mr.parse(opcode, body)
+                channels.setdefault(channel.id, channel)
+
+    def clock(records: bytes) -> None:
+        index, others = mr.message_index(records)
+        definitions(others)
+        for channel_id, entries in index.items():
+            if channels[channel_id].topic in CLOCK_TOPICS:
+                for log_time, at in entries:
+                    sclk.append(int(_SCLK.search(mr.message_data(records, at)).group(1)))
+                    log.append(log_time)
+
+    for opcode, _, body in mr.top_records(f):
+        if opcode == Opcode.CHUNK:
+            clock(mr.chunk_body(body, mr.chunk_head(body)))
+        elif opcode == Opcode.MESSAGE:
+            clock(mr.RECORD_HEAD.pack(opcode, len(body)) + body)
+        else:
+            definitions([(opcode, body)])
+    return schemas, channels, (np.array(sclk, dtype=np.int64), np.array(log, dtype=np.int64))
+
+
+def _copy_data(f, out: mr.McapOut, ground: Iterator[tuple[int, int, int, bytes]]) -> None:
+    """The second pass: the input's attachments and chunks copied, its messages outside chunks
+    and the ``ground`` messages ((log_time, channel, sequence, data), in log-time order) into
+    new chunks, ordered by log time as the module doc says."""
+    builder = mr.ChunkBuilder()
+    pending = next(ground, None)
+
+    def ground_until(bound: int | None) -> None:
+        nonlocal pending, builder
+        while pending is not None and (bound is None or pending[0] < bound):
+            t, channel, sequence, data = pending
+            builder.add(channel, sequence, t, t, data)
+            if builder.size >= mr.CHUNK_SIZE:
+                out.new_chunk(builder)
+                builder = mr.ChunkBuilder()
+            pending = next(ground, None)
+
+    for opcode, _, body in mr.top_records(f):
+        if opcode == Opcode.CHUNK:
+            head = mr.chunk_head(body)
+            ground_until(head.message_start_time)
+            out.new_chunk(builder)
+            builder = mr.ChunkBuilder()
+            out.copy_chunk(body, head, mr.chunk_body(body, head))
+        elif opcode == Opcode.MESSAGE:
+            channel, _, log_time = mr.MESSAGE_HEAD.unpack_from(
+                mr.RECORD_HEAD.pack(opcode, len(body)) + body)[2:5]
+            ground_until(log_time + 1)
+            builder.add_record(channel, log_time, mr.RECORD_HEAD.pack(opcode, len(body)) + body)
+        elif opcode == Opcode.ATTACHMENT:
+            out.attachment(body)
+    ground_until(None)
+    out.new_chunk(builder)
 
 
 def cycle_log_times(cycle_sclk_ms: np.ndarray, sclk_ms: np.ndarray,
@@ -162,22 +208,26 @@ def cycle_log_times(cycle_sclk_ms: np.ndarray, sclk_ms: np.ndarray,
     return np.maximum.accumulate(np.maximum(times, 0))
 
 
-def _ground_messages(writer: Writer, rec: pd.DataFrame, anomalies: Sequence[Anomaly],
-                     cycle_times: np.ndarray, file_name: str) -> Iterator[_Message]:
-    """Register the ground channels; their messages in log-time order."""
-    channels = ground_channels()
+def _ground_definitions(out: mr.McapOut, last_schema: int, last_channel: int) -> dict[str, int]:
+    """Write the ground schemas and channels with ids after the input's; their channel ids."""
     ids = {}
-    for key, channel in channels.items():
-        schema_id = writer.register_schema(channel.schema_name, SCHEMA_ENCODING,
-                                           channel.schema_data)
-        ids[key] = writer.register_channel(channel.topic, MESSAGE_ENCODING, schema_id)
-    times = cycle_times.tolist()
-    per_cycle = [
-        [_Message(ids[key], t, data, t, i)
-         for i, (t, data) in enumerate(zip(times, table_messages(channels[key], rec),
-                                           strict=True))]
-        for key in ("rerun", "best")
-    ]
+    for i, key in enumerate(_GROUND_KEYS, start=1):
+        channel = ground_channels()[key]
+        out.schema(Schema(id=last_schema + i, name=channel.schema_name, encoding=SCHEMA_ENCODING,
+                          data=channel.schema_data))
+        out.channel(Channel(id=last_channel + i, topic=channel.topic,
+                            message_encoding=MESSAGE_ENCODING, schema_id=last_schema + i,
+                            metadata={}))
+        ids[key] = last_channel + i
+    return ids
+
+
+def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Sequence[Anomaly],
+                     cycle_times: np.ndarray, file_name: str
+                     ) -> Iterator[tuple[int, int, int, bytes]]:
+    """The ground messages as (log_time, channel id, sequence, data) in log-time order (among
+    equal times: rerun, best, anomalies), built ``BLOCK_CYCLES`` cycles at a time."""
+    channels = ground_channels()
     t = rec["t"].to_numpy()
     events = []
     for a in anomalies:
@@ -185,6 +235,23 @@ def _ground_messages(writer: Writer, rec: pd.DataFrame, anomalies: Sequence[Anom
         at = int(cycle_times[j] + round((a.t_start - t[j]) * 1e9))
         events.append((at, anomaly_message(a, at, file_name)))
     events.sort(key=lambda e: e[0])
-    anomaly_stream = [_Message(ids["anomalies"], at, data, at, i)
-                      for i, (at, data) in enumerate(events)]
-    return heapq.merge(*per_cycle, anomaly_stream, key=lambda m: m.log_time)
+    event_times = np.array([at for at, _ in events], dtype=np.int64)
+    n, done = len(rec), 0
+    for start in range(0, max(n, 1), BLOCK_CYCLES):
+        stop = min(start + BLOCK_CYCLES, n)
+        times = cycle_times[start:stop]
+        last = stop >= n
+        upto = len(events) if last else int(np.searchsorted(event_times, times[-1], "right"))
+        upto = max(upto, done)
+        all_times = np.concatenate((times, times, event_times[done:upto]))
+        data = [*table_messages(channels["rerun"], rec, start, stop),
+                *table_messages(channels["best"], rec, start, stop),
+                *(d for _, d in events[done:upto])]
+        k = stop - start
+        channel = [ids["rerun"]] * k + [ids["best"]] * k + [ids["anomalies"]] * (upto - done)
+        sequence = [*range(start, stop), *range(start, stop), *range(done, upto)]
+        order = np.argsort(all_times, kind="stable").tolist()
+        all_times = all_times.tolist()
+        for i in order:
+            yield all_times[i], channel[i], sequence[i], data[i]
+        done = upto

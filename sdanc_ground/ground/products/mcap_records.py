@@ -1,0 +1,298 @@
+"""The MCAP record layer ``reconstruction.mcap`` is written with: copy whole chunks, build new ones.
+
+The ``mcap`` library's ``Writer`` takes one message at a time (a few microseconds each, most of
+the write stage on a long pass) and cannot take a chunk as it is. This module reads and writes
+the records directly (layouts from the MCAP spec, https://mcap.dev/spec, and the library's
+record classes for the few records that are not messages):
+
+* ``top_records``: walk a file's data section record by record (opcode, body), stopping at
+  DataEnd; ``chunk_body`` and ``message_index`` open a Chunk record and index its messages;
+* ``McapOut``: writes Header, Schema and Channel records, attachments (copied record for
+  record), input Chunks copied as they are (their compressed bytes untouched, their
+  MessageIndex records rebuilt from the messages), new chunks built from message records in
+  bulk (``ChunkBuilder``), Metadata, then DataEnd, the summary section (schemas, channels,
+  statistics, chunk, attachment and metadata indexes, summary offsets) and the Footer.
+"""
+
+from __future__ import annotations
+
+import io
+import struct
+import zlib
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import BinaryIO
+
+import zstandard
+from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import (
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+
+MAGIC = b"\x89MCAP0\r\n"
+CHUNK_SIZE = 1 << 20
+"""Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
+ZSTD_LEVEL = 3
+"""zstd level of new chunks (zstandard's default, as the library writes)."""
+RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
+MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
+_CHUNK_HEAD = struct.Struct("<QQQI")  # start, end time, uncompressed size, uncompressed crc
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+_MESSAGE_FIXED = 22  # channel, sequence, log and publish time: bytes before a message's data
+Index = dict[int, list[tuple[int, int]]]
+"""Message index of a chunk: channel id -> (log_time, offset in the chunk's records) in order."""
+
+
+def top_records(f: BinaryIO) -> Iterator[tuple[int, int, bytes]]:
+    """(opcode, offset of the record in the file, body) of each data-section record of an MCAP
+    opened at its start; stops at DataEnd (or the Footer / end of a file without one)."""
+    if f.read(len(MAGIC)) != MAGIC:
+        raise ValueError("not an MCAP file (bad magic)")
+    offset = len(MAGIC)
+    while True:
+        head = f.read(RECORD_HEAD.size)
+        if len(head) < RECORD_HEAD.size:
+            return
+        opcode, length = RECORD_HEAD.unpack(head)
+        if opcode in (Opcode.DATA_END, Opcode.FOOTER):
+            return
+        body = f.read(length)
+        yield opcode, offset, body
+        offset += RECORD_HEAD.size + length
+
+
+@dataclass(frozen=True)
+class ChunkHead:
+    """The fields of a Chunk record before its records: times (ns), sizes (bytes), compression."""
+
+    message_start_time: int
+    message_end_time: int
+    uncompressed_size: int
+    compression: str
+    compressed_size: int
+    records_at: int  # where the compressed records start in the record body
+
+
+def chunk_head(body: bytes) -> ChunkHead:
+    """Parse the head of a Chunk record body."""
+    start, end, size, _crc = _CHUNK_HEAD.unpack_from(body)
+    at = _CHUNK_HEAD.size
+    (n,) = _U32.unpack_from(body, at)
+    compression = body[at + 4:at + 4 + n].decode()
+    at += 4 + n
+    (compressed_size,) = _U64.unpack_from(body, at)
+    return ChunkHead(start, end, size, compression, compressed_size, at + 8)
+
+
+def chunk_body(body: bytes, head: ChunkHead) -> bytes:
+    """The uncompressed records of a Chunk record body (compression "" or "zstd")."""
+    data = body[head.records_at:head.records_at + head.compressed_size]
+    if head.compression == "":
+        return data
+    if head.compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=head.uncompressed_size)
+    raise ValueError(f"unsupported chunk compression {head.compression!r}")
+
+
+def message_index(records: bytes) -> tuple[Index, list[tuple[int, bytes]]]:
+    """Walk the records of a chunk (or any run of records): each channel's (log_time, offset) of
+    its Message records, in order, and the (opcode, body) of the other records (schemas,
+    channels)."""
+    index: Index = {}
+    others: list[tuple[int, bytes]] = []
+    head, at, end = MESSAGE_HEAD.unpack_from, 0, len(records)
+    while at < end:
+        opcode, length = RECORD_HEAD.unpack_from(records, at)
+        if opcode == Opcode.MESSAGE:
+            _, _, channel, _, log_time, _ = head(records, at)
+            entries = index.get(channel)
+            if entries is None:
+                entries = index[channel] = []
+            entries.append((log_time, at))
+        else:
+            others.append((opcode, records[at + RECORD_HEAD.size:at + RECORD_HEAD.size + length]))
+        at += RECORD_HEAD.size + length
+    return index, others
+
+
+def message_data(records: bytes, at: int) -> bytes:
+    """The data of the Message record at offset ``at`` of ``records``."""
+    (length,) = _U64.unpack_from(records, at + 1)
+    start = at + RECORD_HEAD.size + _MESSAGE_FIXED
+    return records[start:at + RECORD_HEAD.size + length]
+
+
+def parse(opcode: int, body: bytes):
+    """A Schema, Channel or Attachment record body as the library's record."""
+    stream = ReadDataStream(io.BytesIO(body))
+    return {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.ATTACHMENT: Attachment}[
+        opcode].read(stream)
+
+
+class ChunkBuilder:
+    """Message records gathered for one new chunk, with their index."""
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = []
+        self.index: Index = {}
+        self.size = 0
+
+    def add(self, channel: int, sequence: int, log_time: int, publish_time: int,
+            data: bytes) -> None:
+        """One message (times in ns)."""
+        self.add_record(channel, log_time, MESSAGE_HEAD.pack(
+            Opcode.MESSAGE, _MESSAGE_FIXED + len(data), channel, sequence, log_time,
+            publish_time) + data)
+
+    def add_record(self, channel: int, log_time: int, record: bytes) -> None:
+        """One whole Message record (opcode and length included) of ``channel``."""
+        entries = self.index.get(channel)
+        if entries is None:
+            entries = self.index[channel] = []
+        entries.append((log_time, self.size))
+        self.parts.append(record)
+        self.size += len(record)
+
+
+class McapOut:
+    """Writes one MCAP file to a binary stream: records in order, then ``finish``."""
+
+    def __init__(self, stream: BinaryIO, library: str) -> None:
+        self.stream = stream
+        self.offset = 0
+        self.crc = 0
+        self.compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+        self.schemas: list[Schema] = []
+        self.channels: list[Channel] = []
+        self.chunk_indexes: list[ChunkIndex] = []
+        self.attachment_indexes: list[AttachmentIndex] = []
+        self.metadata_indexes: list[MetadataIndex] = []
+        self.counts: dict[int, int] = {}
+        self.first_time: int | None = None  # the earliest message log time so far, ns
+        self.last_time = 0  # the latest, ns
+        self._put(MAGIC)
+        self._record(Header(profile="", library=library))
+
+    def _put(self, data: bytes) -> None:
+        self.stream.write(data)
+        self.crc = zlib.crc32(data, self.crc)
+        self.offset += len(data)
+
+    def _record(self, record) -> tuple[int, int]:
+        builder = RecordBuilder()
+        record.write(builder)
+        data = builder.end()
+        start = self.offset
+        self._put(data)
+        return start, len(data)
+
+    def schema(self, schema: Schema) -> None:
+        self.schemas.append(schema)
+        self._record(schema)
+
+    def channel(self, channel: Channel) -> None:
+        self.channels.append(channel)
+        self._record(channel)
+
+    def attachment(self, body: bytes) -> None:
+        """Copy an Attachment record (its body as read) and index it."""
+        a = parse(Opcode.ATTACHMENT, body)
+        start = self.offset
+        self._put(RECORD_HEAD.pack(Opcode.ATTACHMENT, len(body)) + body)
+        self.attachment_indexes.append(AttachmentIndex(
+            offset=start, length=self.offset - start, create_time=a.create_time,
+            log_time=a.log_time, data_size=len(a.data), name=a.name, media_type=a.media_type))
+
+    def metadata(self, name: str, values: Mapping[str, str]) -> None:
+        start, length = self._record(Metadata(name=name, metadata=dict(values)))
+        self.metadata_indexes.append(MetadataIndex(offset=start, length=length, name=name))
+
+    def copy_chunk(self, body: bytes, head: ChunkHead, records: bytes) -> None:
+        """Copy a Chunk record as it is (``body`` as read, ``records`` its uncompressed
+        records) and write the MessageIndex records of its messages."""
+        index, _ = message_index(records)
+        start = self.offset
+        self._put(RECORD_HEAD.pack(Opcode.CHUNK, len(body)) + body)
+        self._indexes(start, head, index)
+
+    def new_chunk(self, builder: ChunkBuilder) -> None:
+        """Compress and write the messages gathered in ``builder`` (nothing if it is empty)."""
+        if not builder.parts:
+            return
+        records = b"".join(builder.parts)
+        compressed = self.compressor.compress(records)
+        times = [t for entries in builder.index.values() for t, _ in entries]
+        head = ChunkHead(min(times), max(times), len(records), "zstd", len(compressed), 0)
+        start = self.offset
+        body = b"".join((
+            _CHUNK_HEAD.pack(head.message_start_time, head.message_end_time, len(records),
+                             zlib.crc32(records)),
+            _U32.pack(4), b"zstd", _U64.pack(len(compressed)), compressed))
+        self._put(RECORD_HEAD.pack(Opcode.CHUNK, len(body)) + body)
+        self._indexes(start, head, builder.index)
+
+    def _indexes(self, start: int, head: ChunkHead,
+                 index: Mapping[int, list[tuple[int, int]]]) -> None:
+        chunk_length = self.offset - start
+        index_start = self.offset
+        offsets = {}
+        for channel in sorted(index):
+            entries = index[channel]
+            offsets[channel], _ = self._record(MessageIndex(channel, entries))
+            self.counts[channel] = self.counts.get(channel, 0) + len(entries)
+        if index:
+            first = head.message_start_time
+            self.first_time = first if self.first_time is None else min(self.first_time, first)
+            self.last_time = max(self.last_time, head.message_end_time)
+        self.chunk_indexes.append(ChunkIndex(
+            message_start_time=head.message_start_time, message_end_time=head.message_end_time,
+            chunk_start_offset=start, chunk_length=chunk_length, message_index_offsets=offsets,
+            message_index_length=self.offset - index_start, compression=head.compression,
+            compressed_size=head.compressed_size, uncompressed_size=head.uncompressed_size))
+
+    def finish(self) -> None:
+        """DataEnd, the summary section and the Footer."""
+        self._record(DataEnd(data_section_crc=self.crc))
+        stats = Statistics(
+            message_count=sum(self.counts.values()), schema_count=len(self.schemas),
+            channel_count=len(self.channels), attachment_count=len(self.attachment_indexes),
+            metadata_count=len(self.metadata_indexes), chunk_count=len(self.chunk_indexes),
+            message_start_time=self.first_time or 0, message_end_time=self.last_time,
+            channel_message_counts=dict(sorted(self.counts.items())))
+        summary_start = self.offset
+        builder = RecordBuilder()
+        groups = []
+        for opcode, records in ((Opcode.SCHEMA, self.schemas), (Opcode.CHANNEL, self.channels),
+                                (Opcode.STATISTICS, [stats]),
+                                (Opcode.CHUNK_INDEX, self.chunk_indexes),
+                                (Opcode.ATTACHMENT_INDEX, self.attachment_indexes),
+                                (Opcode.METADATA_INDEX, self.metadata_indexes)):
+            group_start = builder.count
+            for record in records:
+                record.write(builder)
+            groups.append(SummaryOffset(opcode, summary_start + group_start,
+                                        builder.count - group_start))
+        offsets_start = summary_start + builder.count
+        for group in groups:
+            group.write(builder)
+        summary = builder.end()
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offsets_start),
+                         crc)
+        self._put(summary)
+        self._record(Footer(summary_start=summary_start, summary_offset_start=offsets_start,
+                            summary_crc=crc))
+        self._put(MAGIC)
