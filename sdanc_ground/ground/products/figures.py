@@ -213,7 +213,11 @@ def thrusters_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
         ax.vlines(t[on], 0, signed[on], lw=0.6, color=SOURCE_COLOURS["rerun"],
                   label="axial on-time (rerun)")
     if "spin_thrusters_on" in rec:
-        ax.step(t, rec["spin_thrusters_on"].to_numpy() * 50.0, where="post",
+        on = rec["spin_thrusters_on"].to_numpy() * 50.0
+        # the same steps drawn from their switching points only: a cost flat in samples
+        keep = np.unique(np.r_[0, np.flatnonzero(np.diff(on)) + 1, len(on) - 1]) if len(on) \
+            else np.arange(0)
+        ax.step(t[keep], on[keep], where="post",
                 color=SEVERITY_COLOURS["critical"], lw=1.0,
                 label="spin-down thrusters on (50 = on)")
     _finish(ax, "axial on-time (ms)", "Thruster activity (axial on-time > 0 for thruster +1, "

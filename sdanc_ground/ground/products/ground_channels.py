@@ -7,7 +7,8 @@ Three channels, each defined by a JSON Schema in ``schemas/`` (shipped as packag
   Each schema property names its table column (``x-column``); ``x-plus`` / ``x-minus`` add or
   subtract another column (the one-sigma band edges), ``x-convert`` converts units
   (``rpm->rad/s``, so the ground spin rate overlays the telemetered ``spin_rate_hat``).
-  Non-finite values are written as JSON ``null``.
+  Non-finite values are written as JSON ``null``. The texts are built a column at a time by
+  orjson (a Python ``repr`` per value cost most of the write stage).
 * ``/sdanc/ground/anomalies`` (``anomaly.schema.json``): one message per anomaly, a
   ``foxglove.Log`` message (so Foxglove's Log panel lists them) that also carries the anomaly's
   own fields.
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 import pandas as pd
 
 from ...params import RPM
@@ -34,6 +36,8 @@ SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
 CONVERSIONS = {"rpm->rad/s": RPM}
 """Unit conversions a schema property may ask for (``x-convert``), factor applied to the value."""
+Table = pd.DataFrame | Mapping[str, np.ndarray]
+"""The reconstruction table, or its columns by name."""
 LOG_LEVELS = {"info": 2, "warning": 3, "critical": 4}
 """foxglove.LogLevel of each severity: INFO, WARNING, ERROR."""
 
@@ -64,36 +68,35 @@ def ground_channels() -> dict[str, GroundChannel]:
     }
 
 
-def _column_texts(rec: pd.DataFrame, spec: Mapping[str, Any], rows: slice) -> list[str]:
-    """One property over the cycles ``rows``, as JSON texts."""
-    values = rec[spec["x-column"]].to_numpy()[rows]
+def _column_texts(rec: Table, spec: Mapping[str, Any], rows: slice) -> list[bytes]:
+    """One property over the cycles ``rows``, as JSON texts: the whole column through orjson at
+    once (floats as their shortest round-trip text, non-finite ones as ``null``)."""
+    values = np.asarray(rec[spec["x-column"]])[rows]
     if "x-plus" in spec:
-        values = values + rec[spec["x-plus"]].to_numpy()[rows]
+        values = values + np.asarray(rec[spec["x-plus"]])[rows]
     if "x-minus" in spec:
-        values = values - rec[spec["x-minus"]].to_numpy()[rows]
+        values = values - np.asarray(rec[spec["x-minus"]])[rows]
     if "x-convert" in spec:
         values = values * CONVERSIONS[spec["x-convert"]]
-    kind = spec["type"]
-    if kind == "boolean":
-        return ["true" if v else "false" for v in values.astype(bool).tolist()]
-    if kind == "integer":
-        return [str(v) for v in values.astype(np.int64).tolist()]
-    values = values.astype(float)
-    texts = list(map(repr, values.tolist()))  # the shortest text that reads back the same float
-    for i in np.flatnonzero(~np.isfinite(values)).tolist():
-        texts[i] = "null"
-    return texts
+    kind = spec["type"]  # a list (e.g. number or null) reads as number
+    dtype = {"boolean": np.bool_, "integer": np.int64}.get(kind, np.float64) \
+        if isinstance(kind, str) else np.float64
+    values = np.ascontiguousarray(values.astype(dtype))
+    if len(values) == 0:
+        return []
+    return orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
 
 
-def table_messages(channel: GroundChannel, rec: pd.DataFrame, start: int = 0,
+def table_messages(channel: GroundChannel, rec: Table, start: int = 0,
                    stop: int | None = None) -> list[bytes]:
     """The JSON message of rows ``start`` to ``stop`` (excluded; None: the last) of the
-    reconstruction table, for ``rerun`` or ``best``."""
+    reconstruction table (or its columns as arrays, quicker to slice), for ``rerun`` or
+    ``best``."""
     names = list(channel.properties)
-    template = "{" + ",".join(f'"{name}":%s' for name in names) + "}"
+    template = ("{" + ",".join(f'"{name}":%s' for name in names) + "}").encode()
     rows = slice(start, stop)
     columns = [_column_texts(rec, channel.properties[name], rows) for name in names]
-    return [(template % row).encode() for row in zip(*columns, strict=True)]
+    return [template % row for row in zip(*columns, strict=True)]
 
 
 def anomaly_message(anomaly: Anomaly, log_time_ns: int, file_name: str) -> bytes:

@@ -6,12 +6,14 @@ the records directly (layouts from the MCAP spec, https://mcap.dev/spec, and the
 record classes for the few records that are not messages):
 
 * ``top_records``: walk a file's data section record by record (opcode, body), stopping at
-  DataEnd; ``chunk_body`` and ``message_index`` open a Chunk record and index its messages;
+  DataEnd (``data_section``: with each Chunk's MessageIndex records); ``chunk_body`` and
+  ``message_index`` open a Chunk record and index its messages;
 * ``McapOut``: writes Header, Schema and Channel records, attachments (copied record for
-  record), input Chunks copied as they are (their compressed bytes untouched, their
-  MessageIndex records rebuilt from the messages), new chunks built from message records in
-  bulk (``ChunkBuilder``), Metadata, then DataEnd, the summary section (schemas, channels,
-  statistics, chunk, attachment and metadata indexes, summary offsets) and the Footer.
+  record), input Chunks copied as they are (their compressed bytes and MessageIndex records
+  untouched; the index rebuilt from the messages for a chunk without one), new chunks built
+  from messages in bulk (``ChunkBuilder``: one numpy array of record heads), Metadata, then
+  DataEnd, the summary section (schemas, channels, statistics, chunk, attachment and metadata
+  indexes, summary offsets) and the Footer.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import BinaryIO
 
+import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.opcode import Opcode
@@ -34,7 +37,6 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
-    MessageIndex,
     Metadata,
     MetadataIndex,
     Schema,
@@ -45,12 +47,16 @@ from mcap.records import (
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
-ZSTD_LEVEL = 3
-"""zstd level of new chunks (zstandard's default, as the library writes)."""
+ZSTD_LEVEL = 1
+"""zstd level of new chunks: on the ground messages both faster and smaller than the library's
+level 3 (measured on a 1 h pass: 4.1 against 4.9 MB per 20 MB of JSON, half the CPU time)."""
 RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end time, uncompressed size, uncompressed crc
-_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
+_HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                  ("log_time", "<u8"), ("publish_time", "<u8")])  # a Message record's head
+_INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, length, channel, entries' bytes
+_U32, _U64 = struct.Struct("<I"), struct.Struct("<Q")
 _MESSAGE_FIXED = 22  # channel, sequence, log and publish time: bytes before a message's data
 Index = dict[int, list[tuple[int, int]]]
 """Message index of a chunk: channel id -> (log_time, offset in the chunk's records) in order."""
@@ -72,6 +78,31 @@ def top_records(f: BinaryIO) -> Iterator[tuple[int, int, bytes]]:
         body = f.read(length)
         yield opcode, offset, body
         offset += RECORD_HEAD.size + length
+
+
+def data_section(f: BinaryIO) -> Iterator[tuple[int, bytes, list[bytes]]]:
+    """``top_records`` with each Chunk's MessageIndex records gathered: (opcode, body, the
+    bodies of the MessageIndex records after it; [] for a record that is not a Chunk)."""
+    chunk: tuple[int, bytes, list[bytes]] | None = None
+    for opcode, _, body in top_records(f):
+        if opcode == Opcode.MESSAGE_INDEX and chunk is not None:
+            chunk[2].append(body)
+            continue
+        if chunk is not None:
+            yield chunk
+            chunk = None
+        if opcode == Opcode.CHUNK:
+            chunk = (opcode, body, [])
+        else:
+            yield opcode, body, []
+    if chunk is not None:
+        yield chunk
+
+
+def index_entries(index: bytes) -> tuple[int, np.ndarray]:
+    """The channel id and (k, 2) (log_time, offset) entries of a MessageIndex record body."""
+    (channel,) = struct.unpack_from("<H", index)
+    return channel, np.frombuffer(index, dtype="<u8", offset=6).reshape(-1, 2)
 
 
 @dataclass(frozen=True)
@@ -128,11 +159,8 @@ def message_index(records: bytes) -> tuple[Index, list[tuple[int, bytes]]]:
     return index, others
 
 
-def message_data(records: bytes, at: int) -> bytes:
-    """The data of the Message record at offset ``at`` of ``records``."""
-    (length,) = _U64.unpack_from(records, at + 1)
-    start = at + RECORD_HEAD.size + _MESSAGE_FIXED
-    return records[start:at + RECORD_HEAD.size + length]
+DATA_AT = RECORD_HEAD.size + _MESSAGE_FIXED
+"""Where a Message record's data starts, bytes from the record's start."""
 
 
 def parse(opcode: int, body: bytes):
@@ -147,22 +175,37 @@ class ChunkBuilder:
 
     def __init__(self) -> None:
         self.parts: list[bytes] = []
-        self.index: Index = {}
+        self.index: dict[int, list[np.ndarray]] = {}  # channel -> (k, 2) (log_time, offset)
         self.size = 0
 
-    def add(self, channel: int, sequence: int, log_time: int, publish_time: int,
-            data: bytes) -> None:
-        """One message (times in ns)."""
-        self.add_record(channel, log_time, MESSAGE_HEAD.pack(
-            Opcode.MESSAGE, _MESSAGE_FIXED + len(data), channel, sequence, log_time,
-            publish_time) + data)
+    def add(self, channels: np.ndarray, sequences: np.ndarray, log_times: np.ndarray,
+            data: list[bytes]) -> None:
+        """Messages in bulk, in order: channel ids, sequences, log times (ns, also the publish
+        times) and data; their record heads are packed as one numpy array."""
+        n = len(data)
+        if n == 0:
+            return
+        lengths = np.fromiter(map(len, data), dtype=np.int64, count=n) + _MESSAGE_FIXED
+        head = np.empty(n, _HEAD)
+        head["opcode"], head["length"], head["channel"] = Opcode.MESSAGE, lengths, channels
+        head["sequence"], head["log_time"], head["publish_time"] = sequences, log_times, log_times
+        raw, w = head.tobytes(), _HEAD.itemsize
+        parts: list[bytes] = [b""] * (2 * n)
+        parts[0::2] = [raw[i:i + w] for i in range(0, n * w, w)]
+        parts[1::2] = data
+        ends = np.cumsum(lengths + RECORD_HEAD.size)
+        offsets = self.size + ends - (lengths + RECORD_HEAD.size)
+        for channel in np.unique(channels).tolist():
+            mine = channels == channel
+            self.index.setdefault(channel, []).append(
+                np.column_stack((log_times[mine], offsets[mine])).astype(np.uint64))
+        self.parts.extend(parts)
+        self.size += int(ends[-1])
 
     def add_record(self, channel: int, log_time: int, record: bytes) -> None:
         """One whole Message record (opcode and length included) of ``channel``."""
-        entries = self.index.get(channel)
-        if entries is None:
-            entries = self.index[channel] = []
-        entries.append((log_time, self.size))
+        self.index.setdefault(channel, []).append(
+            np.array([[log_time, self.size]], dtype=np.uint64))
         self.parts.append(record)
         self.size += len(record)
 
@@ -220,13 +263,25 @@ class McapOut:
         start, length = self._record(Metadata(name=name, metadata=dict(values)))
         self.metadata_indexes.append(MetadataIndex(offset=start, length=length, name=name))
 
-    def copy_chunk(self, body: bytes, head: ChunkHead, records: bytes) -> None:
-        """Copy a Chunk record as it is (``body`` as read, ``records`` its uncompressed
-        records) and write the MessageIndex records of its messages."""
-        index, _ = message_index(records)
+    def copy_chunk(self, body: bytes, head: ChunkHead, indexes: list[bytes]) -> None:
+        """Copy a Chunk record as it is (``body`` as read) with its MessageIndex records
+        (``indexes``, their bodies as read; rebuilt from the messages when there are none)."""
         start = self.offset
         self._put(RECORD_HEAD.pack(Opcode.CHUNK, len(body)) + body)
-        self._indexes(start, head, index)
+        if not indexes:
+            walked, _ = message_index(chunk_body(body, head))
+            self._indexes(start, head, {channel: np.array(entries, dtype=np.uint64)
+                                        for channel, entries in walked.items()})
+            return
+        chunk_length = self.offset - start
+        index_start = self.offset
+        offsets = {}
+        for index in indexes:
+            channel, entries = index_entries(index)
+            offsets[channel] = self.offset
+            self._put(RECORD_HEAD.pack(Opcode.MESSAGE_INDEX, len(index)) + index)
+            self.counts[channel] = self.counts.get(channel, 0) + len(entries)
+        self._chunk_index(start, chunk_length, index_start, head, offsets)
 
     def new_chunk(self, builder: ChunkBuilder) -> None:
         """Compress and write the messages gathered in ``builder`` (nothing if it is empty)."""
@@ -234,26 +289,34 @@ class McapOut:
             return
         records = b"".join(builder.parts)
         compressed = self.compressor.compress(records)
-        times = [t for entries in builder.index.values() for t, _ in entries]
-        head = ChunkHead(min(times), max(times), len(records), "zstd", len(compressed), 0)
+        index = {channel: np.concatenate(parts) for channel, parts in builder.index.items()}
+        first = min(int(entries[:, 0].min()) for entries in index.values())
+        last = max(int(entries[:, 0].max()) for entries in index.values())
+        head = ChunkHead(first, last, len(records), "zstd", len(compressed), 0)
         start = self.offset
         body = b"".join((
-            _CHUNK_HEAD.pack(head.message_start_time, head.message_end_time, len(records),
-                             zlib.crc32(records)),
+            _CHUNK_HEAD.pack(first, last, len(records), zlib.crc32(records)),
             _U32.pack(4), b"zstd", _U64.pack(len(compressed)), compressed))
         self._put(RECORD_HEAD.pack(Opcode.CHUNK, len(body)) + body)
-        self._indexes(start, head, builder.index)
+        self._indexes(start, head, index)
 
-    def _indexes(self, start: int, head: ChunkHead,
-                 index: Mapping[int, list[tuple[int, int]]]) -> None:
+    def _indexes(self, start: int, head: ChunkHead, index: Mapping[int, np.ndarray]) -> None:
+        """Write the MessageIndex records of the chunk written from ``start``: index maps each
+        channel to its (k, 2) (log_time, offset) entries."""
         chunk_length = self.offset - start
         index_start = self.offset
         offsets = {}
         for channel in sorted(index):
-            entries = index[channel]
-            offsets[channel], _ = self._record(MessageIndex(channel, entries))
-            self.counts[channel] = self.counts.get(channel, 0) + len(entries)
-        if index:
+            entries = index[channel].astype("<u8").tobytes()
+            offsets[channel] = self.offset
+            self._put(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(entries), channel,
+                                       len(entries)) + entries)
+            self.counts[channel] = self.counts.get(channel, 0) + len(index[channel])
+        self._chunk_index(start, chunk_length, index_start, head, offsets)
+
+    def _chunk_index(self, start: int, chunk_length: int, index_start: int, head: ChunkHead,
+                     offsets: dict[int, int]) -> None:
+        if offsets:
             first = head.message_start_time
             self.first_time = first if self.first_time is None else min(self.first_time, first)
             self.last_time = max(self.last_time, head.message_end_time)

@@ -32,6 +32,7 @@ import re
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from tempfile import TemporaryDirectory
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -60,12 +61,12 @@ FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage")
 """Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied."""
 CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
 """Telemetry channels that carry one message per control cycle with its ``sclk_ms``."""
-BLOCK_CYCLES = 4096
+BLOCK_CYCLES = 1024
 """Cycles whose ground messages are built at once: large enough for the per-column bulk
-conversion to pay, small enough to keep a few MB of texts."""
+conversion to pay, small enough to keep about 1.5 MB of texts (about a chunk's worth)."""
 _SCLK = re.compile(rb'"sclk_ms":(-?[0-9]+)')
 """The ``sclk_ms`` of a clock message: a top-level integer of both schemas, the only key so
-named (checked against ``json.loads`` by the tests)."""
+named (the tests check the cycle times against ``json.loads`` of the messages)."""
 _NS_PER_MS = 1_000_000
 _GROUND_KEYS = ("rerun", "best", "anomalies")
 
@@ -136,54 +137,82 @@ def _scan(f) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, n
                 channel = mr.parse(opcode, body)
                 channels.setdefault(channel.id, channel)
 
-    def clock(records: bytes) -> None:
-        index, others = mr.message_index(records)
-        definitions(others)
+    def clock(records: bytes, index: Mapping[int, np.ndarray]) -> None:
         for channel_id, entries in index.items():
             if channels[channel_id].topic in CLOCK_TOPICS:
-                for log_time, at in entries:
-                    sclk.append(int(_SCLK.search(mr.message_data(records, at)).group(1)))
+                for log_time, at in entries.tolist():
+                    sclk.append(int(_SCLK.search(records, at + mr.DATA_AT).group(1)))
                     log.append(log_time)
 
-    for opcode, _, body in mr.top_records(f):
+    def walk(records: bytes) -> None:
+        index, others = mr.message_index(records)
+        definitions(others)
+        clock(records, {channel: np.array(e, dtype=np.int64) for channel, e in index.items()})
+
+    for opcode, body, indexes in mr.data_section(f):
         if opcode == Opcode.CHUNK:
-            clock(mr.chunk_body(body, mr.chunk_head(body)))
+            records = mr.chunk_body(body, mr.chunk_head(body))
+            entries = dict(map(mr.index_entries, indexes))
+            if entries and set(entries) <= set(channels):  # indexed, defined outside: no walk
+                clock(records, entries)
+            else:
+                walk(records)
         elif opcode == Opcode.MESSAGE:
-            clock(mr.RECORD_HEAD.pack(opcode, len(body)) + body)
+            walk(mr.RECORD_HEAD.pack(opcode, len(body)) + body)
         else:
             definitions([(opcode, body)])
     return schemas, channels, (np.array(sclk, dtype=np.int64), np.array(log, dtype=np.int64))
 
 
-def _copy_data(f, out: mr.McapOut, ground: Iterator[tuple[int, int, int, bytes]]) -> None:
-    """The second pass: the input's attachments and chunks copied, its messages outside chunks
-    and the ``ground`` messages ((log_time, channel, sequence, data), in log-time order) into
-    new chunks, ordered by log time as the module doc says."""
+class _Block(NamedTuple):
+    """Ground messages in log-time order: channel ids, sequences, log times (ns), data."""
+
+    channels: np.ndarray
+    sequences: np.ndarray
+    log_times: np.ndarray
+    data: list[bytes]
+
+    def split(self, k: int) -> tuple[_Block, _Block]:
+        """The first k messages and the rest."""
+        return (_Block(self.channels[:k], self.sequences[:k], self.log_times[:k], self.data[:k]),
+                _Block(self.channels[k:], self.sequences[k:], self.log_times[k:], self.data[k:]))
+
+
+def _copy_data(f, out: mr.McapOut, ground: Iterator[_Block]) -> None:
+    """The second pass: the input's attachments and chunks (with their message indexes) copied,
+    its messages outside chunks and the ``ground`` messages into new chunks, ordered by log
+    time as the module doc says."""
     builder = mr.ChunkBuilder()
-    pending = next(ground, None)
+    block = next(ground, None)
 
     def ground_until(bound: int | None) -> None:
-        nonlocal pending, builder
-        while pending is not None and (bound is None or pending[0] < bound):
-            t, channel, sequence, data = pending
-            builder.add(channel, sequence, t, t, data)
+        """Move the ground messages earlier than ``bound`` (ns; None: all) into chunks."""
+        nonlocal block, builder
+        while block is not None:
+            k = len(block.data) if bound is None else int(
+                np.searchsorted(block.log_times, bound, "left"))
+            now, rest = block.split(k)
+            builder.add(*now)
             if builder.size >= mr.CHUNK_SIZE:
                 out.new_chunk(builder)
                 builder = mr.ChunkBuilder()
-            pending = next(ground, None)
+            if rest.data:
+                block = rest
+                return
+            block = next(ground, None)
 
-    for opcode, _, body in mr.top_records(f):
+    for opcode, body, indexes in mr.data_section(f):
         if opcode == Opcode.CHUNK:
             head = mr.chunk_head(body)
             ground_until(head.message_start_time)
             out.new_chunk(builder)
             builder = mr.ChunkBuilder()
-            out.copy_chunk(body, head, mr.chunk_body(body, head))
+            out.copy_chunk(body, head, indexes)
         elif opcode == Opcode.MESSAGE:
-            channel, _, log_time = mr.MESSAGE_HEAD.unpack_from(
-                mr.RECORD_HEAD.pack(opcode, len(body)) + body)[2:5]
+            record = mr.RECORD_HEAD.pack(opcode, len(body)) + body
+            channel, _, log_time = mr.MESSAGE_HEAD.unpack_from(record)[2:5]
             ground_until(log_time + 1)
-            builder.add_record(channel, log_time, mr.RECORD_HEAD.pack(opcode, len(body)) + body)
+            builder.add_record(channel, log_time, record)
         elif opcode == Opcode.ATTACHMENT:
             out.attachment(body)
     ground_until(None)
@@ -223,10 +252,9 @@ def _ground_definitions(out: mr.McapOut, last_schema: int, last_channel: int) ->
 
 
 def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Sequence[Anomaly],
-                     cycle_times: np.ndarray, file_name: str
-                     ) -> Iterator[tuple[int, int, int, bytes]]:
-    """The ground messages as (log_time, channel id, sequence, data) in log-time order (among
-    equal times: rerun, best, anomalies), built ``BLOCK_CYCLES`` cycles at a time."""
+                     cycle_times: np.ndarray, file_name: str) -> Iterator[_Block]:
+    """The ground messages in log-time order (among equal times: rerun, best, anomalies), built
+    ``BLOCK_CYCLES`` cycles at a time."""
     channels = ground_channels()
     t = rec["t"].to_numpy()
     events = []
@@ -236,22 +264,23 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
         events.append((at, anomaly_message(a, at, file_name)))
     events.sort(key=lambda e: e[0])
     event_times = np.array([at for at, _ in events], dtype=np.int64)
+    columns = {name: rec[name].to_numpy() for name in rec.columns}
     n, done = len(rec), 0
     for start in range(0, max(n, 1), BLOCK_CYCLES):
         stop = min(start + BLOCK_CYCLES, n)
         times = cycle_times[start:stop]
-        last = stop >= n
-        upto = len(events) if last else int(np.searchsorted(event_times, times[-1], "right"))
-        upto = max(upto, done)
-        all_times = np.concatenate((times, times, event_times[done:upto]))
-        data = [*table_messages(channels["rerun"], rec, start, stop),
-                *table_messages(channels["best"], rec, start, stop),
+        upto = len(events) if stop >= n else max(
+            done, int(np.searchsorted(event_times, times[-1], "right")))
+        k, m = stop - start, upto - done
+        log_times = np.concatenate((times, times, event_times[done:upto]))
+        order = np.argsort(log_times, kind="stable")
+        data = [*table_messages(channels["rerun"], columns, start, stop),
+                *table_messages(channels["best"], columns, start, stop),
                 *(d for _, d in events[done:upto])]
-        k = stop - start
-        channel = [ids["rerun"]] * k + [ids["best"]] * k + [ids["anomalies"]] * (upto - done)
-        sequence = [*range(start, stop), *range(start, stop), *range(done, upto)]
-        order = np.argsort(all_times, kind="stable").tolist()
-        all_times = all_times.tolist()
-        for i in order:
-            yield all_times[i], channel[i], sequence[i], data[i]
+        channel = np.repeat(np.array([ids[key] for key in _GROUND_KEYS], dtype=np.uint16),
+                            [k, k, m])
+        sequence = np.concatenate((np.arange(start, stop), np.arange(start, stop),
+                                   np.arange(done, upto)))
+        yield _Block(channel[order], sequence[order], log_times[order],
+                     [data[i] for i in order.tolist()])
         done = upto
