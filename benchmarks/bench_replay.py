@@ -5,9 +5,11 @@ spin-down, then a coast), as MCAP and BLF, and each is replayed by ``sdanc-groun
 fresh process, so the wall time includes the imports (as a user runs it) and the peak RSS
 (the child's ru_maxrss from ``wait4``) is the replay's own. A second, in-process run
 gives the share of each stage (``ReplayResult.timings``: decoding, estimation = the SDANC rerun,
-smoothing, detection, report = the write stage, split by product).
+smoothing, detection, report = the write stage, split by product); ``--no-stages`` skips it.
+CPU time is the child's user + system time (``wait4``): on a shared, loaded machine it moves far
+less than the wall time.
 Targets (issue 11): 1 h <= 3 s; 6 h <= 12 s with peak RSS <= 500 MB; 24 h completes <= 1 GB.
-Run: ``python benchmarks/bench_replay.py [--hours 1 6 24] [--keep DIR]``.
+Run: ``python benchmarks/bench_replay.py [--hours 1 6 24] [--keep DIR] [--no-stages]``.
 """
 
 from __future__ import annotations
@@ -33,8 +35,9 @@ print(json.dumps({"timings": r.timings, "write": r.write_seconds,
 """
 
 
-def _run(cmd: list[str]) -> tuple[float, float, str]:
-    """Wall seconds, the child's own peak RSS (MB, from wait4) and stdout of one fresh process."""
+def _run(cmd: list[str]) -> tuple[float, float, str, float]:
+    """Wall seconds, the child's own peak RSS (MB, from wait4), stdout and CPU seconds (user +
+    system, from wait4) of one fresh process."""
     t0 = time.perf_counter()
     with tempfile.TemporaryFile("w+") as out:
         child = subprocess.Popen(cmd, stdout=out, stderr=subprocess.DEVNULL, text=True)
@@ -44,46 +47,51 @@ def _run(cmd: list[str]) -> tuple[float, float, str]:
         if child.returncode != 0:
             raise subprocess.CalledProcessError(child.returncode, cmd)
         out.seek(0)
-        return wall, usage.ru_maxrss / 1024, out.read()
+        return wall, usage.ru_maxrss / 1024, out.read(), usage.ru_utime + usage.ru_stime
 
 
 def _cli() -> list[str]:
     return [sys.executable, "-c", "import sys; from sdanc_ground.cli.main import cli; cli()"]
 
 
-def bench(hours: float, root: Path) -> None:
+def bench(hours: float, root: Path, stages: bool) -> None:
     run_dir = root / f"{hours:g}h"
     if not (run_dir / "telemetry.mcap").exists():
-        wall, rss, _ = _run([*_cli(), "simulate", "nominal", "--out", str(run_dir), "--quiet",
-                             "--set", f"duration_s={3600.0 * hours}", "--formats",
-                             ",".join(FORMATS)])
+        wall, rss, _, _ = _run([*_cli(), "simulate", "nominal", "--out", str(run_dir),
+                                "--quiet", "--set", f"duration_s={3600.0 * hours}",
+                                "--formats", ",".join(FORMATS)])
         print(f"{hours:g} h: simulate {wall:.1f} s, peak RSS {rss:.0f} MB")
     for fmt in FORMATS:
         path = run_dir / f"telemetry.{fmt}"
-        wall, rss, _ = _run([*_cli(), "replay", str(path), "--out", str(run_dir / f"out-{fmt}"),
-                             "--quiet"])
-        _, _, stdout = _run([sys.executable, "-c", STAGES_CHILD, str(path),
-                             str(run_dir / f"stages-{fmt}")])
+        wall, rss, _, cpu = _run([*_cli(), "replay", str(path), "--out",
+                                  str(run_dir / f"out-{fmt}"), "--quiet"])
+        figures = (f"{hours:g} h {fmt}: replay {wall:.2f} s whole process, CPU {cpu:.2f} s, "
+                   f"peak RSS {rss:.0f} MB ({path.stat().st_size / 1e6:.0f} MB file)")
+        if not stages:
+            print(figures, flush=True)
+            continue
+        _, _, stdout, _ = _run([sys.executable, "-c", STAGES_CHILD, str(path),
+                                str(run_dir / f"stages-{fmt}")])
         m = json.loads(stdout.strip().splitlines()[-1])
         total = sum(m["timings"].values())
         shares = ", ".join(f"{k} {v:.2f} s ({v / total * 100:.0f}%)"
                            for k, v in m["timings"].items())
         shares += "\n  write stage: " + ", ".join(
             f"{k} {v:.2f} s ({v / total * 100:.0f}%)" for k, v in m["write"].items())
-        print(f"{hours:g} h {fmt}: {m['frames']} frames, {m['cycles']} cycles: replay "
-              f"{wall:.2f} s whole process, peak RSS {rss:.0f} MB ({path.stat().st_size / 1e6:.0f}"
-              f" MB file)\n  {shares}", flush=True)
+        print(f"{figures}: {m['frames']} frames, {m['cycles']} cycles\n  {shares}", flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--hours", type=float, nargs="+", default=[1.0, 6.0, 24.0])
     parser.add_argument("--keep", type=Path, help="keep the recordings here (reused if present)")
+    parser.add_argument("--no-stages", dest="stages", action="store_false",
+                        help="skip the second, in-process run that splits the time by stage")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
         for hours in sorted(args.hours):
-            bench(hours, root)
+            bench(hours, root, args.stages)
 
 
 if __name__ == "__main__":
