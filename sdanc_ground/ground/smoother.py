@@ -27,7 +27,7 @@ from . import smoother_kernel
 COMPILE_FROM_CYCLES = 120_000
 """Cycles (1.7 h at 20 Hz) from which ``smooth`` runs the compiled passes. Measured on the loaded
 2-core machine: numba's load is 2-2.5 s a process (import and cached code), the Python passes
-cost about 10 us a cycle and the compiled ones 0.2 us, and a replay smooths 3 times
+cost about 10 us a cycle and the compiled ones 0.5 us, and a replay smooths 3 times
 (``SmootherSettings.iterations`` + 1): compiling pays from about 80k cycles."""
 
 
