@@ -19,7 +19,7 @@ import pandas as pd
 from ..ground.replay import replay
 from .engine import open_client, run_tasks
 from .outcome import BATCH_COLUMNS, batch_outcome
-from .run import ENGINE_COLUMNS, worker_name
+from .run import ENGINE_COLUMNS, WARM_MODULES, worker_name
 from .store import RowStore
 
 COLUMNS = {"index": "int64", "input": "string", "status": "string", "error": "string",
@@ -105,7 +105,7 @@ def run_batch(inputs: Sequence[Path], out_dir: Path, *, scheduler: str | None = 
     try:
         with open_client(scheduler, workers) as client:
             calls = [(i, (i, str(Path(p).resolve()), str(out_dir))) for i, p in enumerate(inputs)]
-            run_tasks(client, batch_task, calls, collect, lost)
+            run_tasks(client, batch_task, calls, collect, lost, warm=WARM_MODULES)
     finally:
         table = store.compact()
         report = write_batch_report(table, out_dir)

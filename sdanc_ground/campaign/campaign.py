@@ -1,7 +1,7 @@
 """A whole campaign: plan the missing runs, run them on Dask, keep every row, write the report.
 
 Output directory: ``spec.toml`` (the resolved spec; --resume refuses a different one),
-``runs.parquet`` (one row per run), ``parts/`` (rows of an unfinished campaign), ``runs/``
+``runs.parquet`` (one row per run), ``runs.jsonl`` (rows of an unfinished campaign), ``runs/``
 (the files of the runs the keep policy keeps) and ``campaign.html``.
 """
 
@@ -18,7 +18,7 @@ import pandas as pd
 from ..errors import UsageError
 from .engine import open_client, run_tasks
 from .report import write_campaign_report
-from .run import column_types, failed_row, rerun_command, run_task
+from .run import WARM_MODULES, column_types, failed_row, rerun_command, run_task
 from .spec import CampaignSpec
 from .store import RowStore
 
@@ -43,7 +43,7 @@ def prepare(spec: CampaignSpec, out_dir: Path, resume: bool) -> tuple[RowStore, 
     store = RowStore(out_dir, column_types(spec))
     saved = out_dir / "spec.toml"
     if saved.exists():
-        if not resume and (store.path.exists() or store.parts.exists()):
+        if not resume and store.has_rows():
             raise UsageError(f"{out_dir} already holds a campaign: add --resume to complete it, "
                              "or choose another --out")
         if resume and _plan_identity(saved.read_text(encoding="utf-8")) != _plan_identity(
@@ -80,13 +80,13 @@ def run_campaign(
 
     def lost(index: int, exc: BaseException) -> dict[str, Any]:
         return failed_row(spec, index, f"{type(exc).__name__}: {exc}") | {
-            "wall_s": float("nan"), "worker": ""}
+            "worker": ""}
 
     try:
         if todo:
             with open_client(scheduler, workers) as client:
                 calls = [(i, (spec, i, str(out_dir))) for i in todo]
-                run_tasks(client, run_task, calls, collect, lost)
+                run_tasks(client, run_task, calls, collect, lost, warm=WARM_MODULES)
     finally:
         table = store.compact()
         report = write_campaign_report(spec, table, out_dir, rerun_command(spec, 0))

@@ -5,10 +5,18 @@ one single-threaded worker per core) and stops it at the end; with one it connec
 existing cluster (``dask scheduler`` / ``dask worker``, dask-jobqueue on SLURM). Tasks are
 futures with retries; a task whose worker dies is rescheduled on another by the scheduler, and
 its row arrives once (one future per index), so a lost worker loses no run and doubles none.
+
+What the engine adds to the runs is kept small: the workers are warmed once each (a
+``WorkerPlugin`` that imports the simulate/replay stacks before the first task, also on a
+worker that joins or restarts later), every task is submitted in one ``client.map`` call, and
+rows stream back as they finish (``as_completed`` with their results, in batches), the client
+doing nothing per row but hand it on.
 """
 
 from __future__ import annotations
 
+import asyncio
+import importlib
 import logging
 import os
 import uuid
@@ -18,8 +26,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from distributed import Client, LocalCluster, as_completed
+from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..errors import UsageError
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -30,6 +41,27 @@ class EngineConfig:
 
     retries: int = 2
     connect_timeout_s: float = 20.0
+
+
+class WarmUp(WorkerPlugin):
+    """Imports ``modules`` once in each worker before it takes tasks (in a thread, so the
+    worker's event loop keeps answering the scheduler). A module that fails to import is logged
+    and skipped: the first run then pays that import itself, with the same results."""
+
+    name = "sdanc-warm-up"
+
+    def __init__(self, modules: Sequence[str]) -> None:
+        self.modules = tuple(modules)
+
+    async def setup(self, worker) -> None:
+        await asyncio.get_running_loop().run_in_executor(None, self._import)
+
+    def _import(self) -> None:
+        for name in self.modules:
+            try:
+                importlib.import_module(name)
+            except Exception:  # only a cost: the first run imports it instead
+                log.exception("worker warm-up: cannot import %s", name)
 
 
 @contextmanager
@@ -60,26 +92,31 @@ def run_tasks(
     on_row: Callable[[dict[str, Any]], None],
     on_error: Callable[[int, BaseException], dict[str, Any]],
     config: EngineConfig = EngineConfig(),
+    warm: Sequence[str] = (),
 ) -> None:
     """Submit ``fn(*args)`` for each ``(index, args)``; call ``on_row`` with each row as it
-    finishes (or with ``on_error(index, exc)`` for a task that failed every try). On an
-    interruption (KeyboardInterrupt) the pending futures are cancelled and it re-raises."""
+    finishes (or with ``on_error(index, exc)`` for a task that failed every try). The modules
+    ``warm`` are imported once per worker first (``WarmUp``). On an interruption
+    (KeyboardInterrupt) the pending futures are cancelled and it re-raises."""
+    if not calls:
+        return
+    if warm:
+        client.register_plugin(WarmUp(warm))
     token = uuid.uuid4().hex[:8]
-    index_of = {}
-    futures = []
-    for index, args in calls:
-        fut = client.submit(fn, *args, key=f"sdanc-run-{index}-{token}", retries=config.retries,
-                            pure=False)
-        index_of[fut.key] = index
-        futures.append(fut)
-    done = as_completed(futures)
+    indices = [index for index, _ in calls]
+    columns = list(zip(*(args for _, args in calls), strict=True))
+    futures = client.map(fn, *columns, key=[f"sdanc-run-{i}-{token}" for i in indices],
+                         retries=config.retries, pure=False)
+    index_of = {fut.key: i for fut, i in zip(futures, indices, strict=True)}
+    done = as_completed(futures, with_results=True, raise_errors=False)
     try:
-        for fut in done:
-            if fut.status == "finished":
-                row = fut.result()
-            else:
-                row = on_error(index_of[fut.key], fut.exception())
-            fut.release()
-            on_row(row)
+        for batch in done.batches():
+            for fut, result in batch:
+                if fut.status == "finished":
+                    row = result
+                else:  # every try failed: the task's exception (its type, value, traceback)
+                    row = on_error(index_of[fut.key], fut.exception())
+                fut.release()
+                on_row(row)
     finally:
         client.cancel([f for f in futures if not f.done()])

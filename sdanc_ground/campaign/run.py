@@ -19,8 +19,18 @@ from ..simulate import save_run, simulate
 from .outcome import GROUND_COLUMNS, TRUTH_COLUMNS, ground_outcome, truth_outcome
 from .spec import CampaignSpec, plan
 
-ENGINE_COLUMNS = {"wall_s": "float64", "worker": "string"}
-"""Columns that depend on the machine, not the run (tests compare tables without them)."""
+ENGINE_COLUMNS = {"run_s": "float64", "run_cpu_s": "float64", "wall_s": "float64",
+                  "worker": "string"}
+"""Columns that depend on the machine, not the run (tests compare tables without them):
+``run_s`` and ``run_cpu_s`` the wall-clock and CPU time (s) of the run itself (simulate, save,
+replay, judge), ``wall_s`` the whole task (scratch space and kept files too), ``worker`` its
+address."""
+
+WARM_MODULES = ("sdanc_ground.campaign.run", "sdanc_ground.campaign.batch",
+                "matplotlib.backends.backend_agg", "pyarrow.pandas_compat")
+"""What a worker imports once before its first task: the simulate and replay stacks (through
+this module and batch) and the two that a first run would otherwise load lazily (the PNG
+backend of the replay report, pandas' parquet bridge). About 1.2 s of CPU, once per worker."""
 
 
 def run_dir_name(index: int) -> str:
@@ -76,10 +86,13 @@ def run_task(spec: CampaignSpec, index: int, campaign_dir: str) -> dict[str, Any
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"sdanc-{run_dir_name(index)}-") as scratch:
         work = Path(scratch) / "run"
+        r0, c0 = time.perf_counter(), time.thread_time()
         try:
             row = run_one(spec, index, work)
         except Exception as exc:  # a run that raises is recorded, the campaign goes on
             row = failed_row(spec, index, f"{type(exc).__name__}: {exc}")
+        row["run_s"] = time.perf_counter() - r0
+        row["run_cpu_s"] = time.thread_time() - c0
         keep = spec.keep == "all" or (spec.keep == "failed" and row["status"] == "failed")
         if keep and work.exists():
             target = Path(campaign_dir) / "runs" / run_dir_name(index)

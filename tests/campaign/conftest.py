@@ -7,10 +7,10 @@ import logging
 import pytest
 from distributed import LocalCluster
 
+from sdanc_ground.campaign.run import ENGINE_COLUMNS
 from sdanc_ground.campaign.spec import load_spec
 
 TINY_SETS = ("duration_s=6", "sweep.dissipation.power_w=[2.0, 3.0]")
-ENGINE_COLUMNS = ["wall_s", "worker"]
 
 
 def tiny_spec(runs: int = 2, *extra: str):
@@ -27,4 +27,4 @@ def cluster():
 
 def comparable(df):
     """The table without the columns that depend on the machine."""
-    return df.drop(columns=ENGINE_COLUMNS).reset_index(drop=True)
+    return df.drop(columns=list(ENGINE_COLUMNS)).reset_index(drop=True)

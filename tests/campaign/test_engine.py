@@ -120,6 +120,10 @@ def test_report_escapes_and_shows_the_margin(cluster, tmp_path) -> None:
     assert "P(stable) vs dissipated power" in html and "2.8 W" in html and "2.5 W" in html
 
 
+def _has_a_row(log: Path) -> bool:
+    return log.exists() and b"\n" in log.read_bytes()
+
+
 def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
     out = tmp_path / "c"
     cmd = [str(Path(sys.executable).parent / "sdanc-ground")]
@@ -127,7 +131,7 @@ def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
             "--quiet", *sum((["--set", s] for s in TINY_SETS), [])]
     proc = subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not list((out / "parts").glob("*.parquet")):
+    while time.monotonic() < deadline and not _has_a_row(out / "runs.jsonl"):
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)

@@ -42,16 +42,30 @@ def test_store_rows_any_order_give_one_sorted_table(tmp_path) -> None:
     store.write({"index": 1, "value": math.nan, "status": "failed"})
     store.write({"index": 2, "value": 1.0, "status": "ok", "n": 2})  # a retried run
     assert store.done() == {0, 1, 2, 3}
-    assert not list(store.parts.glob(".*"))  # no temporary left behind
     df = store.compact()
     assert df["index"].tolist() == [0, 1, 2, 3]
     assert df["n"].isna().tolist() == [False, True, False, False]
     assert dict(df.dtypes.astype(str)) == COLUMNS
-    assert not list(store.parts.glob("*.parquet"))
+    assert not store.log.exists()
     store.write({"index": 4, "value": 2.0, "status": "ok", "n": 4})
     again = store.read()
     assert again["index"].tolist() == [0, 1, 2, 3, 4]
     pd.testing.assert_frame_equal(again.iloc[:4], pd.read_parquet(store.path))
+
+
+def test_store_keeps_floats_exactly_and_skips_a_torn_line(tmp_path) -> None:
+    store = RowStore(tmp_path, COLUMNS)
+    value = np.float64(0.1) + np.float64(0.2)  # 0.30000000000000004: repr, not str(round)
+    store.write({"index": np.int64(0), "value": value, "status": "ok", "n": np.int64(7)})
+    with open(store.log, "ab") as f:
+        f.write(b'{"index": 1, "val')  # the client killed in the middle of a write
+    assert store.done() == {0}
+    store.write({"index": 2, "value": math.inf, "status": "ok", "n": pd.NA})
+    df = store.read()
+    assert df["index"].tolist() == [0, 2]
+    assert df.loc[0, "value"] == value and df.loc[1, "value"] == math.inf
+    assert df.loc[0, "n"] == 7 and df["n"].isna().tolist() == [False, True]
+    assert store.log.read_bytes().count(b"\n") == 2
 
 
 def _sim(t, wx, spin_rpm=60.0, axial_on_ms=0):
