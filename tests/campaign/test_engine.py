@@ -120,6 +120,11 @@ def test_report_escapes_and_shows_the_margin(cluster, tmp_path) -> None:
     assert "P(stable) vs dissipated power" in html and "2.8 W" in html and "2.5 W" in html
 
 
+FIRST_ROW_WAIT_S = 900.0
+"""How long the first row of a 1-worker campaign may take (s): seconds on an idle machine,
+minutes on a shared one (cluster start, the worker's imports, a 6 s run at a few % of a core)."""
+
+
 def _has_a_row(log: Path) -> bool:
     return log.exists() and b"\n" in log.read_bytes()
 
@@ -130,9 +135,10 @@ def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
     args = ["campaign", "stability-margin", "--out", str(out), "--runs", "4", "--workers", "1",
             "--quiet", *sum((["--set", s] for s in TINY_SETS), [])]
     proc = subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + FIRST_ROW_WAIT_S
     while time.monotonic() < deadline and not _has_a_row(out / "runs.jsonl"):
         time.sleep(0.2)
+    assert _has_a_row(out / "runs.jsonl"), "no row within the wait: nothing to keep on Ctrl-C"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()
