@@ -125,6 +125,10 @@ FIRST_ROW_WAIT_S = 900.0
 minutes on a shared one (cluster start, the worker's imports, a 6 s run at a few % of a core)."""
 
 
+SLOW_STEP_S = 1800.0
+"""Bound on each later step (s): the report after Ctrl-C, the --resume of the other runs."""
+
+
 def _has_a_row(log: Path) -> bool:
     return log.exists() and b"\n" in log.read_bytes()
 
@@ -140,18 +144,18 @@ def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
         time.sleep(0.2)
     assert _has_a_row(out / "runs.jsonl"), "no row within the wait: nothing to keep on Ctrl-C"
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=SLOW_STEP_S)
     assert proc.returncode == 130, err.decode()
     assert b"--resume" in err
     kept = pd.read_parquet(out / "runs.parquet")
     assert 1 <= len(kept) < 8
-    res = subprocess.run([*cmd, *args, "--resume"], capture_output=True, timeout=300)
+    res = subprocess.run([*cmd, *args, "--resume"], capture_output=True, timeout=SLOW_STEP_S)
     assert res.returncode == 0, res.stderr.decode()
     table = pd.read_parquet(out / "runs.parquet")
     assert table["index"].tolist() == list(range(8)) and (table["status"] == "ok").all()
     pd.testing.assert_frame_equal(
         comparable(table[table["index"].isin(kept["index"])]), comparable(kept))
-    again = subprocess.run([*cmd, *args], capture_output=True, timeout=60)
+    again = subprocess.run([*cmd, *args], capture_output=True, timeout=SLOW_STEP_S)
     assert again.returncode == 2 and b"--resume" in again.stderr
 
 
@@ -175,8 +179,8 @@ def test_scheduler_and_two_worker_processes_one_killed(tmp_path) -> None:
                 [str(bin_dir / "dask"), "worker", address, "--nthreads", "1", "--no-nanny",
                  "--no-dashboard", "--host", "127.0.0.1"],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        with Client(address, timeout="60s") as c:
-            c.wait_for_workers(2, timeout=60)
+        with Client(address, timeout=f"{SLOW_STEP_S}s") as c:
+            c.wait_for_workers(2, timeout=SLOW_STEP_S)
         spec = tiny_spec(runs=3)
         workers = procs[1:]
 
