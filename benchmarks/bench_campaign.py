@@ -24,10 +24,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import dask
 import psutil
 from distributed import Client, LocalCluster
 
 from sdanc_ground.campaign.campaign import run_campaign
+from sdanc_ground.campaign.engine import QUIET_CLUSTER
 from sdanc_ground.campaign.report import write_campaign_report
 from sdanc_ground.campaign.run import rerun_command
 from sdanc_ground.campaign.spec import load_spec
@@ -93,9 +95,13 @@ def main() -> None:
                     help="stability-margin runs (120 s each) for the overhead, >= 40")
     ap.add_argument("--nominal", type=int, default=4, help="nominal spin-down runs (900 s)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--dask-defaults", action="store_true",
+                    help="the cluster with Dask's default settings, not the engine's QUIET_CLUSTER")
     args = ap.parse_args()
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+    settings = {} if args.dask_defaults else QUIET_CLUSTER
+    with dask.config.set(settings), \
+            LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
+                         dashboard_address=None) as cluster, Client(cluster) as client:
         n = 400
         t0 = time.perf_counter()
         client.gather(client.map(_noop, range(n), pure=False))

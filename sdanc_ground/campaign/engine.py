@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 from distributed.diagnostics.plugin import WorkerPlugin
 
@@ -41,6 +42,22 @@ class EngineConfig:
 
     retries: int = 2
     connect_timeout_s: float = 20.0
+
+
+QUIET_CLUSTER = {
+    # the statistical profiler samples the running task every 10 ms: CPU taken from every run
+    "distributed.worker.profile.enabled": False,
+    # event-loop health checks every 20 ms in each process: only a diagnostic
+    "distributed.admin.tick.interval": "1s",
+    # the dashboard's CPU / memory / disk samples every 0.5 s: no dashboard here
+    "distributed.admin.system-monitor.interval": "5s",
+    # memory thresholds checked every 0.1 s: a run's memory changes over seconds
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Dask settings of the LocalCluster that cut what an idle cluster burns from about 0.05 to
+0.012 of a core (2 workers, measured) and the CPU a worker spends beside a running task to a
+quarter; an existing cluster takes them from its own environment
+(``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` ...)."""
 
 
 class WarmUp(WorkerPlugin):
@@ -79,8 +96,9 @@ def open_client(scheduler: str | None, workers: int | None,
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+    with dask.config.set(QUIET_CLUSTER), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 
