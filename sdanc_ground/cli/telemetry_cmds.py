@@ -10,9 +10,8 @@ from typing import Any
 import click
 
 from ..errors import UsageError
-from ..telemetry.frames import ClockCorrelation, frame_sclk_ms
 from ..telemetry.recording import Recording
-from ..telemetry.stream import FORMATS, open_stream, write_stream
+from ..telemetry.stream import FORMATS, Scan, open_stream, scan_stream, write_stream
 from .paths import check_input, check_output_file, reading, writing
 
 MAX_ISSUES_SHOWN = 20
@@ -28,9 +27,14 @@ def read_input(path: Path, max_chunk_mb: float | None = None) -> Recording:
     """``open_stream`` behind the input boundary: unreadable input is one line, exit code 3."""
     check_input(path)
     with reading(path):
-        if max_chunk_mb is None:
-            return open_stream(path)
         return open_stream(path, max_chunk_mb=max_chunk_mb)
+
+
+def scan_input(path: Path, max_chunk_mb: float | None = None) -> Scan:
+    """``scan_stream`` behind the input boundary (``inspect`` only counts: no frame is kept)."""
+    check_input(path)
+    with reading(path):
+        return scan_stream(path, max_chunk_mb=max_chunk_mb)
 
 
 def _utc_text(ns: int) -> str:
@@ -42,12 +46,11 @@ def _utc_text(ns: int) -> str:
     return stamp.strftime("%Y-%m-%dT%H:%M:%S") + f".{(ns % 1_000_000_000) // 1_000_000:03d}Z"
 
 
-def summary(rec: Recording) -> dict[str, Any]:
+def summary(rec: Scan) -> dict[str, Any]:
     """What ``inspect`` shows, JSON-ready."""
-    sclks = [frame_sclk_ms(f) for f in rec.frames]
-    corr = next((f for f in rec.frames if isinstance(f, ClockCorrelation)), None)
-    span: dict[str, Any] = {"sclk_first_ms": min(sclks), "sclk_last_ms": max(sclks),
-                            "duration_s": (max(sclks) - min(sclks)) / 1000.0}
+    corr = rec.clock
+    span: dict[str, Any] = {"sclk_first_ms": rec.sclk_first_ms, "sclk_last_ms": rec.sclk_last_ms,
+                            "duration_s": (rec.sclk_last_ms - rec.sclk_first_ms) / 1000.0}
     if corr is not None:
         first = corr.utc_ns + (span["sclk_first_ms"] - corr.sclk_ms) * 1_000_000
         last = corr.utc_ns + (span["sclk_last_ms"] - corr.sclk_ms) * 1_000_000
@@ -71,8 +74,7 @@ def summary(rec: Recording) -> dict[str, Any]:
 @max_chunk_option
 def inspect_cmd(input_path: Path, as_json: bool, max_chunk_mb: float | None) -> None:
     """Format, schema version, time span, frames per kind and the DecodeReport of INPUT."""
-    rec = read_input(input_path, max_chunk_mb)
-    info = summary(rec)
+    info = summary(scan_input(input_path, max_chunk_mb))
     if as_json:
         click.echo(json.dumps(info, indent=2))
         return

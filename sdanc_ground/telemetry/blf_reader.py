@@ -12,7 +12,8 @@ silently). This walker is also the fast path of long recordings; tests check it 
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import BinaryIO
 
 from can.io import blf as _blf
 
@@ -266,12 +267,13 @@ class _BlfWalker:
                        + ("" if cut else " (lost in damaged containers)"), missing)
 
 
-def read_blf(data: bytes, asm: CanFrameAssembler, report: DecodeReport,
-             max_container_bytes: int) -> None:
-    """Feed every CAN message of a BLF file (its bytes) to ``asm``; damage goes to ``report``.
+def read_blf(file: BinaryIO, asm: CanFrameAssembler, report: DecodeReport,
+             max_container_bytes: int) -> Iterator[None]:
+    """Feed every CAN message of a BLF file to ``asm``; damage goes to ``report``.
 
     max_container_bytes: a container that would inflate to more is skipped (``oversized``).
     """
     walker = _BlfWalker(asm, report, max_container_bytes)
     asm.locate = walker.locate
-    walker.walk(data)
+    walker.walk(file.read())
+    yield

@@ -2,7 +2,9 @@
 
 Writers and readers are python-can's. Reading goes over a line source that knows which line each
 message came from: a line the reader rejects (it raises one of ``_LINE_ERRORS``) or passes over
-in silence is reported as ``garbage`` with its line number, and reading resumes after it.
+in silence is reported as ``garbage`` with its line number, and reading resumes after it. The
+file is read in bounded blocks and the reader pauses to hand over its frames (``read_text`` is a
+generator), so memory does not grow with the file.
 """
 
 from __future__ import annotations
@@ -12,8 +14,11 @@ import io
 import logging
 import os
 import re
+from collections import deque
+from collections.abc import Iterator
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import BinaryIO
 
 import can
 
@@ -27,6 +32,17 @@ TEXT_FORMATS = ("asc", "log", "csv", "trc")
 _LINE_ERRORS = (ValueError, IndexError, KeyError, binascii.Error, can.CanError)
 """What python-can's text readers raise on a line they cannot parse (bad numbers, missing
 fields, bad base64 in CSV, unknown TRC columns)."""
+READ_BLOCK_BYTES = 1 << 20
+"""Bytes read from the file at a time."""
+MAX_LINE_BYTES = 1 << 16
+"""A longer line is no record (a CAN log line is < 200 bytes): reported, never held whole."""
+MAX_HEADER_LINES = 10_000
+"""Leading ignorable lines kept as the header replayed to a restarted reader (real headers have
+a handful; a file of blank lines must not be held)."""
+MAX_GARBAGE_ISSUES = 10_000
+"""Bad lines reported one by one; beyond, they are counted in one closing issue."""
+PAUSE_FRAMES = 8192
+"""``read_text`` pauses when the assembler holds this many frames (the caller may take them)."""
 
 
 # -- writing ---------------------------------------------------------------------------------
@@ -94,22 +110,112 @@ _IGNORABLE = {
 _HEADER_END = {"asc": re.compile(r"^\s*begin triggerblock", re.IGNORECASE)}
 
 
-class _LineFeed:
-    """A text "file" for python-can's readers that remembers the last line handed out."""
+class _Lines:
+    """The numbered lines of a text log, read from its binary file in bounded blocks.
 
-    def __init__(self, items: list[tuple[int, str]]) -> None:
-        self.items = items
-        self.pos = -1
+    Lines are split on "\\n" (each keeps it) and decoded as UTF-8 with replacement, exactly as
+    the whole text would be. A line longer than ``MAX_LINE_BYTES`` is never held: it is passed on
+    as a placeholder no reader parses (so it is reported as garbage) and its bytes are dropped.
+    """
+
+    def __init__(self, file: BinaryIO) -> None:
+        self.file = file
+        self.lineno = 0  # lines handed out so far
+        self.size = 0  # bytes read so far
+        self.ends_open = False  # the last line has no "\\n"
+        self.last_text = ""  # the last line with something besides whitespace
+        self._ready: deque[tuple[int, str]] = deque()
+        self._buf = b""
+        self._eof = False
+
+    def unread(self, items: list[tuple[int, str]]) -> None:
+        """Put lines already handed out back in front (they come again, same numbers)."""
+        self._ready.extendleft(reversed(items))
+
+    def next(self) -> tuple[int, str] | None:
+        """The next (line number, line), or None at the end of the file."""
+        while not self._ready:
+            if self._eof:
+                return None
+            self._fill()
+        return self._ready.popleft()
+
+    def _fill(self) -> None:
+        block = self.file.read(READ_BLOCK_BYTES)
+        self.size += len(block)
+        if not block:
+            self._eof = True
+            if self._buf:
+                self._emit([self._buf.decode("utf-8", errors="replace")])
+                self.ends_open = True
+                self._buf = b""
+            return
+        buf = self._buf + block if self._buf else block
+        cut = buf.rfind(b"\n")
+        if cut < 0:
+            if len(buf) > MAX_LINE_BYTES:
+                self._skip_long(len(buf))
+            else:
+                self._buf = buf
+            return
+        self._buf = buf[cut + 1:]
+        parts = buf[:cut + 1].decode("utf-8", errors="replace").split("\n")
+        parts.pop()  # the empty text after the last "\\n"
+        self._emit([part + "\n" for part in parts])
+
+    def _skip_long(self, held: int) -> None:
+        """Drop a line longer than MAX_LINE_BYTES up to its "\\n" (or the end of the file)."""
+        length = held
+        self._buf = b""
+        while True:
+            block = self.file.read(READ_BLOCK_BYTES)
+            self.size += len(block)
+            if not block:
+                self._eof = True
+                self.ends_open = True
+                self._emit([f"<a line of {length} bytes, over the {MAX_LINE_BYTES} of any "
+                            "record>"])
+                return
+            cut = block.find(b"\n")
+            if cut >= 0:
+                self._emit([f"<a line of {length + cut} bytes, over the {MAX_LINE_BYTES} of "
+                            "any record>\n"])
+                self._buf = block[cut + 1:]
+                return
+            length += len(block)
+
+    def _emit(self, lines: list[str]) -> None:
+        first = self.lineno + 1
+        self.lineno += len(lines)
+        self._ready.extend(zip(range(first, first + len(lines)), lines, strict=True))
+        for line in reversed(lines):
+            if not line.isspace() and line:
+                self.last_text = line
+                break
+
+
+class _LineFeed:
+    """A text "file" for python-can's readers: the header lines given (replayed to a restarted
+    reader), then the rest of ``lines``; it keeps the lines handed out since the last message."""
+
+    def __init__(self, header: list[tuple[int, str]], lines: _Lines) -> None:
+        self.header = deque(header)
+        self.lines = lines
+        self.handed: list[tuple[int, str, bool]] = []  # (number, line, replayed header line)
 
     def __iter__(self):
         return self
 
     def __next__(self) -> str:
-        self.pos += 1
-        if self.pos >= len(self.items):
-            self.pos = len(self.items)
+        if self.header:
+            lineno, line = self.header.popleft()
+            self.handed.append((lineno, line, True))
+            return line
+        item = self.lines.next()
+        if item is None:
             raise StopIteration
-        return self.items[self.pos][1]
+        self.handed.append((*item, False))
+        return item[1]
 
     def read(self, *_args) -> str:  # pragma: no cover - readers iterate
         return ""
@@ -133,58 +239,51 @@ def _text_reader(fmt: str, feed: _LineFeed):
     raise ValueError(fmt)
 
 
-def _split_lines(text: str) -> list[tuple[int, str]]:
-    parts = text.split("\n")
-    lines = [p + "\n" for p in parts[:-1]]
-    if parts[-1]:
-        lines.append(parts[-1])
-    return list(enumerate(lines, 1))
-
-
-def read_text(raw: bytes, fmt: str, asm: CanFrameAssembler, report: DecodeReport) -> None:
-    """Feed every message of a text CAN log (its bytes) to ``asm``; bad lines go to ``report``."""
-    text = raw.decode("utf-8", errors="replace")
-    items = _split_lines(text)
+def _read_header(fmt: str, lines: _Lines) -> list[tuple[int, str]]:
+    """The leading ignorable lines (at most MAX_HEADER_LINES), put back for the first reader."""
     ignorable = _IGNORABLE[fmt]
-    # the header (replayed to a restarted reader): leading ignorable lines
+    lead: list[tuple[int, str]] = []
     header: list[tuple[int, str]] = []
-    for item in items:
+    while len(lead) < MAX_HEADER_LINES:
+        item = lines.next()
+        if item is None:
+            break
+        lead.append(item)
         if not ignorable.match(item[1]):
             break
         header.append(item)
         if fmt in _HEADER_END and _HEADER_END[fmt].match(item[1]):
             break
+    lines.unread(lead)
     if fmt == "csv" and (not header or "timestamp" not in header[0][1]):
         header = [(0, "timestamp,arbitration_id,extended,remote,error,dlc,data\n")]
-    bad_lines: list[int] = []
+    return header
 
-    def skipped(feed: _LineFeed, lo: int, hi: int, replay: int) -> None:
-        for k in range(max(lo, replay), hi):
-            lineno, line = feed.items[k]
-            if not ignorable.match(line):
-                bad_lines.append(lineno)
-                report.add("garbage", f"line {lineno}",
-                           f"not a {fmt} record: {line.strip()[:60]!r}", 1)
 
-    start = len(header) if fmt != "csv" or header[0][0] != 0 else 0
-    replay = 0  # the first reader reads the header itself
-    first = True
+def read_text(file: BinaryIO, fmt: str, asm: CanFrameAssembler,
+              report: DecodeReport) -> Iterator[None]:
+    """Feed every message of a text CAN log (a binary file) to ``asm``; bad lines go to
+    ``report``. A generator: it pauses (yields) whenever ``asm.frames`` holds at least
+    ``PAUSE_FRAMES`` frames, so that the caller may take them; memory is flat in file size."""
+    lines = _Lines(file)
+    ignorable = _IGNORABLE[fmt]
+    header = _read_header(fmt, lines)
+    state = {"garbage": 0}
+
+    def skipped(handed: list[tuple[int, str, bool]]) -> None:
+        for lineno, line, replayed in handed:
+            if not replayed and not ignorable.match(line):
+                _garbage(report, state, lineno, f"not a {fmt} record: {line.strip()[:60]!r}")
+
+    feed = _LineFeed([], lines)  # the first reader reads the header itself
     while True:
-        if first:
-            feed = _LineFeed(items)
-            lo = 0
-        else:
-            feed = _LineFeed(header + items[start:])
-            replay = len(header)
-            lo = replay
-        first = False
         reader = _text_reader(fmt, feed)
         try:
             for msg in reader:
-                p = min(feed.pos, len(feed.items) - 1)
-                skipped(feed, lo, p, replay)
-                lo = p + 1
-                lineno = feed.items[p][0]
+                handed = feed.handed
+                feed.handed = []
+                skipped(handed[:-1])
+                lineno = handed[-1][0]
                 data = bytes(msg.data or b"")
                 if msg.dlc != len(data) and not msg.is_remote_frame:
                     report.add("wrong_length", f"line {lineno}",
@@ -195,29 +294,46 @@ def read_text(raw: bytes, fmt: str, asm: CanFrameAssembler, report: DecodeReport
                     continue
                 asm.feed(msg.arbitration_id, data, f"line {lineno}",
                          int(round(msg.timestamp * 1e9)))
-            skipped(feed, lo, len(feed.items), replay)
+                if len(asm.frames) >= PAUSE_FRAMES:
+                    yield
+            skipped(feed.handed)
+            feed.handed = []
+            while (item := lines.next()) is not None:  # what a reader that stopped left
+                skipped([(*item, False)])
             break
         except _LINE_ERRORS as exc:
-            p = min(max(feed.pos, 0), len(feed.items) - 1)
-            if not feed.items:
+            handed = feed.handed
+            feed.handed = []
+            if not handed:
                 break
-            skipped(feed, lo, p, replay)
-            lineno, line = feed.items[p]
-            if p < replay:  # the header itself cannot be parsed: nothing more to do
+            skipped(handed[:-1])
+            lineno, line, replayed = handed[-1]
+            if replayed:  # the header itself cannot be parsed: nothing more to do
                 report.add("garbage", f"line {lineno}",
                            f"header not readable ({type(exc).__name__}: {exc})", 0)
                 break
-            report.add("garbage", f"line {lineno}",
-                       f"{type(exc).__name__}: {str(exc)[:60]} in {line.strip()[:60]!r}", 1)
-            bad_lines.append(lineno)
-            # resume after the bad line
-            start = next(i for i, it in enumerate(items) if it[0] == lineno) + 1
-            if start >= len(items):
-                break
-    if raw and not raw.endswith(b"\n"):
-        report.add("truncated", f"line {len(items)}", "the file ends inside a line")
-    elif fmt == "asc" and not re.search(r"end triggerblock\s*$", text, re.IGNORECASE):
-        report.add("truncated", f"line {len(items)}", "no 'End TriggerBlock': the file ends early")
+            _garbage(report, state, lineno,
+                     f"{type(exc).__name__}: {str(exc)[:60]} in {line.strip()[:60]!r}")
+            feed = _LineFeed(header, lines)  # resume after the bad line
+    while lines.next() is not None:  # to the end: where it ends is checked below
+        pass
+    if state["garbage"] > MAX_GARBAGE_ISSUES:
+        more = state["garbage"] - MAX_GARBAGE_ISSUES
+        report.add("garbage", f"line {lines.lineno}",
+                   f"{more} more lines that are no {fmt} record (not listed one by one)", more)
+    if lines.ends_open:
+        report.add("truncated", f"line {lines.lineno}", "the file ends inside a line")
+    elif fmt == "asc" and not re.search(r"end triggerblock\s*$", lines.last_text, re.IGNORECASE):
+        report.add("truncated", f"line {lines.lineno}",
+                   "no 'End TriggerBlock': the file ends early")
+
+
+def _garbage(report: DecodeReport, state: dict[str, int], lineno: int, detail: str) -> None:
+    """One line that is no record: an issue of its own for the first MAX_GARBAGE_ISSUES, then
+    only counted (a file of junk lines must not grow the report without bound)."""
+    state["garbage"] += 1
+    if state["garbage"] <= MAX_GARBAGE_ISSUES:
+        report.add("garbage", f"line {lineno}", detail, 1)
 
 
 def _what(msg: can.Message) -> str:

@@ -11,9 +11,10 @@ from __future__ import annotations
 import gc
 import re
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from itertools import chain, islice
 from pathlib import Path
 
 import telemetry_schemas as ts
@@ -23,16 +24,19 @@ from .blf_reader import BLF_MAGIC, read_blf
 from .can_codec import CanFrameAssembler, default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
-from .frames import Frame
+from .frames import ClockCorrelation, Frame, frame_sclk_ms
 from .inputs import Input, InputLimits, open_input
 from .mcap_reader import MAGIC as MCAP_MAGIC
 from .mcap_reader import read_mcap
 from .mcap_writer import write_mcap
 from .recording import Recording
 from .report import DecodeReport
-from .sequence import check_sequence
+from .sequence import check_sequence, infer_cycle_ms
 
 FORMATS = ("mcap", *CAN_FORMATS)
+CYCLE_PREFIX_FRAMES = 100_000
+"""Frames the control cycle is inferred from (it needs 200 one-cycle accelerometer steps, found
+in the first few hundred frames of any real pass); held while the sequence checks start."""
 
 _CANDUMP_LINE = re.compile(r"^\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]+#")
 
@@ -67,8 +71,8 @@ def format_from_suffix(path: Path) -> str | None:
     return suffix if suffix in FORMATS else None
 
 __all__ = [
-    "FORMATS", "InputLimits", "Recording", "detect_format", "open_stream", "sniff_format",
-    "write_stream",
+    "FORMATS", "InputLimits", "Recording", "Scan", "detect_format", "open_stream", "scan_stream",
+    "sniff_format", "write_stream",
 ]
 
 
@@ -100,29 +104,33 @@ def open_stream(path: str | Path, *, max_chunk_mb: float | None = None,
     Keeps every intact frame it can reach, reports everything else in ``Recording.report``;
     raises InputUnreadableError (one line naming the file) when nothing can be decoded.
     """
+    limits = _limits(max_chunk_mb, limits)
+    src = open_input(path, limits)
+    try:
+        fmt = _format(src)
+        rec = _read_mcap(src, limits) if fmt == "mcap" else _read_can(src, fmt, limits)
+    finally:
+        src.close()
+    with _gc_paused():
+        check_sequence_stream(iter(rec.frames), rec.report)
+    return rec
+
+
+def _read_mcap(src: Input, limits: InputLimits) -> Recording:
+    with _reading(src.path):
+        rec = read_mcap(src.file, name=str(src.path), max_chunk_bytes=limits.max_chunk_bytes)
+    if src.note:
+        rec.report.add("truncated", "end of input", src.note)
+    return rec
+
+
+def _limits(max_chunk_mb: float | None, limits: InputLimits | None) -> InputLimits:
     limits = limits or InputLimits()
     if max_chunk_mb is not None:
         if not (isinstance(max_chunk_mb, int | float) and 0 < max_chunk_mb < 1 << 20):
             raise UsageError(f"--max-chunk-mb {max_chunk_mb!r}: expected a size in MiB above 0")
         limits = replace(limits, max_chunk_bytes=int(max_chunk_mb * (1 << 20)))
-    src = open_input(path, limits)
-    try:
-        fmt = _format(src)
-        try:
-            if fmt == "mcap":
-                rec = read_mcap(src.file, name=str(src.path),
-                                max_chunk_bytes=limits.max_chunk_bytes)
-                if src.note:
-                    rec.report.add("truncated", "end of input", src.note)
-            else:
-                rec = _read_can(src, fmt, limits)
-        except OSError as exc:
-            raise InputUnreadableError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    finally:
-        src.close()
-    with _gc_paused():
-        check_sequence(rec.frames, rec.report)
-    return rec
+    return limits
 
 
 @contextmanager
@@ -141,26 +149,141 @@ def _gc_paused():
 def _read_can(src: Input, fmt: str, limits: InputLimits) -> Recording:
     report = DecodeReport(str(src.path), fmt)
     asm = CanFrameAssembler(default_codec(), report)
-    data = src.file.read()
-    with _gc_paused():
-        if fmt == "blf":
-            read_blf(data, asm, report, limits.max_chunk_bytes)
-        else:
-            read_text(data, fmt, asm, report)
-    del data
+    with _gc_paused(), _reading(src.path):
+        for _ in _decode_can(src, fmt, limits, asm, report):
+            pass
+    _finish_can(src, fmt, asm, report, len(asm.frames))
+    report.frames_by_kind = dict(Counter(f.KIND for f in asm.frames))
+    return Recording(asm.frames, report, {}, list(asm.log_times_ns), fmt)
+
+
+def _decode_can(src: Input, fmt: str, limits: InputLimits, asm: CanFrameAssembler,
+                report: DecodeReport) -> Iterator[None]:
+    """Decode into ``asm``, pausing (yielding) whenever the caller may take ``asm.frames``."""
+    if fmt == "blf":
+        yield from read_blf(src.file, asm, report, limits.max_chunk_bytes)
+    else:
+        yield from read_text(src.file, fmt, asm, report)
+
+
+def _finish_can(src: Input, fmt: str, asm: CanFrameAssembler, report: DecodeReport,
+                kept: int) -> None:
+    """The end of a CAN log: what bounded reading cut, frames left incomplete, the schema-version
+    message; raises InputUnreadableError when no frame (``kept``) was decoded."""
     if src.note:
         report.add("truncated", "end of input", src.note)
     asm.finish(truncated=any(i.kind == "truncated" for i in report.issues))
-    if not asm.version_seen and asm.messages_seen:
+    messages = asm.messages_seen - len(asm.frames) + kept
+    if not asm.version_seen and messages:
         report.add("garbage", "start of file",
                    "no schema-version message: the log's beginning is damaged or it was not "
                    "written against this contract")
-    report.frames_by_kind = dict(Counter(f.KIND for f in asm.frames))
-    if not asm.frames:
+    if not kept:
         counts = report.counts()
         why = ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) or "no CAN messages"
         raise InputUnreadableError(f"{src.path}: no frame could be decoded as {fmt} ({why})")
-    return Recording(asm.frames, report, {}, list(asm.log_times_ns), fmt)
+
+
+# -- scanning: the facts of a recording without holding its frames --------------------------
+
+
+@dataclass
+class Scan:
+    """What ``inspect`` shows of a recording, gathered without keeping its frames.
+
+    report: as ``open_stream``'s (sequence checks included; ``frames_by_kind`` counts).
+    sclk_first_ms / sclk_last_ms: the smallest and largest frame SCLK, ms.
+    clock: the first clock correlation frame, or None.
+    """
+
+    report: DecodeReport
+    metadata: dict[str, str]
+    format: str
+    sclk_first_ms: int
+    sclk_last_ms: int
+    clock: ClockCorrelation | None
+
+
+class _Tally:
+    """Counts, SCLK span and first clock correlation of frames passing through."""
+
+    def __init__(self) -> None:
+        self.kinds: Counter[str] = Counter()
+        self.first: int | None = None
+        self.last: int | None = None
+        self.clock: ClockCorrelation | None = None
+
+    def passing(self, frames: Iterable[Frame]) -> Iterator[Frame]:
+        kinds = self.kinds
+        for frame in frames:
+            kinds[frame.KIND] += 1
+            sclk = frame_sclk_ms(frame)
+            if self.first is None:
+                self.first = self.last = sclk
+            elif sclk < self.first:
+                self.first = sclk
+            elif sclk > self.last:
+                self.last = sclk
+            if self.clock is None and type(frame) is ClockCorrelation:
+                self.clock = frame
+            yield frame
+
+    def scan(self, report: DecodeReport, metadata: dict[str, str], fmt: str) -> Scan:
+        report.frames_by_kind = dict(self.kinds)
+        return Scan(report, metadata, fmt, self.first, self.last, self.clock)
+
+
+def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
+                limits: InputLimits | None = None) -> Scan:
+    """The facts ``open_stream`` would give (report, SCLK span, first clock correlation) with
+    memory flat in the length of a CAN log: its frames are counted and checked as they are
+    decoded, then dropped. (An MCAP is decoded whole, as ``open_stream`` does.) Same arguments and
+    errors as ``open_stream``."""
+    limits = _limits(max_chunk_mb, limits)
+    tally = _Tally()
+    src = open_input(path, limits)
+    try:
+        fmt = _format(src)
+        if fmt == "mcap":
+            rec = _read_mcap(src, limits)
+            with _gc_paused():
+                check_sequence_stream(tally.passing(rec.frames), rec.report)
+            return tally.scan(rec.report, rec.metadata, fmt)
+        report = DecodeReport(str(src.path), fmt)
+        asm = CanFrameAssembler(default_codec(), report)
+        seq_report = DecodeReport(report.source, fmt)
+
+        def frames() -> Iterator[Frame]:
+            for _ in _decode_can(src, fmt, limits, asm, report):
+                batch = asm.frames
+                asm.frames, asm.log_times_ns = [], []
+                yield from batch
+                del batch
+            yield from asm.frames
+
+        with _gc_paused(), _reading(src.path):
+            check_sequence_stream(tally.passing(frames()), seq_report)
+            _finish_can(src, fmt, asm, report, sum(tally.kinds.values()))
+        report.issues.extend(seq_report.issues)
+    finally:
+        src.close()
+    return tally.scan(report, {}, fmt)
+
+
+def check_sequence_stream(frames: Iterator[Frame], report: DecodeReport) -> None:
+    """``check_sequence`` in one pass over ``frames``, the cycle inferred from its first
+    ``CYCLE_PREFIX_FRAMES`` (held meanwhile)."""
+    head = list(islice(frames, CYCLE_PREFIX_FRAMES))
+    check_sequence(chain(head, frames), report, infer_cycle_ms(head))
+
+
+@contextmanager
+def _reading(path: str | Path):
+    """OSError while decoding is the input's fault: one line naming it."""
+    try:
+        yield
+    except OSError as exc:
+        raise InputUnreadableError(f"{path}: cannot read: {exc.strerror or exc}") from None
 
 
 def write_stream(frames: Sequence[Frame], path: str | Path, fmt: str | None = None,

@@ -53,8 +53,9 @@ from .ground_channels import (
 
 FILE_NAME = "reconstruction.mcap"
 PRODUCT_METADATA_NAME = "sdanc_ground"
-FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage")
-"""Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied."""
+FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage", "oversized")
+"""Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied (the
+library would fail on them, or inflate an oversized chunk whole)."""
 CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
 """Telemetry channels that carry one message per control cycle with its ``sclk_ms``."""
 _NS_PER_MS = 1_000_000
