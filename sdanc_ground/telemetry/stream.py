@@ -34,6 +34,9 @@ from .report import DecodeReport
 from .sequence import check_sequence, infer_cycle_ms
 
 FORMATS = ("mcap", *CAN_FORMATS)
+MAX_ISSUES_PER_KIND = 10_000
+"""Issues of one kind ``scan_stream`` lists one by one (a real pass has a few dozen); the rest
+are counted in one issue, so inspecting a file where every frame is damaged stays bounded."""
 CYCLE_PREFIX_FRAMES = 100_000
 """Frames the control cycle is inferred from (it needs 200 one-cycle accelerometer steps, found
 in the first few hundred frames of any real pass); held while the sequence checks start."""
@@ -204,6 +207,33 @@ class Scan:
     clock: ClockCorrelation | None
 
 
+class _BoundedReport(DecodeReport):
+    """A DecodeReport that lists at most ``MAX_ISSUES_PER_KIND`` issues of each kind; ``fold``
+    adds one issue per kind for the rest (their number in its detail, their frames lost summed),
+    so that a file where every frame is damaged (or out of order) keeps the report bounded."""
+
+    def __init__(self, source: str, fmt: str) -> None:
+        super().__init__(source, fmt)
+        self._listed: Counter[str] = Counter()
+        self._more: dict[str, list[int]] = {}  # kind -> [issues, frames lost] beyond the cap
+
+    def add(self, kind: str, where: str, detail: str, frames_lost: int = 0,
+            sclk_ms: int | None = None) -> None:
+        if self._listed[kind] < MAX_ISSUES_PER_KIND:
+            self._listed[kind] += 1
+            super().add(kind, where, detail, frames_lost, sclk_ms)
+            return
+        more = self._more.setdefault(kind, [0, 0])
+        more[0] += 1
+        more[1] += frames_lost
+
+    def fold(self) -> None:
+        for kind, (n, lost) in self._more.items():
+            super().add(kind, "beyond the list", f"{n} more {kind} issues (not listed one by "
+                        f"one past the first {MAX_ISSUES_PER_KIND})", lost)
+        self._more = {}
+
+
 class _Tally:
     """Counts, SCLK span and first clock correlation of frames passing through."""
 
@@ -237,8 +267,9 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
                 limits: InputLimits | None = None) -> Scan:
     """The facts ``open_stream`` would give (report, SCLK span, first clock correlation) with
     memory flat in the length of a CAN log: its frames are counted and checked as they are
-    decoded, then dropped. (An MCAP is decoded whole, as ``open_stream`` does.) Same arguments and
-    errors as ``open_stream``."""
+    decoded, then dropped, and the report lists at most ``MAX_ISSUES_PER_KIND`` issues of a kind
+    (the sequence checks' for an MCAP, which is decoded whole as ``open_stream`` does). Same
+    arguments and errors as ``open_stream``."""
     limits = _limits(max_chunk_mb, limits)
     tally = _Tally()
     src = open_input(path, limits)
@@ -246,12 +277,15 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
         fmt = _format(src)
         if fmt == "mcap":
             rec = _read_mcap(src, limits)
+            seq_report = _BoundedReport(rec.report.source, fmt)
             with _gc_paused():
-                check_sequence_stream(tally.passing(rec.frames), rec.report)
+                check_sequence_stream(tally.passing(rec.frames), seq_report)
+            seq_report.fold()
+            rec.report.issues.extend(seq_report.issues)
             return tally.scan(rec.report, rec.metadata, fmt)
-        report = DecodeReport(str(src.path), fmt)
+        report = _BoundedReport(str(src.path), fmt)
         asm = CanFrameAssembler(default_codec(), report)
-        seq_report = DecodeReport(report.source, fmt)
+        seq_report = _BoundedReport(report.source, fmt)
 
         def frames() -> Iterator[Frame]:
             for _ in _decode_can(src, fmt, limits, asm, report):
@@ -264,6 +298,8 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
         with _gc_paused(), _reading(src.path):
             check_sequence_stream(tally.passing(frames()), seq_report)
             _finish_can(src, fmt, asm, report, sum(tally.kinds.values()))
+        report.fold()
+        seq_report.fold()
         report.issues.extend(seq_report.issues)
     finally:
         src.close()
