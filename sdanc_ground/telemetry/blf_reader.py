@@ -5,12 +5,14 @@ whose zlib stream is damaged is reported and skipped, one that would inflate pas
 (``max_container_bytes``) is skipped as ``oversized`` without being inflated, the walk
 resynchronises on the next ``LOBJ`` signature, objects of intact containers are all kept, and the
 object count of the file header is compared with what was read (python-can reads a truncated BLF
-silently). This walker is also the fast path of long recordings; tests check it against
-``BLFReader``.
+silently). The file is read a container at a time, never whole. This walker is also the fast
+path of long recordings; tests check it against ``BLFReader``.
 """
 
 from __future__ import annotations
 
+import io
+import os
 import struct
 from collections.abc import Callable, Iterator
 from typing import BinaryIO
@@ -43,6 +45,15 @@ CLASSIC_DLC_MAX = 8
 """Data length code of classic CAN: at most 8 bytes."""
 TIME_TEN_MICS_NS = 10_000
 """Object timestamps with flags TIME_TEN_MICS (1) count 10 us units; else ns."""
+DEFLATE_SLACK = 1 << 16
+"""Bytes a container's compressed data may exceed the cap by (deflate expands incompressible
+data by ~0.03%): a larger container is skipped as ``oversized`` unread."""
+OBJECT_READ_BYTES = 256
+"""Bytes read at an object outside a container (its headers and a classic CAN message fit)."""
+FIND_BLOCK_BYTES = 1 << 20
+"""Bytes scanned at a time for the next object signature."""
+PAUSE_FRAMES = 8192
+"""``iter_blf`` pauses when the assembler holds this many frames (the caller may take them)."""
 _WHERE_SHIFT = 32
 """A place inside container c at uncompressed offset o travels as (c << 32) + o (an int, made a
 text only when there is something to report)."""
@@ -170,20 +181,24 @@ class _BlfWalker:
                                        else ts))
         return 1
 
-    def walk(self, data: bytes) -> None:
+    def walk(self, data: _Source) -> Iterator[None]:
+        """Walk the file, pausing (yielding) after a container when the assembler holds
+        ``PAUSE_FRAMES`` frames."""
         report = self.report
         hsize = _blf.FILE_HEADER_SIZE
         expected: int | None = None
-        if len(data) < _blf.FILE_HEADER_STRUCT.size:
-            report.add("truncated", "byte 0", f"{len(data)} bytes: shorter than a BLF header")
+        n = data.size
+        head = data.read(0, _blf.FILE_HEADER_STRUCT.size)
+        if len(head) < _blf.FILE_HEADER_STRUCT.size:
+            report.add("truncated", "byte 0", f"{n} bytes: shorter than a BLF header")
             return
-        header = _blf.FILE_HEADER_STRUCT.unpack_from(data)
+        header = _blf.FILE_HEADER_STRUCT.unpack_from(head)
         if header[0] != BLF_MAGIC:
             report.add("garbage", "byte 0", "no LOGG signature: header damaged")
         else:
             expected = header[_FH_OBJECT_COUNT]
-        if _blf.FILE_HEADER_STRUCT.size <= header[1] < len(data) \
-                and data[header[1]:header[1] + 4] == OBJ_SIGNATURE:
+        if _blf.FILE_HEADER_STRUCT.size <= header[1] < n \
+                and data.read(header[1], 4) == OBJ_SIGNATURE:
             hsize = header[1]
         elif header[1] != hsize:
             report.add("garbage", "byte 4", f"header size {header[1]} is not plausible")
@@ -195,11 +210,10 @@ class _BlfWalker:
             self.start_ns = int(round(start * 1000)) * 1_000_000
         pos = hsize
         tail = b""
-        n = len(data)
         container = 0
         resync = False
         while pos + _BASE.size <= n:
-            sig, ohsize, hver, osize, otype = _BASE.unpack_from(data, pos)
+            sig, ohsize, hver, osize, otype = _BASE.unpack_from(data.read(pos, _BASE.size))
             if sig != OBJ_SIGNATURE or osize < _BASE.size:
                 nxt = data.find(OBJ_SIGNATURE, pos + 1)
                 report.add("garbage", f"byte {pos}",
@@ -214,11 +228,12 @@ class _BlfWalker:
             if otype == _blf.LOG_CONTAINER:
                 container += 1
                 where = f"container {container} (byte {pos})"
-                method, usize = _CONTAINER.unpack_from(data, pos + _BASE.size) \
+                method, usize = _CONTAINER.unpack_from(data.read(pos + _BASE.size,
+                                                                 _CONTAINER.size)) \
                     if pos + _CONTAINER_HEADER <= n else (-1, 0)
-                payload = data[pos + _CONTAINER_HEADER:min(end, n)]
                 chunk = None
-                if usize <= self.max_container:
+                if usize <= self.max_container and osize <= self.max_container + DEFLATE_SLACK:
+                    payload = data.read(pos + _CONTAINER_HEADER, osize - _CONTAINER_HEADER)
                     try:
                         if method not in _COMPRESSION:
                             raise InflateError(f"compression method {method}")
@@ -230,6 +245,7 @@ class _BlfWalker:
                         tail, resync = b"", True
                         pos = end + (osize % OBJ_ALIGN)
                         continue
+                    del payload
                 if chunk is None or len(chunk) > self.max_container:
                     report.add("oversized", where,
                                f"container inflates to over {self.max_container} bytes (the "
@@ -248,12 +264,17 @@ class _BlfWalker:
                     chunk = chunk[first:] if first >= 0 else b""
                     resync = False
                 tail = self.inner(tail + chunk if tail else chunk, where, container)
+                del chunk
+                if len(self.asm.frames) >= PAUSE_FRAMES:
+                    yield
             else:
                 if cut:
                     report.add("truncated", f"byte {pos}", "the file ends inside an object")
                     break
                 where = f"byte {pos}"
-                self.objects += self.other(data, pos, ohsize, hver, osize, otype, where)
+                # what ``other`` reads of an object: headers and a classic CAN message
+                obj = data.read(pos, OBJECT_READ_BYTES)
+                self.objects += self.other(obj, 0, ohsize, hver, osize, otype, where)
             if cut:
                 break
             pos = end + (osize % OBJ_ALIGN)
@@ -267,13 +288,45 @@ class _BlfWalker:
                        + ("" if cut else " (lost in damaged containers)"), missing)
 
 
-def read_blf(file: BinaryIO, asm: CanFrameAssembler, report: DecodeReport,
+class _Source:
+    """Random access to a seekable binary file, a few bytes at a time (never the whole file)."""
+
+    def __init__(self, file: BinaryIO) -> None:
+        self.file = file
+        self.size = file.seek(0, os.SEEK_END)
+
+    def read(self, pos: int, n: int) -> bytes:
+        """Up to ``n`` bytes at offset ``pos`` (fewer at the end of the file)."""
+        self.file.seek(pos)
+        return self.file.read(max(n, 0))
+
+    def find(self, sig: bytes, start: int) -> int:
+        """Offset of the first ``sig`` at or after ``start``, or -1."""
+        pos = start
+        while pos < self.size:
+            i = self.read(pos, FIND_BLOCK_BYTES + len(sig) - 1).find(sig)
+            if i >= 0:
+                return pos + i
+            pos += FIND_BLOCK_BYTES
+        return -1
+
+
+def read_blf(data: bytes | BinaryIO, asm: CanFrameAssembler, report: DecodeReport,
+             max_container_bytes: int) -> None:
+    """Feed every CAN message of a BLF file (its bytes, or a seekable binary file) to ``asm``;
+    damage goes to ``report``. See ``iter_blf``."""
+    file = io.BytesIO(data) if isinstance(data, bytes | bytearray) else data
+    for _ in iter_blf(file, asm, report, max_container_bytes):
+        pass
+
+
+def iter_blf(file: BinaryIO, asm: CanFrameAssembler, report: DecodeReport,
              max_container_bytes: int) -> Iterator[None]:
-    """Feed every CAN message of a BLF file to ``asm``; damage goes to ``report``.
+    """``read_blf`` as a generator that pauses whenever ``asm.frames`` holds ``PAUSE_FRAMES``
+    frames (the caller may take them). The file is read a container at a time.
 
     max_container_bytes: a container that would inflate to more is skipped (``oversized``).
     """
     walker = _BlfWalker(asm, report, max_container_bytes)
     asm.locate = walker.locate
-    walker.walk(file.read())
-    yield
+    yield from walker.walk(_Source(file))

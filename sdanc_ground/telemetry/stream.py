@@ -20,7 +20,7 @@ from pathlib import Path
 import telemetry_schemas as ts
 
 from ..errors import InputUnreadableError, UsageError
-from .blf_reader import BLF_MAGIC, read_blf
+from .blf_reader import BLF_MAGIC, iter_blf
 from .can_codec import CanFrameAssembler, default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
@@ -164,7 +164,7 @@ def _decode_can(src: Input, fmt: str, limits: InputLimits, asm: CanFrameAssemble
                 report: DecodeReport) -> Iterator[None]:
     """Decode into ``asm``, pausing (yielding) whenever the caller may take ``asm.frames``."""
     if fmt == "blf":
-        yield from read_blf(src.file, asm, report, limits.max_chunk_bytes)
+        yield from iter_blf(src.file, asm, report, limits.max_chunk_bytes)
     else:
         yield from read_text(src.file, fmt, asm, report)
 
