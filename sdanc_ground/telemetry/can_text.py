@@ -15,7 +15,7 @@ import logging
 import os
 import re
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import BinaryIO
@@ -196,26 +196,47 @@ class _Lines:
 
 class _LineFeed:
     """A text "file" for python-can's readers: the header lines given (replayed to a restarted
-    reader), then the rest of ``lines``; it keeps the lines handed out since the last message."""
+    reader), then the rest of ``lines``.
 
-    def __init__(self, header: list[tuple[int, str]], lines: _Lines) -> None:
+    ``last`` is the line handed out last (number, line, replayed): the one a message came from,
+    or the one a reader raised on. The line before it, once the reader asks for another, was
+    passed over in silence: it goes to ``passed`` at once (so nothing piles up, and the order of
+    the report is the file's)."""
+
+    def __init__(self, header: list[tuple[int, str]], lines: _Lines,
+                 passed: Callable[[int, str], None]) -> None:
         self.header = deque(header)
         self.lines = lines
-        self.handed: list[tuple[int, str, bool]] = []  # (number, line, replayed header line)
+        self.passed = passed
+        self.last: tuple[int, str, bool] | None = None
 
     def __iter__(self):
         return self
 
     def __next__(self) -> str:
+        self.take()
         if self.header:
             lineno, line = self.header.popleft()
-            self.handed.append((lineno, line, True))
+            self.last = (lineno, line, True)
             return line
         item = self.lines.next()
         if item is None:
             raise StopIteration
-        self.handed.append((*item, False))
+        self.last = (*item, False)
         return item[1]
+
+    def take(self) -> tuple[int, str, bool] | None:
+        """The last line handed out (None if none since the last take), reported as passed over
+        when nobody took it before the next one."""
+        last, self.last = self.last, None
+        if last is not None and not last[2]:
+            self.passed(last[0], last[1])
+        return last
+
+    def took(self) -> tuple[int, str, bool] | None:
+        """The last line handed out, taken by the caller (a message or a bad line), not passed."""
+        last, self.last = self.last, None
+        return last
 
     def read(self, *_args) -> str:  # pragma: no cover - readers iterate
         return ""
@@ -270,20 +291,16 @@ def read_text(file: BinaryIO, fmt: str, asm: CanFrameAssembler,
     header = _read_header(fmt, lines)
     state = {"garbage": 0}
 
-    def skipped(handed: list[tuple[int, str, bool]]) -> None:
-        for lineno, line, replayed in handed:
-            if not replayed and not ignorable.match(line):
-                _garbage(report, state, lineno, f"not a {fmt} record: {line.strip()[:60]!r}")
+    def passed(lineno: int, line: str) -> None:
+        if not ignorable.match(line):
+            _garbage(report, state, lineno, f"not a {fmt} record: {line.strip()[:60]!r}")
 
-    feed = _LineFeed([], lines)  # the first reader reads the header itself
+    feed = _LineFeed([], lines, passed)  # the first reader reads the header itself
     while True:
         reader = _text_reader(fmt, feed)
         try:
             for msg in reader:
-                handed = feed.handed
-                feed.handed = []
-                skipped(handed[:-1])
-                lineno = handed[-1][0]
+                lineno = feed.took()[0]
                 data = bytes(msg.data or b"")
                 if msg.dlc != len(data) and not msg.is_remote_frame:
                     report.add("wrong_length", f"line {lineno}",
@@ -296,25 +313,22 @@ def read_text(file: BinaryIO, fmt: str, asm: CanFrameAssembler,
                          int(round(msg.timestamp * 1e9)))
                 if len(asm.frames) >= PAUSE_FRAMES:
                     yield
-            skipped(feed.handed)
-            feed.handed = []
+            feed.take()
             while (item := lines.next()) is not None:  # what a reader that stopped left
-                skipped([(*item, False)])
+                passed(*item)
             break
         except _LINE_ERRORS as exc:
-            handed = feed.handed
-            feed.handed = []
-            if not handed:
+            bad = feed.took()
+            if bad is None:
                 break
-            skipped(handed[:-1])
-            lineno, line, replayed = handed[-1]
+            lineno, line, replayed = bad
             if replayed:  # the header itself cannot be parsed: nothing more to do
                 report.add("garbage", f"line {lineno}",
                            f"header not readable ({type(exc).__name__}: {exc})", 0)
                 break
             _garbage(report, state, lineno,
                      f"{type(exc).__name__}: {str(exc)[:60]} in {line.strip()[:60]!r}")
-            feed = _LineFeed(header, lines)  # resume after the bad line
+            feed = _LineFeed(header, lines, passed)  # resume after the bad line
     while lines.next() is not None:  # to the end: where it ends is checked below
         pass
     if state["garbage"] > MAX_GARBAGE_ISSUES:

@@ -430,7 +430,9 @@ class _Decoder:
         if len(head2) < 9:
             return not self.has_footer  # a truncated file may end inside the next record
         opcode2, length2 = _HDR.unpack_from(head2)
-        if opcode2 not in _KNOWN or not _body_plausible(opcode2, length2, head2[9:]):
+        if opcode2 not in _KNOWN:  # a later spec's or private record may follow any record
+            return opcode2 != 0 and (nxt + 9 + length2 <= end or not self.has_footer)
+        if not _body_plausible(opcode2, length2, head2[9:]):
             return False
         return nxt + 9 + length2 <= end or not self.has_footer
 
