@@ -32,8 +32,8 @@ TEXT_FORMATS = ("asc", "log", "csv", "trc")
 _LINE_ERRORS = (ValueError, IndexError, KeyError, binascii.Error, can.CanError)
 """What python-can's text readers raise on a line they cannot parse (bad numbers, missing
 fields, bad base64 in CSV, unknown TRC columns)."""
-READ_BLOCK_BYTES = 1 << 20
-"""Bytes read from the file at a time."""
+READ_BLOCK_BYTES = 1 << 16
+"""Bytes read from the file at a time (a block of blank lines is that many lines held)."""
 MAX_LINE_BYTES = 1 << 16
 """A longer line is no record (a CAN log line is < 200 bytes): reported, never held whole."""
 MAX_HEADER_LINES = 10_000

@@ -227,11 +227,14 @@ class _BoundedReport(DecodeReport):
         more[0] += 1
         more[1] += frames_lost
 
-    def fold(self) -> None:
+    def fold(self) -> DecodeReport:
+        """The report with one issue per kind for the unlisted ones, as a plain DecodeReport."""
         for kind, (n, lost) in self._more.items():
             super().add(kind, "beyond the list", f"{n} more {kind} issues (not listed one by "
                         f"one past the first {MAX_ISSUES_PER_KIND})", lost)
         self._more = {}
+        return DecodeReport(self.source, self.format, self.schema_version,
+                            dict(self.frames_by_kind), list(self.issues))
 
 
 class _Tally:
@@ -280,8 +283,7 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
             seq_report = _BoundedReport(rec.report.source, fmt)
             with _gc_paused():
                 check_sequence_stream(tally.passing(rec.frames), seq_report)
-            seq_report.fold()
-            rec.report.issues.extend(seq_report.issues)
+            rec.report.issues.extend(seq_report.fold().issues)
             return tally.scan(rec.report, rec.metadata, fmt)
         report = _BoundedReport(str(src.path), fmt)
         asm = CanFrameAssembler(default_codec(), report)
@@ -298,12 +300,11 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
         with _gc_paused(), _reading(src.path):
             check_sequence_stream(tally.passing(frames()), seq_report)
             _finish_can(src, fmt, asm, report, sum(tally.kinds.values()))
-        report.fold()
-        seq_report.fold()
-        report.issues.extend(seq_report.issues)
+        plain = report.fold()
+        plain.issues.extend(seq_report.fold().issues)
     finally:
         src.close()
-    return tally.scan(report, {}, fmt)
+    return tally.scan(plain, {}, fmt)
 
 
 def check_sequence_stream(frames: Iterator[Frame], report: DecodeReport) -> None:

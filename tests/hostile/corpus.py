@@ -29,6 +29,7 @@ SMALL_BOMB_BYTES = 96 * MIB  # what the lz4 and zlib bombs inflate to: cheap to 
 CHUNK_CAP_MB = 4  # the --max-chunk-mb given with the small bombs: our chunks are far below it
 BOMB_RSS_MB = 300.0  # peak RSS of a reader that skips a bomb (inspect needs ~50 MiB)
 RSS_MB = 1024.0  # the bound on any input up to 100 MB
+SCAN_RSS_MB = 512.0  # inspect keeps no frame: the million-frame log needs ~270 MiB, flat in length
 DEEP = 100_000  # nesting depth of the deep JSON and TOML: far beyond Python's recursion limit
 TILES = 1000  # copies of the golden pass in the million-frame log (993 frames each)
 GOLDEN_FRAMES = 993  # frames of fixtures/golden/run.*; checked against the files in the tests
@@ -340,4 +341,4 @@ def million_frame_log(d: Path) -> Case:
             shift = tile * span
             f.write("".join(f"({s + shift:.6f}{r}\n" for s, r in zip(stamps, rest, strict=True)))
     return Case("million_frame_log", ("inspect", "--json", str(path)), SALVAGE,
-                GOLDEN_FRAMES * TILES, timeout_s=LARGE_TIMEOUT_S)
+                GOLDEN_FRAMES * TILES, timeout_s=LARGE_TIMEOUT_S, rss_mb=SCAN_RSS_MB)

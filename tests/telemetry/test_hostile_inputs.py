@@ -9,6 +9,7 @@ import threading
 import time
 import tracemalloc
 import zlib
+from pathlib import Path
 
 import lz4.frame
 import pytest
@@ -19,15 +20,17 @@ from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Messa
 from mcap.writer import CompressionType, IndexType, Writer
 
 from sdanc_ground.errors import InputUnreadableError
+from sdanc_ground.telemetry import blf_reader, can_text, stream
 from sdanc_ground.telemetry.blf_writer import write_blf
 from sdanc_ground.telemetry.can_codec import default_codec
 from sdanc_ground.telemetry.can_formats import can_messages
-from sdanc_ground.telemetry.frames import AccSample
+from sdanc_ground.telemetry.can_text import MAX_LINE_BYTES
+from sdanc_ground.telemetry.frames import AccSample, ClockCorrelation, frame_sclk_ms
 from sdanc_ground.telemetry.inputs import InputLimits
 from sdanc_ground.telemetry.mcap_channels import channel_specs
 from sdanc_ground.telemetry.mcap_codec import encode_texts
 from sdanc_ground.telemetry.mcap_reader import MAGIC
-from sdanc_ground.telemetry.stream import open_stream, write_stream
+from sdanc_ground.telemetry.stream import open_stream, scan_stream, write_stream
 
 BOMB = 64 << 20  # inflated size of every bomb: far over the 1 MiB cap used here
 CAP_MB = 1
@@ -269,3 +272,102 @@ def test_mcap_records_with_trailing_fields_and_unknown_opcodes_read_clean(tmp_pa
     rec = open_stream(_mcap(tmp_path, unknown, pad=7))
     assert rec.frames == acc(10) + acc(10, 10)
     assert rec.report.issues == []
+
+
+# -- long inputs: read in bounded blocks, inspected without keeping frames ---------------------
+
+FIXTURES = Path(__file__).resolve().parents[2] / "fixtures"
+RECORDINGS = sorted(p for p in FIXTURES.glob("*/*")
+                    if len(p.suffixes) == 1 and p.suffix.lstrip(".") in stream.FORMATS
+                    and p.name != "frames.csv")
+
+
+@pytest.mark.parametrize("path", RECORDINGS, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_scan_gives_what_open_stream_gives(path) -> None:
+    rec = open_stream(path)
+    scan = scan_stream(path)
+    assert scan.report == rec.report
+    sclks = [frame_sclk_ms(f) for f in rec.frames]
+    assert (scan.sclk_first_ms, scan.sclk_last_ms) == (min(sclks), max(sclks))
+    assert scan.clock == next((f for f in rec.frames if isinstance(f, ClockCorrelation)), None)
+
+
+def _peak_bytes(fn) -> int:
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.parametrize("fmt", ["log", "blf"])
+def test_scan_memory_is_flat_in_the_length(tmp_path, fmt, monkeypatch) -> None:
+    # the frames held at once (cycle inference, hand-over batches), made few here
+    monkeypatch.setattr(stream, "CYCLE_PREFIX_FRAMES", 1000)
+    monkeypatch.setattr(can_text, "PAUSE_FRAMES", 500)
+    monkeypatch.setattr(blf_reader, "PAUSE_FRAMES", 500)
+    one = tmp_path / f"one.{fmt}"
+    many = tmp_path / f"many.{fmt}"
+    write_stream(acc(2_000), one)
+    write_stream(acc(40_000), many)  # 20x longer
+    small, large = _peak_bytes(lambda: scan_stream(one)), _peak_bytes(lambda: scan_stream(many))
+    assert large < 1.5 * small, (small, large)
+    assert _peak_bytes(lambda: open_stream(many)) > 2 * large  # open_stream keeps them all
+
+
+def test_a_line_too_long_and_blank_lines_are_bounded(tmp_path) -> None:
+    frames = acc(300)
+    path = tmp_path / "x.log"
+    write_stream(frames, path)
+    text = path.read_bytes()
+    lines = text.splitlines(keepends=True)
+    long = b"(1.0) can0 " + b"A" * (3 * MAX_LINE_BYTES) + b"\n"
+    path.write_bytes(b"".join(lines[:100]) + long + b"\n" * 200_000 + b"".join(lines[100:]))
+    rec = open_stream(path)
+    assert rec.frames == frames
+    bad = [i for i in rec.report.issues if i.kind == "garbage"]
+    assert [(i.where, i.frames_lost) for i in bad] == [("line 101", 1)]
+    assert str(3 * MAX_LINE_BYTES + 11) in bad[0].detail
+
+
+def test_junk_lines_are_counted_past_the_listed_ones(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(can_text, "MAX_GARBAGE_ISSUES", 5)
+    frames = acc(50)
+    path = tmp_path / "x.log"
+    write_stream(frames, path)
+    path.write_bytes(path.read_bytes() + b"(1.0) can0 zz#GG\n" * 12)
+    rec = open_stream(path)
+    assert rec.frames == frames
+    bad = [i for i in rec.report.issues if i.kind == "garbage"]
+    assert len(bad) == 6 and "7 more lines" in bad[-1].detail
+    assert sum(i.frames_lost for i in bad) == 12
+
+
+def test_scan_lists_a_bounded_number_of_issues_per_kind(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(stream, "MAX_ISSUES_PER_KIND", 3)
+    path = tmp_path / "x.log"
+    frames = acc(20)
+    write_stream(frames + frames, path)  # the second copy: 20 out-of-order / duplicate frames
+    full = open_stream(path).report
+    scan = scan_stream(path).report
+    for kind, n in full.counts().items():
+        listed = [i for i in scan.issues if i.kind == kind]
+        assert len(listed) == min(n, 4)
+        assert sum(i.frames_lost for i in listed) == sum(
+            i.frames_lost for i in full.issues if i.kind == kind)
+    assert scan.frames_by_kind == full.frames_by_kind
+
+
+def test_a_blf_object_claiming_gigabytes_is_skipped_unread(tmp_path) -> None:
+    frames = acc(40)
+    path = tmp_path / "x.blf"
+    write_blf(can_messages(frames, default_codec()), path)
+    base = pcblf.OBJ_HEADER_BASE_STRUCT
+    container = pcblf.LOG_CONTAINER_STRUCT
+    huge = (base.pack(b"LOBJ", base.size, 1, 0xFFFFFFF0, pcblf.LOG_CONTAINER)
+            + container.pack(pcblf.ZLIB_DEFLATE, 1000) + os.urandom(4096))
+    path.write_bytes(path.read_bytes() + huge)
+    rec = open_stream(path, max_chunk_mb=CAP_MB)
+    assert rec.frames == frames
+    assert rec.report.counts()["oversized"] == 1
