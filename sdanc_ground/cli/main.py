@@ -7,6 +7,7 @@ line on stderr naming the file, key or option, never a traceback or click's usag
 
 from __future__ import annotations
 
+import os
 import sys
 
 import click
@@ -49,6 +50,9 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except SdancError as exc:
             _fail(str(exc), exc.exit_code)
+        except BrokenPipeError:  # the reader of stdout left (``... | head``): nothing to say
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no flush error
+            sys.exit(0)
         except OSError as exc:  # inputs are mapped where they are read: an output or a file
             where = f"{exc.filename}: " if exc.filename is not None else ""  # named by an option
             _fail(f"{where}{exc.strerror or exc}", UsageError.exit_code)

@@ -131,7 +131,8 @@ def _limits(max_chunk_mb: float | None, limits: InputLimits | None) -> InputLimi
     limits = limits or InputLimits()
     if max_chunk_mb is not None:
         if not (isinstance(max_chunk_mb, int | float) and 0 < max_chunk_mb < 1 << 20):
-            raise UsageError(f"--max-chunk-mb {max_chunk_mb!r}: expected a size in MiB above 0")
+            raise UsageError(f"--max-chunk-mb {max_chunk_mb!r}: expected a size in MiB above 0 "
+                             f"and below {1 << 20}")
         limits = replace(limits, max_chunk_bytes=int(max_chunk_mb * (1 << 20)))
     return limits
 

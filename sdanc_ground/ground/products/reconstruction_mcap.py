@@ -86,7 +86,8 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
     the recording's metadata fit to carry on (a v1 recording's truth already cut away).
     """
     path = out_dir / FILE_NAME
-    copied = copies_input(recording)
+    # a pipe or device was read once by the decoder: it cannot be copied from
+    copied = copies_input(recording) and input_path.is_file()
     with TemporaryDirectory(dir=out_dir) as tmp:
         source = input_path
         if not copied:
