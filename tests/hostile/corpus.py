@@ -98,11 +98,12 @@ def _unbounded(d: Path) -> list[Case]:
         cases.append(Case(f"process_substitution_{suffix}",
                           (f"exec {{cmd}} inspect --json <(cat {src})",), SALVAGE,
                           GOLDEN_FRAMES, shell=True))
-    src = shlex.quote(str(GOLDEN / "run.blf"))
-    out = shlex.quote(str(d / "replay_pipe"))
-    cases.append(Case("process_substitution_replay",
-                      (f"exec {{cmd}} replay <(cat {src}) --out {out} --quiet",), REPLAYED,
-                      shell=True))
+    for suffix in ("blf", "mcap"):  # an intact MCAP is copied into reconstruction.mcap: not a pipe
+        src = shlex.quote(str(GOLDEN / f"run.{suffix}"))
+        out = shlex.quote(str(d / f"replay_pipe_{suffix}"))
+        cases.append(Case(f"process_substitution_replay_{suffix}",
+                          (f"exec {{cmd}} replay <(cat {src}) --out {out} --quiet",), REPLAYED,
+                          shell=True))
     return cases
 
 
