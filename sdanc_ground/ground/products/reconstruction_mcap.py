@@ -57,8 +57,9 @@ from .ground_channels import (
 
 FILE_NAME = "reconstruction.mcap"
 PRODUCT_METADATA_NAME = "sdanc_ground"
-FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage")
-"""Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied."""
+FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage", "oversized")
+"""Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied (the
+library would fail on them, or inflate an oversized chunk whole)."""
 CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
 """Telemetry channels that carry one message per control cycle with its ``sclk_ms``."""
 BLOCK_CYCLES = 1024
@@ -88,7 +89,8 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
     the recording's metadata fit to carry on (a v1 recording's truth already cut away).
     """
     path = out_dir / FILE_NAME
-    copied = copies_input(recording)
+    # a pipe or device was read once by the decoder: it cannot be copied from
+    copied = copies_input(recording) and input_path.is_file()
     with TemporaryDirectory(dir=out_dir) as tmp:
         source = input_path
         if not copied:
