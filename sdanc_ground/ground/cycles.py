@@ -3,9 +3,10 @@
 The onboard SDANC ran once per accelerometer sample. ``assemble`` rebuilds that cycle grid from
 the decoded frames: one row per control cycle with the accelerometer counts, the sun pulses that
 cycle consumed (the same integer rule as onboard, ``pulse_due``), the telemetered housekeeping and
-the onboard commands. Cycles missing from the recording (a telemetry gap) are filled so that the
-rerun can keep stepping: their counts are interpolated between the neighbouring samples and the
-row is flagged ``filled``; everything computed on a filled cycle is treated as unverified.
+the onboard commands. Samples are placed by the pass timeline (``timeline.py``: SCLK and the
+sequence counter together). Cycles missing from the recording (a telemetry gap) are filled so
+that the rerun can keep stepping: their counts are interpolated between the neighbouring samples
+and the row is flagged ``filled``; everything computed on a filled cycle is treated as unverified.
 """
 
 from __future__ import annotations
@@ -25,6 +26,13 @@ from ..telemetry.frames import (
     Housekeeping,
     SpinThrusterState,
     SunPulse,
+)
+from .timeline import (
+    Discontinuity,
+    TimelineSettings,
+    infer_cycle_ms,
+    place_samples,
+    unwrap_near,
 )
 
 
@@ -55,16 +63,20 @@ HK_FIELDS = tuple(f.name for f in fields(OnboardTrack))
 class PassCycles:
     """A pass on its control-cycle grid (n cycles).
 
-    sclk_ms: (n,) int64 cycle clocks; t: (n,) s since the first cycle; cycle_ms: the cycle.
+    sclk_ms: (n,) int64 cycle clocks as telemetered (unwrapped, clock steps included);
+    clock_ms: (n,) the continuous clock (steps removed), ms, which the rerun runs on;
+    t: (n,) s since the first cycle on the continuous clock; cycle_ms: the cycle.
     acc_raw: (n, 2) int64 wrapping counts; healthy: (n, 2) bool; filled: (n,) bool, True where
     the cycle was missing from the recording and its counts were interpolated.
     pulses: (n,) tuples of the SunPulseEdge each cycle consumed; sun_edges_us: every pulse.
     onboard: the telemetered housekeeping per cycle (NaN where absent).
     axial_thruster / axial_on_ms: (n,) onboard axial commands (0 where none).
     spin_on: (n,) onboard spin-thruster state; utc0_ns: UTC of the first cycle or None.
+    sun_edges_us are on the continuous clock. events: the discontinuities of the timeline.
     """
 
     sclk_ms: np.ndarray
+    clock_ms: np.ndarray
     t: np.ndarray
     cycle_ms: int
     acc_raw: np.ndarray
@@ -78,6 +90,7 @@ class PassCycles:
     axial_on_ms: np.ndarray
     spin_on: np.ndarray
     utc0_ns: int | None
+    events: tuple[Discontinuity, ...] = ()
 
     @property
     def n(self) -> int:
@@ -93,8 +106,16 @@ class PassCycles:
         ok = self.healthy.tolist()
         return [
             CycleInput(int(s), (r[0], r[1]), (h[0], h[1]), p)
-            for s, r, h, p in zip(self.sclk_ms.tolist(), raw, ok, self.pulses, strict=True)
+            for s, r, h, p in zip(self.clock_ms.tolist(), raw, ok, self.pulses, strict=True)
         ]
+
+
+SEQ_MODULUS = 1 << 8
+"""acc_sample.seq wraps modulo this (the DBC's 8-bit ``seq``)."""
+SCLK_MODULUS = 1 << 32
+"""sclk_ms wraps modulo this (the DBC's 32-bit ``sclk_ms``, documented as wrapping)."""
+DEFAULT_CYCLE_MS = 50
+"""The control cycle when the recording has no two consecutive samples to measure it, ms."""
 
 
 def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
@@ -105,47 +126,73 @@ def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
     return np.concatenate(([int(raw[0])], int(raw[0]) + np.cumsum(d)))
 
 
-def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> PassCycles:
-    """Rebuild the control-cycle grid from decoded frames (duplicates dropped, order by clock)."""
-    acc: dict[int, AccSample] = {}
-    hk: dict[int, Housekeeping] = {}
-    axial: dict[int, AxialCommand] = {}
-    spin_changes: dict[int, bool] = {}
-    pulses: dict[int, SunPulse] = {}
-    corr: list[ClockCorrelation] = []
+def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
+             settings: TimelineSettings | None = None) -> PassCycles:
+    """Rebuild the control-cycle grid from decoded frames (in arrival order) on the pass
+    timeline (``timeline.place_samples``): every frame kind is put on the continuous clock of
+    the segment it arrived in; duplicates keep the first."""
+    acc: list[AccSample] = []
+    others: list[tuple[int, Frame]] = []  # (accelerometer samples before it, frame)
     for f in frames:
         if isinstance(f, AccSample):
-            acc.setdefault(f.sclk_ms, f)
-        elif isinstance(f, Housekeeping):
-            hk.setdefault(f.sclk_ms, f)
-        elif isinstance(f, SunPulse):
-            pulses.setdefault(f.edge_us, f)
-        elif isinstance(f, AxialCommand):
-            axial.setdefault(f.sclk_ms, f)
-        elif isinstance(f, SpinThrusterState):
-            spin_changes.setdefault(f.sclk_ms, f.on)
-        elif isinstance(f, ClockCorrelation):
-            corr.append(f)
+            acc.append(f)
+        else:
+            others.append((len(acc), f))
     if len(acc) < 2:
         raise InputUnreadableError(
             f"{source}: fewer than two accelerometer samples decoded; nothing to replay"
         )
-    clocks = np.array(sorted(acc), dtype=np.int64)
-    steps = np.diff(clocks)
-    cycle_ms = int(np.bincount(steps).argmax()) if steps.size else 50
-    grid = np.arange(clocks[0], clocks[-1] + 1, cycle_ms, dtype=np.int64)
-    # samples off the grid (clock jumps) are snapped to the nearest cycle
-    idx = np.clip(np.rint((clocks - clocks[0]) / cycle_ms).astype(np.int64), 0, len(grid) - 1)
-    present = np.zeros(len(grid), dtype=bool)
-    present[idx] = True
-    raw = np.zeros((len(grid), 2), dtype=np.int64)
-    healthy = np.ones((len(grid), 2), dtype=bool)
-    samples = [acc[int(c)] for c in clocks]
+    cycle_ms = infer_cycle_ms(acc, SEQ_MODULUS, DEFAULT_CYCLE_MS)
+    pl = place_samples(acc, cycle_ms, SEQ_MODULUS, SCLK_MODULUS, settings or TimelineSettings())
+    n = pl.n_cycles
+    clock = pl.clock0_ms + np.arange(n, dtype=np.int64) * cycle_ms
+    sclk = clock + pl.offsets()
+
+    def cont_ms(before: int, value: int) -> int:
+        """The continuous clock of an SCLK value read after ``before`` samples, ms."""
+        j = max(before - 1, 0)
+        return unwrap_near(value, int(pl.ref_after[j]), SCLK_MODULUS) - int(pl.offset_after[j])
+
+    def cycle_of(c: int) -> int | None:
+        k, r = divmod(c - pl.clock0_ms, cycle_ms)
+        return k if r == 0 and 0 <= k < n else None
+
+    hk: dict[int, Housekeeping] = {}
+    axial: dict[int, AxialCommand] = {}
+    spin_changes: dict[int, bool] = {}
+    pulses: dict[int, SunPulse] = {}
+    corr: list[tuple[int, ClockCorrelation]] = []
+    for before, f in others:
+        if isinstance(f, SunPulse):
+            j = max(before - 1, 0)
+            edge = unwrap_near(f.edge_us, int(pl.ref_after[j]) * 1000, SCLK_MODULUS * 1000) \
+                - int(pl.offset_after[j]) * 1000
+            pulses.setdefault(edge, SunPulse(edge, f.width_us))
+            continue
+        c = cont_ms(before, f.sclk_ms)
+        if isinstance(f, SpinThrusterState):
+            spin_changes.setdefault(c, f.on)
+        elif isinstance(f, ClockCorrelation):
+            corr.append((c, f))
+        else:
+            k = cycle_of(c)
+            if k is None:
+                continue
+            if isinstance(f, Housekeeping):
+                hk.setdefault(k, f)
+            elif isinstance(f, AxialCommand):
+                axial.setdefault(k, f)
+
+    idx = pl.index
+    present = pl.present
+    raw = np.zeros((n, 2), dtype=np.int64)
+    healthy = np.ones((n, 2), dtype=bool)
+    samples = pl.samples
     period = 1 << counter_bits
     for col, name in enumerate(("acc1", "acc2")):
         values = np.array([getattr(s, name) for s in samples], dtype=np.int64)
         cont = _unwrap(values, counter_bits)
-        filled_cont = np.interp(np.arange(len(grid)), idx, cont)
+        filled_cont = np.interp(np.arange(n), idx, cont)
         raw[:, col] = np.rint(filled_cont).astype(np.int64) % period
         raw[idx, col] = values
     healthy[idx, 0] = [s.healthy1 for s in samples]
@@ -157,30 +204,26 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
     edges = [SunPulseEdge(p.edge_us, p.width_us) for p in pulse_list]
     due: list[tuple[SunPulseEdge, ...]] = []
     start = 0
-    for s in grid.tolist():
+    for s in clock.tolist():
         stop = start
         while stop < len(edges) and pulse_due(edges[stop], s):
             stop += 1
         due.append(tuple(edges[start:stop]))
         start = stop
 
-    hk_table = np.full((len(grid), len(HK_FIELDS)), np.nan)
+    hk_table = np.full((n, len(HK_FIELDS)), np.nan)
     if hk:
-        hk_clock = np.array(sorted(hk), dtype=np.int64)
-        rows = np.searchsorted(grid, hk_clock)
-        ok = (rows < len(grid)) & (grid[np.minimum(rows, len(grid) - 1)] == hk_clock)
-        values = [[getattr(hk[int(c)], f) for f in HK_FIELDS] for c in hk_clock[ok]]
-        hk_table[rows[ok]] = np.array(values, dtype=float).reshape(-1, len(HK_FIELDS))
+        rows = np.array(sorted(hk), dtype=np.int64)
+        values = [[getattr(hk[int(k)], f) for f in HK_FIELDS] for k in rows]
+        hk_table[rows] = np.array(values, dtype=float).reshape(-1, len(HK_FIELDS))
     onboard = OnboardTrack(*(hk_table[:, k].copy() for k in range(len(HK_FIELDS))))
 
-    thruster = np.zeros(len(grid), dtype=np.int64)
-    on_ms = np.zeros(len(grid), dtype=np.int64)
-    for c, cmd in axial.items():
-        j = int(np.searchsorted(grid, c))
-        if j < len(grid) and grid[j] == c:
-            thruster[j] = cmd.thruster
-            on_ms[j] = cmd.on_ms
-    spin_on = np.zeros(len(grid), dtype=bool)
+    thruster = np.zeros(n, dtype=np.int64)
+    on_ms = np.zeros(n, dtype=np.int64)
+    for k, cmd in axial.items():
+        thruster[k] = cmd.thruster
+        on_ms[k] = cmd.on_ms
+    spin_on = np.zeros(n, dtype=bool)
     # the state is sent on change only: before the first change frame of the recording, take
     # the housekeeping mode's "spin-down thrusters on" bit (2) of the first cycle that has one
     modes = onboard.mode
@@ -188,7 +231,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
     state = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
     changes = sorted(spin_changes.items())
     ci = 0
-    for j, s in enumerate(grid.tolist()):
+    for j, s in enumerate(clock.tolist()):
         while ci < len(changes) and changes[ci][0] <= s:
             state = changes[ci][1]
             ci += 1
@@ -196,11 +239,12 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
 
     utc0 = None
     if corr:
-        c0 = corr[0]
-        utc0 = c0.utc_ns + (int(grid[0]) - c0.sclk_ms) * 1_000_000
+        c, c0 = corr[0]
+        utc0 = c0.utc_ns + (int(clock[0]) - c) * 1_000_000
     return PassCycles(
-        sclk_ms=grid,
-        t=(grid - grid[0]) / 1000.0,
+        sclk_ms=sclk,
+        clock_ms=clock,
+        t=(clock - clock[0]) / 1000.0,
         cycle_ms=cycle_ms,
         acc_raw=raw,
         healthy=healthy,
@@ -213,4 +257,5 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input") -> P
         axial_on_ms=on_ms,
         spin_on=spin_on,
         utc0_ns=utc0,
+        events=pl.events,
     )

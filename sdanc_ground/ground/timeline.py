@@ -1,0 +1,294 @@
+"""The pass timeline: every accelerometer sample placed on one control-cycle index.
+
+The onboard SDANC ran once per accelerometer sample, and each sample carries two clocks: the
+spacecraft clock ``sclk_ms`` (wraps at the contract's ``sclk_wrap_ms``) and the wrapping sequence
+counter ``seq`` (modulo ``seq_modulus``). ``place_samples`` reads the two together, in arrival
+order, and names every discontinuity once:
+
+* both advance by the same number of cycles n > 1: a **telemetry_gap** of n - 1 cycles;
+* the clock steps (forward or back) while the counter continues: a **clock_jump** at the step,
+  the step size in evidence; the index follows the counter;
+* the counter jumps while the clock continues: a **sequence_jump**, nothing lost;
+* one sample disagrees with both neighbours, which agree with each other: a **corrupt_field**
+  (its SCLK or seq repaired from the neighbours and kept, or dropped when both are wrong);
+* the same sample again: a **duplicate** (dropped); an older sample arriving late into an empty
+  slot: **out_of_order** (kept in its slot).
+
+Memory and time are bounded by the number of samples: a gap is filled only within a budget of
+cycles (``TimelineSettings``); a longer one is a break of the grid (the clock offset absorbs the
+rest), never an allocation sized by an SCLK value.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..telemetry.frames import AccSample
+
+DISCONTINUITY_KINDS = (
+    "telemetry_gap", "clock_jump", "sequence_jump", "corrupt_field", "duplicate", "out_of_order",
+)
+
+
+@dataclass(frozen=True)
+class TimelineSettings:
+    """Bounds of the timeline.
+
+    max_gap_s: the longest gap filled with interpolated cycles, s (one hour: longer is a break,
+    so a flipped SCLK bit that happens to fit the counter cannot size the grid).
+    fill_cycles_per_sample: the filled cycles of a pass are at most this many per sample kept
+    plus one ``max_gap_s`` (bounds memory by the number of frames).
+    lookahead_cycles: a sample that breaks the pattern is an isolated corrupt value when the next
+    one continues from the sample before it within this many cycles.
+    """
+
+    max_gap_s: float = 3600.0
+    fill_cycles_per_sample: int = 4
+    lookahead_cycles: int = 4
+
+
+@dataclass(frozen=True)
+class Discontinuity:
+    """One named discontinuity of the pass timeline.
+
+    kind: one of ``DISCONTINUITY_KINDS``; cycle: the grid index where it shows (the first cycle
+    after it); sclk_ms: the telemetered (unwrapped) SCLK there; cycles_missing: cycles with no
+    sample because of it; clock_step_ms: the step of the clock beyond the cycles the counter
+    accounts for, ms; seq_step: the counter's step; frame: the arrival index of the sample that
+    showed it; detail: for people.
+    """
+
+    kind: str
+    cycle: int
+    sclk_ms: int
+    cycles_missing: int
+    clock_step_ms: int
+    seq_step: int
+    frame: int
+    detail: str
+
+
+@dataclass(frozen=True)
+class Placement:
+    """The samples on the cycle grid.
+
+    cycle_ms: the control cycle; n_cycles: grid length; index: (m,) grid index of each kept
+    sample, ascending; samples: the kept samples (fields repaired where a corrupt field was);
+    sclk_ms: (m,) their unwrapped telemetered SCLK; clock0_ms: the continuous clock of cycle 0
+    (cycle k is at clock0_ms + k * cycle_ms); ref_after / offset_after: (len(input),) after each
+    input sample, the unwrapped SCLK of the latest in-order sample and the clock offset
+    (telemetered - continuous, ms) then in force: the other frame kinds that arrive after it
+    are on that clock; events: the discontinuities, in grid order.
+    """
+
+    cycle_ms: int
+    n_cycles: int
+    index: np.ndarray
+    samples: tuple[AccSample, ...]
+    sclk_ms: np.ndarray
+    clock0_ms: int
+    ref_after: np.ndarray
+    offset_after: np.ndarray
+    events: tuple[Discontinuity, ...]
+
+    @property
+    def present(self) -> np.ndarray:
+        """(n_cycles,) bool: the cycle has a kept sample."""
+        out = np.zeros(self.n_cycles, dtype=bool)
+        out[self.index] = True
+        return out
+
+    def offsets(self) -> np.ndarray:
+        """(n_cycles,) clock offset of every cycle, ms (a filled cycle takes the one before)."""
+        off = self.sclk_ms - (self.clock0_ms + self.index * self.cycle_ms)
+        pos = np.searchsorted(self.index, np.arange(self.n_cycles), side="right") - 1
+        return off[np.maximum(pos, 0)]
+
+
+def unwrap_near(raw: int, ref: int, modulus: int) -> int:
+    """The value congruent to ``raw`` modulo ``modulus`` nearest to ``ref``."""
+    half = modulus // 2
+    return ref + (raw - ref + half) % modulus - half
+
+
+def infer_cycle_ms(samples: Sequence[AccSample], seq_modulus: int, default_ms: int) -> int:
+    """The most common SCLK step between consecutive samples whose counter advanced by one."""
+    steps: Counter[int] = Counter()
+    for a, b in zip(samples, samples[1:], strict=False):
+        if (b.seq - a.seq) % seq_modulus == 1 and b.sclk_ms > a.sclk_ms:
+            steps[b.sclk_ms - a.sclk_ms] += 1
+    return steps.most_common(1)[0][0] if steps else default_ms
+
+
+@dataclass
+class _Last:
+    """The latest in-order sample: its grid index, unwrapped SCLK and counter."""
+
+    k: int
+    u: int
+    seq: int
+
+
+def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
+                  sclk_modulus: int, settings: TimelineSettings | None = None) -> Placement:
+    """Place ``samples`` (in arrival order) on the cycle grid; see the module notes."""
+    settings = settings or TimelineSettings()
+    m = seq_modulus
+    n_in = len(samples)
+    max_gap = max(1, int(settings.max_gap_s * 1000 // cycle_ms))
+    budget = max_gap + settings.fill_cycles_per_sample * n_in
+    events: list[Discontinuity] = []
+    slot: dict[int, int] = {}  # grid index -> position in kept
+    kept: list[AccSample] = []
+    kept_k: list[int] = []
+    kept_u: list[int] = []
+    ref_after = np.zeros(n_in, dtype=np.int64)
+    off_after = np.zeros(n_in, dtype=np.int64)
+    offset = 0  # telemetered - continuous clock of the current segment, ms
+    first = samples[0]
+    u0 = first.sclk_ms
+    last = _Last(0, u0, first.seq)
+    slot[0] = 0
+    kept.append(first)
+    kept_k.append(0)
+    kept_u.append(u0)
+    ref_after[0] = u0
+
+    def event(kind: str, k: int, u: int, missing: int, step: int, dq: int, i: int,
+              detail: str) -> None:
+        events.append(Discontinuity(kind, k, u, missing, step, dq, i, detail))
+
+    def put(k: int, u: int, sample: AccSample) -> None:
+        slot[k] = len(kept)
+        kept.append(sample)
+        kept_k.append(k)
+        kept_u.append(u)
+
+    def follows(a_u: int, a_seq: int, b: AccSample, limit: int) -> bool:
+        """True when ``b`` follows (a_u, a_seq) by 1..limit cycles matching the counter."""
+        u = unwrap_near(b.sclk_ms, a_u, sclk_modulus)
+        dt = u - a_u
+        return (0 < dt <= limit * cycle_ms and dt % cycle_ms == 0
+                and (dt // cycle_ms) % m == (b.seq - a_seq) % m)
+
+    for i in range(1, n_in):
+        ref_after[i - 1], off_after[i - 1] = last.u, offset
+        s = samples[i]
+        u = unwrap_near(s.sclk_ms, last.u, sclk_modulus)
+        dt = u - last.u
+        dq = (s.seq - last.seq) % m
+        if dt == cycle_ms and dq == 1:
+            last = _Last(last.k + 1, u, s.seq)
+            put(last.k, u, s)
+            continue
+        # the same sample or an older one: its slot by the continuous clock
+        if dt <= 0 and dt % cycle_ms == 0 and (-dt // cycle_ms) % m == (last.seq - s.seq) % m:
+            k = last.k + dt // cycle_ms
+            if k in slot:
+                same = kept[slot[k]] == s
+                event("duplicate", k, u, 0, 0, dq, i,
+                      f"sample seq {s.seq} SCLK {u} ms again"
+                      + ("" if same else " with different content (first kept)"))
+                continue
+            if k >= 0:
+                put(k, u, s)
+                event("out_of_order", k, u, 0, 0, dq, i,
+                      f"sample seq {s.seq} SCLK {u} ms arrived late; kept in its slot")
+                continue
+        n = dt // cycle_ms if dt > 0 and dt % cycle_ms == 0 else 0
+        if n > 1 and n % m == dq and n - 1 <= min(max_gap, budget):
+            budget -= n - 1
+            last = _Last(last.k + n, u, s.seq)
+            put(last.k, u, s)
+            continue  # a gap; named from the empty slots once every late sample is in
+        nxt = samples[i + 1] if i + 1 < n_in else None
+        lim = settings.lookahead_cycles
+        if nxt is not None and follows(last.u, last.seq, nxt, lim) and not follows(u, s.seq,
+                                                                                   nxt, lim):
+            k = last.k + 1
+            if dq == 1:
+                fixed = _replace_sclk(s, (last.u + cycle_ms) % sclk_modulus)
+                event("corrupt_field", k, last.u + cycle_ms, 0, 0, dq, i,
+                      f"sample seq {s.seq}: SCLK {s.sclk_ms} ms disagrees with both "
+                      f"neighbours; repaired to {last.u + cycle_ms} ms")
+            elif dt == cycle_ms:
+                fixed = _replace_seq(s, (last.seq + 1) % m)
+                event("corrupt_field", k, u, 0, 0, dq, i,
+                      f"sample at SCLK {u} ms: seq {s.seq} disagrees with both neighbours; "
+                      f"repaired to {(last.seq + 1) % m}")
+            else:
+                event("corrupt_field", k, last.u + cycle_ms, 0, 0, dq, i,
+                      f"sample seq {s.seq} SCLK {s.sclk_ms} ms: both clocks disagree with "
+                      "the neighbours; dropped")
+                continue
+            last = _Last(k, last.u + cycle_ms, fixed.seq)
+            put(k, last.u, fixed)
+            continue
+        if nxt is None and not (dq == 1 or n == 1):
+            event("corrupt_field", last.k + 1, u, 0, 0, dq, i,
+                  f"last sample seq {s.seq} SCLK {u} ms fits neither clock; dropped")
+            continue
+        if dq == 1:
+            step = dt - cycle_ms
+            k = last.k + 1
+            offset += step
+            event("clock_jump", k, u, 0, step, dq, i,
+                  f"SCLK stepped {step:+d} ms while the sequence counter continued")
+        elif n >= 1 and n - 1 <= budget:
+            k = last.k + n
+            budget -= n - 1
+            if n == 1:
+                event("sequence_jump", k, u, 0, 0, dq, i,
+                      f"sequence counter jumped {last.seq} -> {s.seq} while SCLK continued")
+        else:
+            # neither clock explains the step: a break of the grid; the counter's count of the
+            # missing samples is the best evidence there is
+            missing = n - 1 if n > 1 and n % m == dq else max(dq - 1, 0)
+            step = dt - (missing + 1) * cycle_ms
+            k = last.k + 1
+            offset += dt - cycle_ms
+            event("telemetry_gap", k, u, missing, step, dq, i,
+                  f"SCLK {last.u} -> {u} ms and seq {last.seq} -> {s.seq} disagree: a break "
+                  f"of the grid ({missing} samples missing by the counter)")
+        last = _Last(k, u, s.seq)
+        put(k, u, s)
+    ref_after[n_in - 1], off_after[n_in - 1] = last.u, offset
+    n_cycles = max(kept_k) + 1
+    order = np.argsort(np.asarray(kept_k), kind="stable")
+    index = np.asarray(kept_k, dtype=np.int64)[order]
+    sclk = np.asarray(kept_u, dtype=np.int64)[order]
+    present = np.zeros(n_cycles, dtype=bool)
+    present[index] = True
+    events += _gaps(present, index, sclk, cycle_ms)
+    events.sort(key=lambda e: (e.cycle, e.frame))
+    return Placement(cycle_ms, n_cycles, index, tuple(kept[j] for j in order), sclk, u0,
+                     ref_after, off_after, tuple(events))
+
+
+def _gaps(present: np.ndarray, index: np.ndarray, sclk: np.ndarray,
+          cycle_ms: int) -> list[Discontinuity]:
+    """A telemetry_gap per run of empty slots (after every late sample is in its slot)."""
+    out = []
+    empty = np.flatnonzero(~present)
+    if not empty.size:
+        return out
+    starts = empty[np.concatenate(([True], np.diff(empty) > 1))]
+    ends = empty[np.concatenate((np.diff(empty) > 1, [True]))] + 1
+    pos = np.searchsorted(index, ends)
+    for a, b, p in zip(starts.tolist(), ends.tolist(), pos.tolist(), strict=True):
+        out.append(Discontinuity(
+            "telemetry_gap", b, int(sclk[p]), b - a, 0, 0, -1,
+            f"{b - a} control cycles missing ({(b - a) * cycle_ms} ms)"))
+    return out
+
+
+def _replace_sclk(s: AccSample, sclk_ms: int) -> AccSample:
+    return AccSample(s.seq, sclk_ms, s.acc1, s.acc2, s.healthy1, s.healthy2)
+
+
+def _replace_seq(s: AccSample, seq: int) -> AccSample:
+    return AccSample(seq, s.sclk_ms, s.acc1, s.acc2, s.healthy1, s.healthy2)
