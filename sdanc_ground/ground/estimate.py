@@ -19,6 +19,7 @@ from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
 from .rerun import RerunTrack, rerun
+from .resync import ResyncSettings, ResyncWindow, resettling, resync_plan
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,8 @@ class Estimates:
 
     y: the TRE measurement V/k_m per cycle, rad/s (on the accelerometers the rerun trusted);
     common_mode: (V1 + V2)/2 per cycle, m/s; rerun_s, smoothing_s: wall time of each, s.
+    resettling: (n,) bool, the rerun lost the onboard state and has not matched it again
+    (onboard/ground comparisons are suspended there); resyncs: one window per discontinuity.
     """
 
     rerun: RerunTrack
@@ -35,24 +38,31 @@ class Estimates:
     common_mode: np.ndarray
     rerun_s: float
     smoothing_s: float
+    resettling: np.ndarray
+    resyncs: tuple[ResyncWindow, ...]
 
 
-def _timed_rerun(cycles: PassCycles, params: ControllerParams,
-                 tunables: SdancTunables) -> tuple[RerunTrack, float]:
+def _timed_rerun(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
+                 resync_at: tuple[int, ...]) -> tuple[RerunTrack, float]:
     t0 = time.perf_counter()
-    return rerun(cycles, params, tunables), time.perf_counter() - t0
+    return rerun(cycles, params, tunables, resync_at), time.perf_counter() - t0
 
 
 def estimate(cycles: PassCycles, params: ControllerParams,
-             settings: EstimatorSettings = EstimatorSettings()) -> Estimates:
+             settings: EstimatorSettings = EstimatorSettings(),
+             resync: ResyncSettings | None = None) -> Estimates:
     """Rerun the SDANC and smooth the pass.
 
     The smoother's prior is the telemetered onboard spin where housekeeping covers more than
     half of the pass, else the rerun's; the choice does not depend on the machine. With the
     telemetered prior the two are independent, so on two cores the rerun runs in a forked
     worker beside the smoother. Where the rerun fell back to one accelerometer the pass is
-    smoothed again on what it trusted.
+    smoothed again on what it trusted. After each gap or clock step the rerun restarts from the
+    telemetered state (``resync.resync_plan``) and is resettling until it matches again.
     """
+    resync = resync or ResyncSettings()
+    plan = resync_plan(cycles, resync)
+    at = tuple(w.resync for w in plan if w.resync is not None)
     y, common = measurement(cycles, params)
     onboard_spin = cycles.onboard.spin_rate_hat
     have = np.isfinite(onboard_spin)
@@ -66,12 +76,12 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     pool = fork_pool(1) if telemetered else None
     if pool is not None:
         with pool:
-            job = pool.submit(_timed_rerun, cycles, params, settings.sdanc)
+            job = pool.submit(_timed_rerun, cycles, params, settings.sdanc, at)
             best, smoothing_s = smooth_from(
                 np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
             track, rerun_s = job.result()
     else:
-        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc)
+        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
             else track.spin_rate
         best, smoothing_s = smooth_from(prior, y)
@@ -79,4 +89,6 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         y, common = measurement(cycles, params, track.acc_source)
         best, again_s = smooth_from(track.spin_rate, y)
         smoothing_s += again_s
-    return Estimates(track, best, y, common, rerun_s, smoothing_s)
+    state, windows = resettling(cycles, track.spin_rate, track.axial_on_ms,
+                                track.axial_thruster, plan, resync)
+    return Estimates(track, best, y, common, rerun_s, smoothing_s, state, tuple(windows))

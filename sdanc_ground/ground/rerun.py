@@ -4,16 +4,21 @@ The same ``Sdanc`` class that flew in the simulator steps through the recorded c
 full-rate recording it reproduces the onboard commands and estimates exactly; any difference is
 an ``onboard_ground_mismatch``. With other ``ControllerParams`` (``--params`` / ``--set``) the
 rerun answers what-if questions.
+
+After cycles it could not be fed (a telemetry gap, a clock step), the rerun restarts from the
+telemetered onboard state (``Sdanc.resync``) at the given resync cycles; ``resync_state`` builds
+that state from the housekeeping and command frames of one cycle.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from ..params import ControllerParams
 from ..sdanc.controller import Sdanc
+from ..sdanc.interfaces import CycleOutput
 from ..sdanc.tunables import SdancTunables
 from .cycles import PassCycles
 
@@ -51,14 +56,39 @@ RERUN_COLUMNS = tuple(f.name for f in fields(RerunTrack))[:-1]
 """The per-cycle values the controller gives (every field but ``filled``)."""
 
 
+def resync_state(cycles: PassCycles, k: int) -> CycleOutput | None:
+    """The onboard state telemetered for cycle ``k`` (None without housekeeping there)."""
+    ob = cycles.onboard
+    if not np.isfinite(ob.spin_rate_hat[k]):
+        return None
+    return CycleOutput(
+        axial_thruster=int(cycles.axial_thruster[k]), axial_on_ms=int(cycles.axial_on_ms[k]),
+        spin_thrusters_on=bool(cycles.spin_on[k]), omega_x_hat=float(ob.omega_x_hat[k]),
+        omega_y_hat=float(ob.omega_y_hat[k]), spin_rate_hat=float(ob.spin_rate_hat[k]),
+        alpha_z_hat=float(ob.alpha_z_hat[k]), misalignment_hat=float(ob.misalignment_hat[k]),
+        deadband_rad=float(ob.deadband_mrad[k]) / 1000.0, mode=int(ob.mode[k]),
+        zcd_count=int(ob.zcd_count[k]), sun_count=int(ob.sun_count[k]),
+    )
+
+
 def rerun(cycles: PassCycles, params: ControllerParams,
-          tunables: SdancTunables = SdancTunables()) -> RerunTrack:
-    """Step the SDANC through every cycle, as the onboard software did."""
+          tunables: SdancTunables = SdancTunables(), resync_at: tuple[int, ...] = ()
+          ) -> RerunTrack:
+    """Step the SDANC through every cycle, as the onboard software did; after stepping each
+    cycle of ``resync_at`` (which must have housekeeping), restart from its telemetered state:
+    that cycle's row is the telemetered state."""
     controller = Sdanc(params, tunables=tunables)
     rows = []
     append = rows.append
-    for inp in cycles.inputs():
+    resync = set(resync_at)
+    for k, inp in enumerate(cycles.inputs()):
         out, debug = controller.step(inp)
+        if k in resync:
+            state = resync_state(cycles, k)
+            if state is None:
+                raise ValueError(f"resync at cycle {k}, which has no housekeeping")
+            controller.resync(state)
+            out = replace(state, deadband_rad=controller.ncl.db)
         append((
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,

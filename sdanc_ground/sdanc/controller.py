@@ -217,6 +217,33 @@ class Sdanc:
             mode |= MODE_DEADBAND_FINAL
         return mode
 
+    # -- resynchronisation -------------------------------------------------------------------
+
+    def resync(self, state: CycleOutput) -> None:
+        """Restart from a telemetered onboard state, after the cycle it was telemetered for was
+        stepped (the ground, after cycles it could not feed).
+
+        ``state`` is what the housekeeping and the command frames of that cycle say: the
+        estimates (TRE rates and drift, SRE rate and acceleration), the deadband, the mode bits
+        (sun source, spin thrusters, spin-down finished), the event counters and the commands.
+        What the wire does not carry (the ZCD chain, the SRE's reference event, the learned
+        acceleration while coasting) restarts: the chain is broken and the next event anchors.
+        """
+        if self.t0_ms is None:
+            raise ValueError("resync needs a stepped cycle (the time origin)")
+        p = self.params
+        t = self.t_prev
+        x4 = -state.misalignment_hat * p.acc_radius_m / self.km
+        self.tre.resync(self.y_prev, state.omega_x_hat, state.omega_y_hat, x4)
+        self.sre.resync(t, state.spin_rate_hat, state.alpha_z_hat, state.spin_thrusters_on)
+        self.zcd.resync(t, state.omega_x_hat)
+        self.events.resync(t, bool(state.mode & MODE_SUN), state.sun_count)
+        self.spin.resync(state.spin_thrusters_on, bool(state.mode & MODE_SPIN_DONE))
+        self.ncl.db = state.deadband_rad
+        self.zcd_count = state.zcd_count & COUNTER_MASK
+        self.cmd_thruster = state.axial_thruster
+        self.cmd_on_ms = state.axial_on_ms
+
     # -- the cycle --------------------------------------------------------------------------
 
     def step(self, inp: CycleInput) -> tuple[CycleOutput, SdancDebug]:

@@ -226,6 +226,19 @@ class SpinEvents:
             self.tre.rescale_drift(f)
         return True
 
+    def resync(self, t: float, sun_source: bool, sun_count: int) -> None:
+        """Restart at t (s) after events were missed: the source the housekeeping says (sun, or
+        the zero crossings when it was the sun and no longer is), the ZCD chain broken, the
+        telemetered sun counter; the estimate counts as just accepted."""
+        if sun_source:
+            self.source = SRE_SUN
+        elif self.source == SRE_SUN:
+            self.source = SRE_ZCD
+        self.zcd.break_chain()
+        self.sun.clear_consistency()
+        self.sun_count = sun_count & COUNTER_MASK
+        self.last_accept = t
+
     def sun_pulse(self, t: float, t_prev: float) -> None:
         """One sun leading edge at t (s); t_prev: the previous cycle boundary, s."""
         sre = self.sre

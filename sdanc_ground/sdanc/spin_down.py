@@ -20,6 +20,11 @@ class SpinDown:
         self.on = False
         self.finished = False
 
+    def resync(self, on: bool, finished: bool) -> None:
+        """Restart from the telemetered thruster state and the spin-down-finished bit."""
+        self.on = on and not finished
+        self.finished = finished
+
     def step(self, valid: bool, omega_hat: float) -> bool:
         """Decide the spin thrusters' state for the coming cycle."""
         if self.finished or not self.enabled:

@@ -144,6 +144,21 @@ class Sre:
         """The estimate is lost (stale): the next confirmed events use the acquisition gains."""
         self.n_acq = 0
 
+    def resync(self, t: float, w: float, alpha: float, thrusting: bool) -> None:
+        """Restart at t (s) from a telemetered spin estimate w (rad/s) and acceleration alpha
+        (rad/s^2; the learned one while thrusting, 0 while coasting); the next event anchors."""
+        self.w_a = w
+        self.t_a = t
+        self.w_ev = w
+        self.t_ev = t
+        self.theta_a = 0.0
+        self.alpha = alpha
+        self.alpha_prev = alpha
+        if thrusting:
+            self.alpha_on = alpha
+        self.learn = thrusting
+        self.has_ref = False
+
     def drop_reference(self) -> None:
         """Forget the reference event: the next event anchors (no correction across a change of
         event source)."""

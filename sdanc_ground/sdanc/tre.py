@@ -57,6 +57,11 @@ class Tre:
             self.x4 = x4
         self.residual = 0.0
 
+    def resync(self, y: float, x1: float, x2: float, x4: float) -> None:
+        """Restart from telemetered transverse rates x1, x2 (rad/s) and drift x4 at the
+        measurement y (rad/s): x3 takes the rest of y, so the residual is zero."""
+        self.reset(y, x1, x2, x4)
+
     def state(self) -> tuple[float, float, float, float]:
         return self.x1, self.x2, self.x3, self.x4
 

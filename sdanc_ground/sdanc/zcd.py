@@ -53,6 +53,15 @@ class Zcd:
         self.broken = True
         self.contiguous = False
 
+    def resync(self, t: float, wx: float) -> None:
+        """Restart at t (s) from a telemetered omega_x (rad/s): the chain is broken (crossings
+        were not seen) and the sign is taken afresh."""
+        self.prev_x = wx
+        self.prev_t = t
+        self.sign = 0
+        self.candidate = None
+        self.broken = True
+
     def step(self, t: float, wx: float, wy: float, omega: float):
         """Feed one sample; return the time (s) of a newly confirmed crossing or None."""
         px = self.prev_x

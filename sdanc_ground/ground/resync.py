@@ -1,0 +1,91 @@
+"""Where the rerun restarts from the telemetered onboard state, and how long it resettles.
+
+A discontinuity that leaves the rerun without data (a telemetry gap: cycles it steps on
+interpolated counts; a clock step: a cycle of the wrong length) makes it lose the onboard
+state. ``resync_plan`` picks, for each, the first cycle after it with telemetered housekeeping
+(the rerun restarts there), or says that there is none (the rerun cannot be resynchronised).
+``resettling`` marks, once the rerun ran, the cycles from the discontinuity until the rerun
+matches the onboard again; onboard/ground comparisons are suspended over them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cycles import PassCycles
+from .timeline import Discontinuity
+
+RESYNC_KINDS = ("telemetry_gap", "clock_jump")
+"""Discontinuities after which the rerun was not fed what the onboard SDANC saw."""
+
+
+@dataclass(frozen=True)
+class ResyncSettings:
+    """search_s: how long after a discontinuity a cycle with housekeeping may be, s (ten
+    seconds: longer and the rerun is said not to be resynchronised). hold_s: the rerun matches
+    again once its spin and axial commands agree with the onboard for this long, s (one
+    second: twenty cycles). spin_tolerance: relative spin agreement that counts as matching
+    (0.5 %, the issue's bar for being back in step)."""
+
+    search_s: float = 10.0
+    hold_s: float = 1.0
+    spin_tolerance: float = 0.005
+
+
+@dataclass(frozen=True)
+class ResyncWindow:
+    """One discontinuity seen by the rerun: the cycle where it lost the onboard state
+    (``start``), the cycle it restarted from (``resync``, None when it could not), and the
+    first cycle it matched again (``end``, set by ``resettling``; the pass length if never)."""
+
+    cause: Discontinuity
+    start: int
+    resync: int | None
+    end: int | None = None
+
+
+def resync_plan(cycles: PassCycles, settings: ResyncSettings = ResyncSettings()
+                ) -> list[ResyncWindow]:
+    """A window per discontinuity of ``RESYNC_KINDS``, with the cycle to restart from."""
+    have = np.isfinite(cycles.onboard.spin_rate_hat) & ~cycles.filled
+    ok = np.flatnonzero(have)
+    limit = int(round(settings.search_s * 1000 / cycles.cycle_ms))
+    out = []
+    for ev in cycles.events:
+        if ev.kind not in RESYNC_KINDS or ev.cycle >= cycles.n:
+            continue
+        start = ev.cycle - ev.cycles_missing
+        j = int(np.searchsorted(ok, ev.cycle))
+        resync = int(ok[j]) if j < len(ok) and ok[j] - ev.cycle <= limit else None
+        out.append(ResyncWindow(ev, start, resync))
+    return out
+
+
+def resettling(cycles: PassCycles, spin: np.ndarray, axial_on_ms: np.ndarray,
+               axial_thruster: np.ndarray, windows: list[ResyncWindow],
+               settings: ResyncSettings = ResyncSettings()) -> tuple[np.ndarray,
+                                                                    list[ResyncWindow]]:
+    """Per cycle: the rerun is resettling (from a window's start until it matches again), and
+    the windows with their ``end`` set. ``spin`` (rad/s) and the axial command are the rerun's."""
+    n = cycles.n
+    ob = cycles.onboard.spin_rate_hat
+    spin_ok = np.abs(spin - ob) <= settings.spin_tolerance * np.abs(ob)
+    cmd_ok = (axial_on_ms == cycles.axial_on_ms) & (
+        (axial_thruster == cycles.axial_thruster) | (cycles.axial_on_ms == 0))
+    match = spin_ok & cmd_ok & ~cycles.filled
+    hold = max(1, int(round(settings.hold_s * 1000 / cycles.cycle_ms)))
+    # run[k]: consecutive matching cycles from k on
+    run = np.zeros(n + 1, dtype=np.int64)
+    for k in range(n - 1, -1, -1):
+        run[k] = run[k + 1] + 1 if match[k] else 0
+    state = np.zeros(n, dtype=bool)
+    out = []
+    for w in windows:
+        begin = w.resync if w.resync is not None else n
+        good = np.flatnonzero(run[begin:n] >= min(hold, n - begin))
+        end = begin + int(good[0]) if good.size and w.resync is not None else n
+        state[max(w.start, 0):end] = True
+        out.append(ResyncWindow(w.cause, w.start, w.resync, end))
+    return state, out
