@@ -22,6 +22,7 @@ from .best_estimate import BestEstimate, sink_residual
 from .cycles import PassCycles
 from .events import Anomaly, events_from_state, runs
 from .rerun import RerunTrack
+from .resync import ResyncWindow
 from .smoother import transition
 
 
@@ -70,6 +71,15 @@ class PassView:
     y: np.ndarray
     common_mode: np.ndarray
     config: DetectorConfig
+    resettling: np.ndarray | None = None
+    resyncs: tuple[ResyncWindow, ...] = ()
+
+    @property
+    def suspended(self) -> np.ndarray:
+        """Per cycle: the rerun lost the onboard state and has not matched it again."""
+        if self.resettling is None:
+            return self.cycles.filled.copy()
+        return self.resettling | self.cycles.filled
 
     @property
     def t(self) -> np.ndarray:
@@ -95,29 +105,45 @@ def _counter_steps(counts: np.ndarray, bits: int = 8) -> np.ndarray:
 # --- telemetry integrity ------------------------------------------------------------------------
 
 
+TIMELINE_ANOMALY = {
+    "telemetry_gap": ("telemetry_gap", "warning"),
+    "clock_jump": ("clock_jump", "warning"),
+    "sequence_jump": ("sequence_jump", "warning"),
+    "duplicate": ("sequence_jump", "info"),
+    "out_of_order": ("sequence_jump", "info"),
+}
+"""Anomaly kind and severity of each timeline discontinuity (frames recovered are info)."""
+
+
 def detect_decode_damage(view: PassView) -> list[Anomaly]:
-    """telemetry_gap (missing cycles), sequence_jump and clock_jump, from the DecodeReport."""
+    """One anomaly per discontinuity of the pass timeline (telemetry_gap, clock_jump,
+    sequence_jump; a repaired corrupt field and recovered frames at info), and a warning for
+    every discontinuity after which the rerun could not be resynchronised."""
     t, cyc = view.t, view.cycles
     out = []
-    for i, j in runs(cyc.filled):
+    last = len(t) - 1
+    for ev in cyc.events:
+        if ev.kind == "corrupt_field":
+            kind = "clock_jump" if ": SCLK" in ev.detail else "sequence_jump"
+            kind, sev = (kind, "info")
+        else:
+            kind, sev = TIMELINE_ANOMALY[ev.kind]
+        k = min(ev.cycle, last)
+        start = max(ev.cycle - ev.cycles_missing - 1, 0)
         out.append(Anomaly(
-            "telemetry_gap", "warning", float(t[max(i - 1, 0)]), float(t[min(j, len(t) - 1)]),
-            f"{j - i} control cycles missing from the recording ({(j - i) * cyc.cycle_ms} ms)",
-            {"cycles_missing": j - i, "sclk_ms_start": int(cyc.sclk_ms[i]),
-             "sclk_ms_end": int(cyc.sclk_ms[j - 1])},
+            kind, sev, float(t[start] if ev.cycles_missing else t[k]), float(t[k]),
+            ev.detail, {"timeline_kind": ev.kind, "cycles_missing": ev.cycles_missing,
+                        "clock_step_ms": ev.clock_step_ms, "seq_step": ev.seq_step,
+                        "sclk_ms": ev.sclk_ms},
         ))
-    sclk0 = int(cyc.sclk_ms[0])
-    by_kind: dict[str, list] = {}
-    for issue in view.decode.issues:
-        by_kind.setdefault(issue.kind, []).append(issue)
-    for dkind, akind in (("sequence_gap", "sequence_jump"), ("out_of_order", "sequence_jump"),
-                         ("duplicate", "sequence_jump"), ("clock_jump", "clock_jump")):
-        for issue in by_kind.get(dkind, []):
-            at = (issue.sclk_ms - sclk0) / 1000.0 if issue.sclk_ms is not None else 0.0
+    for w in view.resyncs:
+        if w.resync is None:
+            k = min(w.cause.cycle, last)
             out.append(Anomaly(
-                akind, "warning", at, at, f"{dkind.replace('_', ' ')} at {issue.where}: "
-                f"{issue.detail}", {"decode_kind": dkind, "where": issue.where,
-                                    "frames_lost": issue.frames_lost},
+                "onboard_ground_mismatch", "warning", float(t[k]), float(t[last]),
+                f"the rerun could not be resynchronised after the {w.cause.kind} (no "
+                "housekeeping to restart from): it may stay diverged",
+                {"cause": w.cause.kind, "sclk_ms": w.cause.sclk_ms},
             ))
     lost = view.decode.frames_lost
     if lost and not out:
@@ -136,7 +162,7 @@ GAP_SETTLE_S = 10.0
 def _after_gap(view: PassView) -> np.ndarray:
     """Per cycle: inside a telemetry gap or within GAP_SETTLE_S after one."""
     t, filled = view.t, view.cycles.filled
-    mask = filled.copy()
+    mask = view.suspended
     for i, j in runs(filled):
         mask[i: int(np.searchsorted(t, t[j - 1] + GAP_SETTLE_S))] = True
     return mask
@@ -678,7 +704,7 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
     # is innovations that rise well above the level they had settled to in the last 30 s.
     settle = np.ones(len(t), dtype=bool)
     settle[: 2 * w] = False
-    for i, j in runs(view.cycles.filled):
+    for i, j in runs(view.suspended):
         settle[i: j + 2 * w] = False
     back = max(1, int(30.0 / h))
     past_min = pd.Series(rms).rolling(back, min_periods=1).min().shift(1).bfill().to_numpy()
@@ -696,6 +722,10 @@ def detect_estimator_divergence(view: PassView) -> list[Anomaly]:
         merge_gap_s=5.0,
     )
 
+
+RESYNC_GRID_STEPS = 50
+"""After a resync from schema-1.0.0 housekeeping (values on the DBC grid), the rerun's estimates
+agree with the onboard ones to this many grid steps (its commands exactly)."""
 
 MISMATCH_COLUMNS = (
     ("omega_x_hat", "omega_x", 1.0), ("omega_y_hat", "omega_y", 1.0),
@@ -717,9 +747,14 @@ def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarr
     have = np.isfinite(ob.spin_rate_hat) & ~cyc.filled
     diff = np.zeros(len(t), dtype=bool)
     worst: dict[str, float] = {}
+    # after a resync from the quantized housekeeping, estimates agree to a few grid steps only
+    resync_close = np.ones(len(t), dtype=bool)
     for ob_col, rr_col, scale in MISMATCH_COLUMNS:
         mine = grid(ob_col, getattr(rr, rr_col) * scale)
         theirs = getattr(ob, ob_col)
+        step = np.nanmin(np.abs(np.diff(np.unique(theirs[np.isfinite(theirs)])))) \
+            if np.isfinite(theirs).sum() > 1 else 0.0
+        resync_close &= ~have | (np.abs(mine - theirs) <= RESYNC_GRID_STEPS * step)
         d = have & (mine != theirs)
         if d.any():
             worst[ob_col] = float(f"{np.nanmax(np.abs(mine - theirs)[d]):.3g}")
@@ -730,11 +765,21 @@ def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarr
     spin_cmd = rr.spin_thrusters_on != cyc.spin_on
     cmd |= spin_cmd & ~cyc.filled
     diff |= cmd
-    after_gap = np.zeros(len(t), dtype=bool)
-    if cyc.filled.any():
-        after_gap[int(np.flatnonzero(cyc.filled)[0]):] = True
+    after_gap = view.suspended
     out = []
-    for sev, mask in (("warning", diff & ~after_gap), ("info", diff & after_gap)):
+    for w in view.resyncs:
+        if w.resync is not None and w.end is not None:
+            i = max(w.start, 0)
+            out.append(Anomaly(
+                "onboard_ground_mismatch", "info", float(t[i]), float(t[min(w.end, len(t) - 1)]),
+                f"onboard/ground comparisons suspended while the rerun resettles after the "
+                f"{w.cause.kind} (restarted from the telemetered state at "
+                f"{t[w.resync]:.2f} s)", {"cause": w.cause.kind, "resync_sclk_ms":
+                                          int(cyc.sclk_ms[w.resync])},
+            ))
+        diff[max(w.start, 0):] &= ~resync_close[max(w.start, 0):] | cmd[max(w.start, 0):]
+    diff &= ~after_gap
+    for sev, mask in (("warning", diff & ~after_gap),):
         out += events_from_state(
             t, mask, kind="onboard_ground_mismatch", severity=sev, persistence_s=0.0,
             summary=lambda i, j, m=mask: f"rerun differs from the onboard SDANC on "

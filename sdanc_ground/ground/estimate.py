@@ -62,7 +62,10 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     """
     resync = resync or ResyncSettings()
     plan = resync_plan(cycles, resync)
-    at = tuple(w.resync for w in plan if w.resync is not None)
+    # a gap always loses the state; the rerun runs on the continuous clock, so after a clock
+    # step it restarts only where it no longer matches the onboard (the onboard saw the step)
+    at = tuple(w.resync for w in plan if w.resync is not None and w.cause.kind != "clock_jump")
+    steps = [w for w in plan if w.resync is not None and w.cause.kind == "clock_jump"]
     y, common = measurement(cycles, params)
     onboard_spin = cycles.onboard.spin_rate_hat
     have = np.isfinite(onboard_spin)
@@ -85,10 +88,19 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
             else track.spin_rate
         best, smoothing_s = smooth_from(prior, y)
+    if steps:
+        _, checked = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
+                                track.axial_thruster, steps, resync)
+        lost = tuple(w.resync for w in checked if w.end is not None and w.end > w.resync)
+        if lost:
+            track, again_s = _timed_rerun(cycles, params, settings.sdanc,
+                                          tuple(sorted(at + lost)))
+            rerun_s += again_s
+        plan = [w for w in plan if w.cause.kind != "clock_jump" or w.resync in lost]
     if np.any(track.acc_source != 0):
         y, common = measurement(cycles, params, track.acc_source)
         best, again_s = smooth_from(track.spin_rate, y)
         smoothing_s += again_s
-    state, windows = resettling(cycles, track.spin_rate, track.axial_on_ms,
+    state, windows = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
                                 track.axial_thruster, plan, resync)
     return Estimates(track, best, y, common, rerun_s, smoothing_s, state, tuple(windows))

@@ -199,7 +199,7 @@ def replay(
 
     t0 = tell("detecting anomalies", 0.75)
     view = PassView(cycles, est.rerun, est.best, params, recording.report, est.y,
-                    est.common_mode, config)
+                    est.common_mode, config, est.resettling, est.resyncs)
     anomalies = run_detectors(view, housekeeping_grid())
     timings["detection"] = time.perf_counter() - t0
 

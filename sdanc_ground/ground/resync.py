@@ -26,12 +26,14 @@ class ResyncSettings:
     """search_s: how long after a discontinuity a cycle with housekeeping may be, s (ten
     seconds: longer and the rerun is said not to be resynchronised). hold_s: the rerun matches
     again once its spin and axial commands agree with the onboard for this long, s (one
-    second: twenty cycles). spin_tolerance: relative spin agreement that counts as matching
-    (0.5 %, the issue's bar for being back in step)."""
+    second: twenty cycles). spin_match_rad_s / rate_match_rad_s: the spin and transverse-rate
+    agreement that counts as matching (50 steps of the housekeeping grid, 1e-5 rad/s: what a
+    restart from schema-1.0.0 housekeeping reaches once the TRE has settled again)."""
 
     search_s: float = 10.0
     hold_s: float = 1.0
-    spin_tolerance: float = 0.005
+    spin_match_rad_s: float = 5e-4
+    rate_match_rad_s: float = 5e-4
 
 
 @dataclass(frozen=True)
@@ -63,15 +65,17 @@ def resync_plan(cycles: PassCycles, settings: ResyncSettings = ResyncSettings()
     return out
 
 
-def resettling(cycles: PassCycles, spin: np.ndarray, axial_on_ms: np.ndarray,
-               axial_thruster: np.ndarray, windows: list[ResyncWindow],
+def resettling(cycles: PassCycles, spin: np.ndarray, omega_x: np.ndarray,
+               axial_on_ms: np.ndarray, axial_thruster: np.ndarray, windows: list[ResyncWindow],
                settings: ResyncSettings = ResyncSettings()) -> tuple[np.ndarray,
                                                                     list[ResyncWindow]]:
     """Per cycle: the rerun is resettling (from a window's start until it matches again), and
-    the windows with their ``end`` set. ``spin`` (rad/s) and the axial command are the rerun's."""
+    the windows with their ``end`` set. ``spin``, ``omega_x`` (rad/s) and the axial command are
+    the rerun's."""
     n = cycles.n
-    ob = cycles.onboard.spin_rate_hat
-    spin_ok = np.abs(spin - ob) <= settings.spin_tolerance * np.abs(ob)
+    ob = cycles.onboard
+    spin_ok = (np.abs(spin - ob.spin_rate_hat) <= settings.spin_match_rad_s) & (
+        np.abs(omega_x - ob.omega_x_hat) <= settings.rate_match_rad_s)
     cmd_ok = (axial_on_ms == cycles.axial_on_ms) & (
         (axial_thruster == cycles.axial_thruster) | (cycles.axial_on_ms == 0))
     match = spin_ok & cmd_ok & ~cycles.filled

@@ -1,0 +1,101 @@
+"""Real-world telemetry (issue 9): recordings edited with the mcap / python-can / cantools
+libraries; each discontinuity is named once, at the right time, and the rerun is back in step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sdanc_ground.ground.replay import replay
+from sdanc_ground.ground.timeline import place_samples
+from sdanc_ground.telemetry.frames import AccSample
+
+from . import recording_edits as E
+
+T0 = 1_000_000  # the fixture scenario's first SCLK, ms
+EDITS = {
+    "gap60": (E.drop_span(T0 + 40_000, T0 + 100_000), "telemetry_gap", 100.0),
+    "gap1": (E.drop_span(T0 + 40_000, T0 + 41_000), "telemetry_gap", 41.0),
+    "step+2": (E.shift_clock_from(T0 + 60_000, 2_000), "clock_jump", 60.0),
+    "step-2": (E.shift_clock_from(T0 + 60_000, -2_000), "clock_jump", 60.0),
+    "step+0.1": (E.shift_clock_from(T0 + 60_000, 100), "clock_jump", 60.0),
+    "step-10": (E.shift_clock_from(T0 + 60_000, -10_000), "clock_jump", 60.0),
+    "seq": (E.jump_seq_from(T0 + 60_000, 17), "sequence_jump", 60.0),
+    "wrap": (E.shift_all((1 << 32) - T0 - 30_000), None, None),
+    "sclk_bit": (E.set_field_at(T0 + 60_000, "sclk_ms", lambda v: v ^ (1 << 31)), None, None),
+    "seq_bad": (E.set_field_at(T0 + 60_000, "seq", lambda v: (v + 100) % 256), None, None),
+    "dup_swap": (E.duplicate_and_swap(T0 + 60_000), None, None),
+}
+
+
+@pytest.fixture(scope="module")
+def source(passes):
+    return passes.sim("tl150", "fixture", ("duration_s=150",))
+
+
+def _replay(source, tmp_path, name, fmt="mcap"):
+    edit = EDITS[name][0]
+    rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
+    path = rewrite(source / f"telemetry.{fmt}", tmp_path / f"{name}.{fmt}", edit)
+    return replay(path, tmp_path / f"{name}-out")
+
+
+def _loud(result):
+    return [a for a in result.anomalies if a.severity != "info"]
+
+
+@pytest.mark.parametrize("name", sorted(EDITS))
+def test_one_kind_at_the_step(source, tmp_path, name):
+    result = _replay(source, tmp_path, name)
+    _, kind, at = EDITS[name]
+    loud = _loud(result)
+    if kind is None:
+        assert loud == [], [(a.kind, a.t_start, a.summary) for a in loud]
+        return
+    assert [a.kind for a in loud] == [kind], [(a.kind, a.t_start, a.summary) for a in loud]
+    assert loud[0].t_end == pytest.approx(at, abs=0.06)
+    if kind == "clock_jump":
+        assert loud[0].evidence["clock_step_ms"] == EDITS[name][0].__closure__[0].cell_contents
+
+
+def test_gap_rerun_back_in_step(source, tmp_path):
+    """Within 30 s of the end of a 60 s gap: spin within 0.5 % of the onboard, axial commands
+    identical again."""
+    rec = _replay(source, tmp_path, "gap60").reconstruction
+    t = rec.t.to_numpy()
+    after = (t >= 130.0) & ~rec.filled.to_numpy()
+    ob, mine = rec.onboard_spin_rpm.to_numpy()[after], rec.spin_rpm.to_numpy()[after]
+    assert np.max(np.abs(mine - ob) / np.abs(ob)) < 0.005
+    assert np.array_equal(rec.axial_on_ms.to_numpy()[after],
+                          rec.onboard_axial_on_ms.to_numpy()[after])
+    assert int(rec.filled.sum()) == 1200
+
+
+def test_blf_gap(source, tmp_path):
+    result = _replay(source, tmp_path, "gap60", "blf")
+    kinds = [a.kind for a in _loud(result)]
+    assert kinds.count("telemetry_gap") == 1
+    assert "estimator_divergence" not in kinds and "missed_zero_crossing" not in kinds
+
+
+def _samples(n, cycle=50, start=1000):
+    return [AccSample(i % 256, start + i * cycle, 0, 0, True, True) for i in range(n)]
+
+
+def test_flipped_high_bit_allocates_nothing():
+    s = _samples(40)
+    s[20] = AccSample(s[20].seq, s[20].sclk_ms ^ (1 << 31), 0, 0, True, True)
+    s[-1] = AccSample(s[-1].seq, s[-1].sclk_ms ^ (1 << 30), 0, 0, True, True)
+    pl = place_samples(s, 50, 256, 1 << 32)
+    assert pl.n_cycles <= 40
+    assert [e.kind for e in pl.events] == ["corrupt_field", "corrupt_field"]
+
+
+def test_wrap_and_long_gap_bounded():
+    s = _samples(10, start=(1 << 32) - 200) + [
+        AccSample((10 + 72_000 * 3) % 256, ((1 << 32) - 200 + (10 + 72_000 * 3) * 50) % (1 << 32),
+                  0, 0, True, True)]
+    pl = place_samples(s, 50, 256, 1 << 32)
+    assert pl.n_cycles < 100  # longer than max_gap_s: a break of the grid, not an allocation
+    assert [e.kind for e in pl.events] == ["telemetry_gap"]
+    assert pl.events[0].cycles_missing == 72_000 * 3
