@@ -26,12 +26,12 @@ class ResyncSettings:
     """search_s: how long after a discontinuity a cycle with housekeeping may be, s (ten
     seconds: longer and the rerun is said not to be resynchronised). hold_s: the rerun matches
     again once its spin and axial commands agree with the onboard for this long, s (one
-    second: twenty cycles). spin_match_rad_s / rate_match_rad_s: the spin and transverse-rate
+    seconds: the TRE settle time). spin_match_rad_s / rate_match_rad_s: the spin and transverse-rate
     agreement that counts as matching (50 steps of the housekeeping grid, 1e-5 rad/s: what a
     restart from schema-1.0.0 housekeeping reaches once the TRE has settled again)."""
 
     search_s: float = 10.0
-    hold_s: float = 1.0
+    hold_s: float = 10.0
     spin_match_rad_s: float = 5e-4
     rate_match_rad_s: float = 5e-4
 

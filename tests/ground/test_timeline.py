@@ -9,6 +9,7 @@ import pytest
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.ground.timeline import place_samples
 from sdanc_ground.telemetry.frames import AccSample
+from sdanc_ground.telemetry.stream import open_stream, write_stream
 
 from . import recording_edits as E
 
@@ -35,8 +36,12 @@ def source(passes):
 
 def _replay(source, tmp_path, name, fmt="mcap"):
     edit = EDITS[name][0]
+    src = source / f"telemetry.{fmt}"
+    if not src.exists():  # the recording as the spacecraft's CAN logger would have written it
+        rec = open_stream(source / "telemetry.mcap")
+        write_stream(list(rec.frames), src, fmt, rec.metadata)
     rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
-    path = rewrite(source / f"telemetry.{fmt}", tmp_path / f"{name}.{fmt}", edit)
+    path = rewrite(src, tmp_path / f"{name}.{fmt}", edit)
     return replay(path, tmp_path / f"{name}-out")
 
 
@@ -85,7 +90,7 @@ def _samples(n, cycle=50, start=1000):
 def test_flipped_high_bit_allocates_nothing():
     s = _samples(40)
     s[20] = AccSample(s[20].seq, s[20].sclk_ms ^ (1 << 31), 0, 0, True, True)
-    s[-1] = AccSample(s[-1].seq, s[-1].sclk_ms ^ (1 << 30), 0, 0, True, True)
+    s[30] = AccSample(s[30].seq, s[30].sclk_ms ^ (1 << 30), 0, 0, True, True)
     pl = place_samples(s, 50, 256, 1 << 32)
     assert pl.n_cycles <= 40
     assert [e.kind for e in pl.events] == ["corrupt_field", "corrupt_field"]
@@ -95,6 +100,7 @@ def test_wrap_and_long_gap_bounded():
     s = _samples(10, start=(1 << 32) - 200) + [
         AccSample((10 + 72_000 * 3) % 256, ((1 << 32) - 200 + (10 + 72_000 * 3) * 50) % (1 << 32),
                   0, 0, True, True)]
+    s.append(AccSample((s[-1].seq + 1) % 256, (s[-1].sclk_ms + 50) % (1 << 32), 0, 0, True, True))
     pl = place_samples(s, 50, 256, 1 << 32)
     assert pl.n_cycles < 100  # longer than max_gap_s: a break of the grid, not an allocation
     assert [e.kind for e in pl.events] == ["telemetry_gap"]
