@@ -752,8 +752,8 @@ def detect_onboard_ground_mismatch(view: PassView, grid: Callable[[str, np.ndarr
     for ob_col, rr_col, scale in MISMATCH_COLUMNS:
         mine = grid(ob_col, getattr(rr, rr_col) * scale)
         theirs = getattr(ob, ob_col)
-        step = np.nanmin(np.abs(np.diff(np.unique(theirs[np.isfinite(theirs)])))) \
-            if np.isfinite(theirs).sum() > 1 else 0.0
+        levels = np.unique(theirs[np.isfinite(theirs)])
+        step = float(np.min(np.diff(levels))) if len(levels) > 1 else 0.0
         resync_close &= ~have | (np.abs(mine - theirs) <= RESYNC_GRID_STEPS * step)
         d = have & (mine != theirs)
         if d.any():

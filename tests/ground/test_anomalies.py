@@ -118,7 +118,7 @@ def test_telemetry_gap_and_sequence_jump(passes, nominal):
 
     result = passes.replay("nominal", path=passes.doctored("nominal", "gap", drop), key="gap")
     found = kinds(result, "warning")
-    assert {"telemetry_gap", "sequence_jump"} <= found
+    assert "telemetry_gap" in found and "sequence_jump" not in found  # one kind per gap
     gap = _first(result, "telemetry_gap")
     assert gap.evidence["cycles_missing"] == 40
     assert 299.0 <= gap.t_start <= 300.0
@@ -132,7 +132,9 @@ def test_clock_jump(passes, nominal):
                 for f in frames]
 
     result = passes.replay("nominal", path=passes.doctored("nominal", "clock", jump), key="clock")
-    assert "clock_jump" in kinds(result, "warning")
+    # one sample off while its neighbours agree: a corrupt SCLK, repaired (info), not a step
+    a = _first(result, "clock_jump")
+    assert a.severity == "info" and a.evidence["timeline_kind"] == "corrupt_field"
 
 
 def test_sun_sensor_dropout(passes, nominal):
