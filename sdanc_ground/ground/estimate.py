@@ -12,14 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parallel import fork_pool
+from ..parallel import beside
 from ..params import ControllerParams
 from ..sdanc.tunables import SdancTunables
 from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
 from .rerun import RerunTrack, rerun
-from .resync import ResyncSettings, ResyncWindow, resettling, resync_plan
+from .resync import ResyncWindow, resettling, resync_plan
 
 
 @dataclass(frozen=True)
@@ -49,18 +49,19 @@ def _timed_rerun(cycles: PassCycles, params: ControllerParams, tunables: SdancTu
 
 
 def estimate(cycles: PassCycles, params: ControllerParams,
-             settings: EstimatorSettings = EstimatorSettings(),
-             resync: ResyncSettings | None = None) -> Estimates:
+             settings: EstimatorSettings = EstimatorSettings()) -> Estimates:
     """Rerun the SDANC and smooth the pass.
 
     The smoother's prior is the telemetered onboard spin where housekeeping covers more than
     half of the pass, else the rerun's; the choice does not depend on the machine. With the
     telemetered prior the two are independent, so on two cores the rerun runs in a forked
-    worker beside the smoother. Where the rerun fell back to one accelerometer the pass is
-    smoothed again on what it trusted. After each gap or clock step the rerun restarts from the
-    telemetered state (``resync.resync_plan``) and is resettling until it matches again.
+    worker beside the smoother (``parallel.beside``: it dies with this process, and one that
+    stalls past ``settings.worker`` is killed and the rerun done here, with the same result).
+    Where the rerun fell back to one accelerometer the pass is smoothed again on what it
+    trusted. After each gap or clock step the rerun restarts from the telemetered state
+    (``resync.resync_plan``) and is resettling until it matches again.
     """
-    resync = resync or ResyncSettings()
+    resync = settings.resync
     plan = resync_plan(cycles, resync)
     # a gap always loses the state; the rerun runs on the continuous clock, so after a clock
     # step it restarts only where it no longer matches the onboard (the onboard saw the step)
@@ -76,13 +77,13 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
         return best, time.perf_counter() - t0
 
-    pool = fork_pool(1) if telemetered else None
-    if pool is not None:
-        with pool:
-            job = pool.submit(_timed_rerun, cycles, params, settings.sdanc, at)
-            best, smoothing_s = smooth_from(
-                np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
-            track, rerun_s = job.result()
+    timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
+    job = beside(_timed_rerun, cycles, params, settings.sdanc, at, timeout_s=timeout_s) \
+        if telemetered else None
+    if job is not None:
+        best, smoothing_s = smooth_from(
+            np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
+        track, rerun_s = job.result()
     else:
         track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \

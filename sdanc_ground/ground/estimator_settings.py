@@ -69,13 +69,50 @@ class SpinFitSettings:
 
 
 @dataclass(frozen=True)
+class WorkerSettings:
+    """The forked worker that runs the rerun beside the smoother (``--set worker.<field>``).
+
+    A worker that delivers nothing within floor_s + per_cycle_s * cycles is killed and the rerun
+    done in-process, with the same result."""
+
+    floor_s: float = setting(
+        60.0, "a short pass may still wait for a loaded machine: never time out sooner",
+        unit="s", lo=0.1)
+    per_cycle_s: float = setting(
+        2e-3, "the rerun costs 20-50 us a cycle on the 2-core reference machine: 40x margin",
+        unit="s", lo=0.0)
+
+
+@dataclass(frozen=True)
+class ResyncSettings:
+    """Where the rerun restarts from the telemetered state after a discontinuity, and when it
+    matches the onboard again (``--set resync.<field>``)."""
+
+    search_s: float = setting(
+        10.0, "the first cycle with housekeeping after a discontinuity is looked for this long; "
+        "none sooner and the rerun is said not to be resynchronised", unit="s", lo=0.0)
+    hold_s: float = setting(
+        10.0, "the rerun matches again once its spin and axial commands agree with the onboard "
+        "this long (the TRE settle time)", unit="s", lo=0.0)
+    spin_match_rad_s: float = setting(
+        5e-4, "spin agreement that counts as matching: 50 housekeeping grid steps, what a "
+        "restart from schema-1.0.0 housekeeping reaches once the TRE settled", unit="rad/s",
+        lo=0.0)
+    rate_match_rad_s: float = setting(
+        5e-4, "transverse-rate agreement that counts as matching (as spin_match_rad_s)",
+        unit="rad/s", lo=0.0)
+
+
+@dataclass(frozen=True)
 class EstimatorSettings:
     """Every tunable of the estimate stage: the ground estimators' and the rerun SDANC's
     (``--set sdanc.<field>``: a what-if rerun with other onboard gates and thresholds)."""
 
     smoother: SmootherSettings = SmootherSettings()
     spin_fit: SpinFitSettings = SpinFitSettings()
+    worker: WorkerSettings = WorkerSettings()
     sdanc: SdancTunables = SdancTunables()
+    resync: ResyncSettings = ResyncSettings()
 
 
 def estimator_settings(overrides: Mapping[str, Mapping[str, object]]) -> EstimatorSettings:

@@ -2,40 +2,41 @@
 
 Writes into the output directory: ``reconstruction.csv`` and ``.parquet`` (one row per control
 cycle: the rerun, the ground best estimate ``best_*`` with one-sigma ``sigma_*``, and the
-telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` and the
-figures as PNG.
+telemetered onboard housekeeping ``onboard_*``), ``anomalies.json``, ``report.html`` with the
+figures as PNG, and ``reconstruction.mcap`` (telemetry plus ground channels, for Foxglove); the
+``write`` stage is ``ground.products``.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import time
-import tomllib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.csv as pa_csv
-import pyarrow.parquet as pq
 
-from .. import __version__
-from ..errors import UsageError
 from ..params import RPM, ControllerParams
-from ..scenario import Scenario, deep_update, parse_set
-from ..telemetry.can_codec import default_codec, grid_specs
+from ..telemetry import contract
 from ..telemetry.recording import Recording
 from ..telemetry.stream import open_stream
-from .anomalies import DetectorConfig, PassView, run_detectors
 from .best_estimate import BestEstimate
+from .configure import configure
 from .cycles import PassCycles, assemble
+from .detectors import (
+    DetectionView,
+    DetectorConfigs,
+    detection_view,
+    detector_configs,
+    run_detectors,
+)
 from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
-from .report import write_report
+from .products import write
 from .rerun import RerunTrack
 
 
@@ -49,7 +50,7 @@ class ReplayResult:
     out_dir: Path
     report_path: Path
     summary: list[tuple[str, str]]
-    view: PassView
+    view: DetectionView
     timings: dict[str, float] = field(default_factory=dict)
 
     def worst_severity(self) -> str | None:
@@ -60,59 +61,17 @@ class ReplayResult:
 
 def replay_parameters(recording: Recording, params_file: Path | None,
                       overrides: Sequence[str]
-                      ) -> tuple[ControllerParams, DetectorConfig, EstimatorSettings]:
-    """Controller parameters for the rerun, the detector configuration and the estimators'.
-
-    Start from the scenario the recording carries in its metadata (MCAP), else the reference
-    configuration; then a ``--params`` TOML file (scenario format: its ``[controller]``,
-    ``[sensors]`` and ``[actuators]`` matter), then ``--set`` overrides. Keys under
-    ``detectors.`` set ``DetectorConfig`` fields (for example ``detectors.dissipation_limit_w``);
-    keys under ``smoother.`` and ``spin_fit.`` set the ground estimators' tunables.
-    """
-    data: dict = {}
-    text = recording.metadata.get("scenario")
-    if text:
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
-            data = {}
-    if params_file is not None:
-        try:
-            deep_update(data, tomllib.loads(params_file.read_text(encoding="utf-8")))
-        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-            raise UsageError(f"{params_file}: cannot read parameters: {exc}") from None
-    given = parse_set(overrides)
-    det = given.pop("detectors", {})
-    estimators = estimator_settings({k: given.pop(k) for k in ("smoother", "spin_fit", "sdanc")
-                                     if k in given})
-    deep_update(data, given)
-    for key in ("faults", "dispersion"):
-        data.pop(key, None)  # truth-side keys: the rerun never sees them
-    scenario = Scenario.from_dict(data)
-    params = scenario.controller_params()
-    if not text and "initial_spin_rpm" not in data.get("controller", {}):
-        first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
-        if first is not None:  # the onboard estimate it started from is the first telemetered
-            params = replace(params, initial_spin_rpm=abs(first.spin_rate_hat) / RPM)
-    known = DetectorConfig.__dataclass_fields__
-    bad = [k for k in det if k not in known]
-    if bad:
-        raise UsageError(f"unknown detector key 'detectors.{bad[0]}'; known: {', '.join(known)}")
-    config = DetectorConfig(**{k: float(v) for k, v in det.items()})
-    return params, config, estimators
+                      ) -> tuple[ControllerParams, DetectorConfigs, EstimatorSettings, dict]:
+    """The configure stage: the rerun's parameter load, the detector configuration, the
+    estimate stage's settings and the recording's metadata fit to show (``configure``)."""
+    config = configure(recording, params_file, overrides)
+    estimators = estimator_settings({**config.estimators, "sdanc": config.sdanc})
+    return config.controller, detector_configs(config.detectors), estimators, config.metadata
 
 
 def housekeeping_grid() -> Callable[[str, np.ndarray], np.ndarray]:
-    """Vectorised on-grid for housekeeping fields (the arithmetic of ``fast_on_grid``)."""
-    specs = {g.field: g for g in grid_specs(default_codec(), "housekeeping")}
-
-    def grid(name: str, values: np.ndarray) -> np.ndarray:
-        g = specs[name]
-        v = np.clip(np.asarray(values, dtype=float),
-                    -np.inf if g.lo is None else g.lo, np.inf if g.hi is None else g.hi)
-        return np.round((v - g.offset) / g.scale) * g.scale + g.offset
-
-    return grid
+    """The wire grid of housekeeping fields, vectorised (``telemetry.contract.grid``)."""
+    return partial(contract.grid, "housekeeping")
 
 
 def reconstruction_table(cycles: PassCycles, rr: RerunTrack, best: BestEstimate,
@@ -177,9 +136,11 @@ def replay(
     params_file: Path | None = None,
     overrides: Sequence[str] = (),
     progress: Callable[[str, float], None] | None = None,
+    max_chunk_mb: float | None = None,
 ) -> ReplayResult:
     """Replay ``input_path`` into ``out_dir``: decode -> configure -> assemble -> estimate ->
-    detect -> write. ``progress(stage, fraction)`` is told as each stage starts."""
+    detect -> write. ``progress(stage, fraction)`` is told as each stage starts;
+    ``max_chunk_mb`` caps one decompressed chunk or container (MiB; None: the reader's default)."""
     timings: dict[str, float] = {}
 
     def tell(name: str, fraction: float) -> float:
@@ -188,8 +149,9 @@ def replay(
         return time.perf_counter()
 
     t0 = tell("decoding", 0.0)
-    recording = open_stream(input_path)
-    params, config, estimators = replay_parameters(recording, params_file, overrides)
+    recording = open_stream(input_path, max_chunk_mb=max_chunk_mb)
+    params, config, estimators, metadata = replay_parameters(recording, params_file,
+                                                               overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
     timings["decoding"] = time.perf_counter() - t0
 
@@ -198,41 +160,23 @@ def replay(
     timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
 
     t0 = tell("detecting anomalies", 0.75)
-    view = PassView(cycles, est.rerun, est.best, params, recording.report, est.y,
-                    est.common_mode, config, est.resettling, est.resyncs)
-    anomalies = run_detectors(view, housekeeping_grid())
+    view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
+                          est.common_mode, housekeeping_grid(), config, est.resettling,
+                          est.resyncs)
+    anomalies = run_detectors(view)
     timings["detection"] = time.perf_counter() - t0
 
     t0 = tell("writing the report", 0.85)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rec = reconstruction_table(cycles, est.rerun, est.best, params)
-    table = pa.Table.from_pandas(rec, preserve_index=False)
-    pa_csv.write_csv(table, out_dir / "reconstruction.csv")  # pandas' writer is 10x slower
-    pq.write_table(table, out_dir / "reconstruction.parquet")
-    decode = recording.report.to_dict()
-    doc = {
-        "input": str(input_path),
-        "schema_version": recording.report.schema_version,
-        "software_version": __version__,
-        "anomalies": [a.to_dict() for a in anomalies],
-        "decode": decode,
-    }
-    (out_dir / "anomalies.json").write_text(json.dumps(doc, indent=2, default=_json_default),
-                                            encoding="utf-8")
     summary = summary_rows(input_path, recording, rec, anomalies, est.best)
-    report_path = write_report(
-        out_dir, title=input_path.name, rec=rec, anomalies=anomalies, decode=decode,
-        metadata={k: v for k, v in recording.metadata.items()}, summary=summary,
-    )
+    report_path = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
+                        recording=recording, metadata=metadata, input_path=input_path,
+                        summary=summary).report
     timings["report"] = time.perf_counter() - t0
     tell("done", 1.0)
     return ReplayResult(rec, anomalies, recording, out_dir, report_path, summary, view, timings)
 
 
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,

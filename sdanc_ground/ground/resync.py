@@ -15,25 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cycles import PassCycles
+from .estimator_settings import ResyncSettings
 from .timeline import Discontinuity
 
 RESYNC_KINDS = ("telemetry_gap", "clock_jump")
 """Discontinuities after which the rerun was not fed what the onboard SDANC saw."""
-
-
-@dataclass(frozen=True)
-class ResyncSettings:
-    """search_s: how long after a discontinuity a cycle with housekeeping may be, s (ten
-    seconds: longer and the rerun is said not to be resynchronised). hold_s: the rerun matches
-    again once its spin and axial commands agree with the onboard for this long, s (one
-    seconds: the TRE settle time). spin_match_rad_s / rate_match_rad_s: the spin and transverse-rate
-    agreement that counts as matching (50 steps of the housekeeping grid, 1e-5 rad/s: what a
-    restart from schema-1.0.0 housekeeping reaches once the TRE has settled again)."""
-
-    search_s: float = 10.0
-    hold_s: float = 10.0
-    spin_match_rad_s: float = 5e-4
-    rate_match_rad_s: float = 5e-4
 
 
 @dataclass(frozen=True)
@@ -48,8 +34,7 @@ class ResyncWindow:
     end: int | None = None
 
 
-def resync_plan(cycles: PassCycles, settings: ResyncSettings = ResyncSettings()
-                ) -> list[ResyncWindow]:
+def resync_plan(cycles: PassCycles, settings: ResyncSettings) -> list[ResyncWindow]:
     """A window per discontinuity of ``RESYNC_KINDS``, with the cycle to restart from."""
     have = np.isfinite(cycles.onboard.spin_rate_hat) & ~cycles.filled
     ok = np.flatnonzero(have)
@@ -67,7 +52,7 @@ def resync_plan(cycles: PassCycles, settings: ResyncSettings = ResyncSettings()
 
 def resettling(cycles: PassCycles, spin: np.ndarray, omega_x: np.ndarray,
                axial_on_ms: np.ndarray, axial_thruster: np.ndarray, windows: list[ResyncWindow],
-               settings: ResyncSettings = ResyncSettings()) -> tuple[np.ndarray,
+               settings: ResyncSettings) -> tuple[np.ndarray,
                                                                     list[ResyncWindow]]:
     """Per cycle: the rerun is resettling (from a window's start until it matches again), and
     the windows with their ``end`` set. ``spin``, ``omega_x`` (rad/s) and the axial command are

@@ -9,10 +9,8 @@ Layout written (MCAP spec, https://mcap.dev/spec):
 * DataEnd with the data section CRC, then a summary section (schemas, channels, statistics, chunk
   indexes, attachment and metadata indexes, summary offsets) and a Footer with the summary CRC.
 
-Messages are JSON objects built from per-kind templates (no ``dataclasses.asdict``, no per-message
-``json.dumps``): integers as JSON integers, floats as Python's shortest exact repr (so a JSON
-round trip gives the same float), booleans as ``true``/``false``. The message ``sequence`` is the
-frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
+Message texts come from the JSON codec (``mcap_codec.encode_texts``). The message ``sequence`` is
+the frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
 
 The record layouts come from the ``mcap`` library's record classes; only Message records and the
 chunk body are packed here directly, for speed.
@@ -20,11 +18,9 @@ chunk body are packed here directly, for speed.
 
 from __future__ import annotations
 
-import math
 import struct
 import zlib
 from collections.abc import Sequence
-from operator import attrgetter
 from os import PathLike
 
 import zstandard
@@ -50,7 +46,8 @@ from mcap.records import (
 from telemetry_schemas import SCHEMA_VERSION
 
 from .. import __version__
-from .frames import ClockCorrelation, Frame, SunPulse
+from . import contract
+from .frames import Frame
 from .mcap_channels import (
     DBC_ATTACHMENT_NAME,
     DBC_MEDIA_TYPE,
@@ -61,6 +58,7 @@ from .mcap_channels import (
     ChannelSpec,
     channel_specs,
 )
+from .mcap_codec import encode_texts
 
 MAGIC = b"\x89MCAP0\r\n"
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -69,8 +67,7 @@ ZSTD_LEVEL = 3
 LIBRARY = f"sdanc-ground/{__version__}"
 
 _MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
-_JSON_BOOL = ("false", "true")
-_SCLK_MS_WRAP = 1 << 32  # sclk_ms is a 32-bit tick counter on the wire
+_MCAP_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP's message sequence field is a u32 (the stream index)
 
 
 def write_mcap(
@@ -95,8 +92,10 @@ def write_mcap(
         previous one is raised to it), as Foxglove expects; they are used for ``publish_time`` too.
     chunk_size: uncompressed bytes per chunk.
 
-    Raises ValueError / TypeError for arguments that cannot be written (a non-frame, a non-finite
-    float, a non-string metadata value, a log_times_ns of the wrong length).
+    Raises WireRangeError (one line naming kind, field and value) for a value the wire contract
+    cannot carry (out of range, non-finite), TypeError / ValueError for arguments that cannot be
+    written (a non-frame, a field of the wrong type, a non-string metadata value, a log_times_ns
+    of the wrong length).
     """
     specs = channel_specs()
     meta = _metadata_record(metadata)
@@ -105,9 +104,9 @@ def write_mcap(
         kinds = [kind_of[type(frame)] for frame in frames]
     except KeyError as exc:
         raise TypeError(f"write_mcap: not a frame record: {exc.args[0]!r}") from None
-    texts = _encode_texts(frames, kinds, specs)
+    texts = encode_texts(frames, kinds, specs)
     if log_times_ns is None:
-        times = _derived_log_times(frames)
+        times = contract.receive_times_ns(frames, latency_ns=0, edge_ms=False)
     else:
         if len(log_times_ns) != len(frames):
             raise ValueError(f"write_mcap: {len(log_times_ns)} log times for {len(frames)} frames")
@@ -131,87 +130,6 @@ def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
         meta[key] = value
     meta["message_sequence"] = SEQUENCE_NOTE
     return meta
-
-
-def _encode_texts(
-    frames: Sequence[Frame], kinds: list[int], specs: tuple[ChannelSpec, ...]
-) -> list[bytes]:
-    """The JSON text of every frame, in stream order, built kind by kind column-wise."""
-    per_kind: list[list[Frame]] = [[] for _ in specs]
-    for frame, k in zip(frames, kinds, strict=True):
-        per_kind[k].append(frame)
-    encoded: list[list[bytes]] = []
-    for spec, group in zip(specs, per_kind, strict=True):
-        encoded.append(_encode_kind(spec, group) if group else [])
-    iters = [iter(e) for e in encoded]
-    nexts = [it.__next__ for it in iters]
-    return [nexts[k]() for k in kinds]
-
-
-def _encode_kind(spec: ChannelSpec, group: list[Frame]) -> list[bytes]:
-    template = (
-        "{"
-        + ",".join(
-            f'"{name}":' + ("%r" if t == "number" else "%s" if t == "boolean" else "%d")
-            for name, t in zip(spec.fields, spec.json_types, strict=True)
-        )
-        + "}"
-    )
-    getter = attrgetter(*spec.fields)
-    rows = list(map(getter, group)) if len(spec.fields) > 1 else [(v,) for v in map(getter, group)]
-    columns = [list(col) for col in zip(*rows, strict=True)]
-    for i, (name, jtype) in enumerate(zip(spec.fields, spec.json_types, strict=True)):
-        columns[i] = _check_column(spec.kind, name, jtype, columns[i])
-    return [(template % row).encode() for row in zip(*columns, strict=True)]
-
-
-def _check_column(kind: str, name: str, jtype: str, col: list) -> list:
-    """Validate one field over all frames of a kind; return it ready for the template."""
-    types = set(map(type, col))
-    if jtype == "boolean":
-        if not types <= {bool}:
-            raise TypeError(
-                f"write_mcap: {kind}.{name} must be bool, got {sorted(map(str, types))}"
-            )
-        return list(map(_JSON_BOOL.__getitem__, col))
-    if jtype == "integer":
-        if types <= {int}:
-            return col
-        if bool in types or any(not hasattr(t, "__index__") for t in types):
-            raise TypeError(f"write_mcap: {kind}.{name} must be int, got {sorted(map(str, types))}")
-        return [int(v) for v in col]  # numpy integers
-    if not types <= {float}:
-        if bool in types or any(not hasattr(t, "__float__") for t in types):
-            raise TypeError(
-                f"write_mcap: {kind}.{name} must be float, got {sorted(map(str, types))}"
-            )
-        col = [float(v) for v in col]  # ints, numpy floats: repr must be a plain float repr
-    if not all(map(math.isfinite, col)):
-        raise ValueError(f"write_mcap: {kind}.{name} holds a non-finite float (not JSON)")
-    return col
-
-
-def _sclk_ns(frame: Frame) -> int:
-    if type(frame) is SunPulse:
-        return frame.edge_us * 1_000
-    return frame.sclk_ms * 1_000_000
-
-
-def _derived_log_times(frames: Sequence[Frame]) -> list[int]:
-    """Ground receive times from the clock correlation in force (see write_mcap)."""
-    corr = next((f for f in frames if type(f) is ClockCorrelation), None)
-    if corr is None:
-        return [_sclk_ns(f) for f in frames]
-    wrap_ns = _SCLK_MS_WRAP * 1_000_000
-    half = wrap_ns // 2
-    out = []
-    base_sclk_ns, base_utc = corr.sclk_ms * 1_000_000, corr.utc_ns
-    for frame in frames:
-        if type(frame) is ClockCorrelation:
-            base_sclk_ns, base_utc = frame.sclk_ms * 1_000_000, frame.utc_ns
-        delta = (_sclk_ns(frame) - base_sclk_ns + half) % wrap_ns - half  # across an SCLK wrap
-        out.append(max(0, base_utc + delta))
-    return out
 
 
 def _monotonic_per_channel(times: list[int], kinds: list[int], n_channels: int) -> list[int]:
@@ -325,7 +243,7 @@ class _FileWriter:
             if entries is None:
                 entries = index[channel] = []
             entries.append((t, size))
-            header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & 0xFFFFFFFF, t, t)
+            header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & _MCAP_SEQUENCE_MASK, t, t)
             parts.append(header)
             parts.append(data)
             size += 31 + len(data)
