@@ -3,7 +3,7 @@
 The onboard SDANC ran once per accelerometer sample. ``assemble`` rebuilds that cycle grid from
 the decoded frames: one row per control cycle with the accelerometer counts, the sun pulses that
 cycle consumed (the same integer rule as onboard, ``pulse_due``), the telemetered housekeeping and
-the onboard commands. Samples are placed by the pass timeline (``timeline.py``: SCLK and the
+the onboard commands. Samples are placed by the pass timeline (``telemetry.timeline``: SCLK and the
 sequence counter together). Cycles missing from the recording (a telemetry gap) are filled so
 that the rerun can keep stepping: their counts are interpolated between the neighbouring samples
 and the row is flagged ``filled``; everything computed on a filled cycle is treated as unverified.
@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputUnreadableError
 from ..sdanc.controller import MODE_SPIN_ON
 from ..sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
+from ..telemetry.contract import wire
 from ..telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -27,7 +28,8 @@ from ..telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
-from .timeline import (
+from ..telemetry.timeline import (
+    DEFAULT_CYCLE_MS,
     Discontinuity,
     TimelineSettings,
     infer_cycle_ms,
@@ -110,12 +112,6 @@ class PassCycles:
         ]
 
 
-SEQ_MODULUS = 1 << 8
-"""acc_sample.seq wraps modulo this (the DBC's 8-bit ``seq``)."""
-SCLK_MODULUS = 1 << 32
-"""sclk_ms wraps modulo this (the DBC's 32-bit ``sclk_ms``, documented as wrapping)."""
-DEFAULT_CYCLE_MS = 50
-"""The control cycle when the recording has no two consecutive samples to measure it, ms."""
 
 
 def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
@@ -142,8 +138,11 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
         raise InputUnreadableError(
             f"{source}: fewer than two accelerometer samples decoded; nothing to replay"
         )
-    cycle_ms = infer_cycle_ms(acc, SEQ_MODULUS, DEFAULT_CYCLE_MS)
-    pl = place_samples(acc, cycle_ms, SEQ_MODULUS, SCLK_MODULUS, settings or TimelineSettings())
+    contract = wire()
+    sclk_modulus = contract.sclk_wrap_ms
+    cycle_ms = infer_cycle_ms(acc, contract.seq_modulus, DEFAULT_CYCLE_MS)
+    pl = place_samples(acc, cycle_ms, contract.seq_modulus, sclk_modulus,
+                       settings or TimelineSettings())
     n = pl.n_cycles
     clock = pl.clock0_ms + np.arange(n, dtype=np.int64) * cycle_ms
     sclk = clock + pl.offsets()
@@ -151,7 +150,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
     def cont_ms(before: int, value: int) -> int:
         """The continuous clock of an SCLK value read after ``before`` samples, ms."""
         j = max(before - 1, 0)
-        return unwrap_near(value, int(pl.ref_after[j]), SCLK_MODULUS) - int(pl.offset_after[j])
+        return unwrap_near(value, int(pl.ref_after[j]), sclk_modulus) - int(pl.offset_after[j])
 
     def cycle_of(c: int) -> int | None:
         k, r = divmod(c - pl.clock0_ms, cycle_ms)
@@ -165,7 +164,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
     for before, f in others:
         if isinstance(f, SunPulse):
             j = max(before - 1, 0)
-            edge = unwrap_near(f.edge_us, int(pl.ref_after[j]) * 1000, SCLK_MODULUS * 1000) \
+            edge = unwrap_near(f.edge_us, int(pl.ref_after[j]) * 1000, sclk_modulus * 1000) \
                 - int(pl.offset_after[j]) * 1000
             pulses.setdefault(edge, SunPulse(edge, f.width_us))
             continue

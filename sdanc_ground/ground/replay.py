@@ -36,6 +36,7 @@ from .detectors import (
 from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
+from .loss import loss_by_kind
 from .products import write
 from .rerun import RerunTrack
 
@@ -153,6 +154,8 @@ def replay(
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
+    recording.report.loss_by_kind = {
+        k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
     timings["decoding"] = time.perf_counter() - t0
 
     tell("rerunning the SDANC and smoothing", 0.1)

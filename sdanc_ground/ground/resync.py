@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..telemetry.timeline import Discontinuity
 from .cycles import PassCycles
 from .estimator_settings import ResyncSettings
-from .timeline import Discontinuity
 
 RESYNC_KINDS = ("telemetry_gap", "clock_jump")
 """Discontinuities after which the rerun was not fed what the onboard SDANC saw."""

@@ -17,11 +17,13 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 ISSUE_KINDS = (
-    "sequence_gap",  # the wrapping sequence counter skipped values: frames missing upstream
-    "sequence_wrap",  # the counter wrapped (informational; counted, not an error)
+    "sequence_gap",  # clock and counter advanced together past missing samples (a gap)
+    "sequence_wrap",  # the counter wrapped (informational; no longer raised by the checks)
     "duplicate",  # the same frame twice
     "out_of_order",  # a frame older than one already seen
-    "clock_jump",  # the spacecraft clock stepped by other than one control cycle
+    "clock_jump",  # the spacecraft clock stepped while the sequence counter continued
+    "sequence_jump",  # the sequence counter jumped while the clock continued (nothing lost)
+    "corrupt_field",  # one sample's SCLK or counter disagreed with both neighbours
     "unknown_id",  # a CAN identifier / MCAP channel the contract does not define
     "wrong_length",  # a payload of the wrong size for its identifier
     "bad_crc",  # a chunk or record whose checksum failed
@@ -46,13 +48,16 @@ class DecodeIssue:
 
 @dataclass
 class DecodeReport:
-    """What a decoder read and what it could not. ``frames_by_kind`` counts the frames kept."""
+    """What a decoder read and what it could not. ``frames_by_kind`` counts the frames kept;
+    ``loss_by_kind`` (set by the replay, from the pass timeline): per kind ``kept``, ``lost``
+    and ``sent`` (``kept + lost``; the string "unknown" where not inferable) and how."""
 
     source: str
     format: str
     schema_version: str | None = None
     frames_by_kind: dict[str, int] = field(default_factory=dict)
     issues: list[DecodeIssue] = field(default_factory=list)
+    loss_by_kind: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def add(
         self, kind: str, where: str, detail: str, frames_lost: int = 0, sclk_ms: int | None = None
@@ -94,11 +99,13 @@ class DecodeReport:
             schema_version=data.get("schema_version"),
             frames_by_kind=dict(data.get("frames_by_kind", {})),
             issues=[DecodeIssue(**issue) for issue in data.get("issues", [])],
+            loss_by_kind=dict(data.get("loss_by_kind", {})),
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (the ``decode`` member of anomalies.json)."""
-        return {
+        """A JSON-ready dict (the ``decode`` member of anomalies.json; ``loss_by_kind`` only
+        where the replay set it)."""
+        out = {
             "source": self.source,
             "format": self.format,
             "schema_version": self.schema_version,
@@ -110,3 +117,6 @@ class DecodeReport:
             "issue_counts": dict(sorted(self.counts().items())),
             "issues": [asdict(issue) for issue in self.issues],
         }
+        if self.loss_by_kind:
+            out["loss_by_kind"] = dict(self.loss_by_kind)
+        return out

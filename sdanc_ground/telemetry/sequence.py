@@ -1,137 +1,100 @@
-"""Format-independent checks of a decoded frame stream: sequence gaps and wraps, duplicates,
-out-of-order frames and clock jumps. They annotate the DecodeReport and never change the frames
-(the ground replay decides what to do with a duplicate)."""
+"""Format-independent checks of a decoded frame stream, on the pass timeline.
+
+The accelerometer samples are placed by ``timeline.place_samples`` (SCLK and the sequence counter
+together, widths and wraps from the wire contract), and every discontinuity it names becomes one
+DecodeIssue: a gap is one ``sequence_gap`` with the samples missing, a clock step one
+``clock_jump``, a counter jump with a continuous clock one ``sequence_jump`` (nothing lost), a
+repaired or dropped value one ``corrupt_field``, a repeated sample one ``duplicate`` and a late one
+``out_of_order``. The other frame kinds are checked for duplicates and order on the continuous
+clock of the segment they arrived in (SCLK and sun-pulse edges unwrapped, clock steps removed),
+so a clock step or the SCLK wrap makes none of them out of order. The checks annotate the
+DecodeReport and never change the frames.
+"""
 
 from __future__ import annotations
 
-from collections import Counter
 from collections.abc import Sequence
 
 from .contract import wire
-from .frames import AccSample, ClockCorrelation, Frame, Housekeeping, SunPulse
+from .frames import AccSample, Frame, SunPulse
 from .report import DecodeReport
+from .timeline import (
+    DEFAULT_CYCLE_MS,
+    Discontinuity,
+    Placement,
+    infer_cycle_ms,
+    place_samples,
+    unwrap_near,
+)
 
-DEFAULT_CYCLE_MS = 50
-
-
-def infer_cycle_ms(frames: Sequence[Frame]) -> int:
-    """The control cycle, ms: the most common SCLK step between consecutive accelerometer
-    samples whose sequence counter advanced by one (``DEFAULT_CYCLE_MS`` when there are none)."""
-    steps: Counter[int] = Counter()
-    modulus = wire().seq_modulus
-    prev = None
-    for frame in frames:
-        if isinstance(frame, AccSample):
-            if prev is not None and (frame.seq - prev.seq) % modulus == 1:
-                dt = frame.sclk_ms - prev.sclk_ms
-                if dt > 0:
-                    steps[dt] += 1
-            prev = frame
-            if len(steps) and sum(steps.values()) >= 200:
-                break
-    return steps.most_common(1)[0][0] if steps else DEFAULT_CYCLE_MS
+ISSUE_OF = {
+    "telemetry_gap": "sequence_gap",
+    "clock_jump": "clock_jump",
+    "sequence_jump": "sequence_jump",
+    "corrupt_field": "corrupt_field",
+    "duplicate": "duplicate",
+    "out_of_order": "out_of_order",
+}
+"""DecodeReport issue kind of each timeline discontinuity."""
 
 
 def check_sequence(frames: Sequence[Frame], report: DecodeReport,
-                   cycle_ms: int | None = None) -> None:
-    """Add every sequence irregularity of ``frames`` to ``report``.
+                   cycle_ms: int | None = None) -> Placement | None:
+    """Add one issue per discontinuity of ``frames`` to ``report``; returns the placement of the
+    accelerometer samples (None with fewer than two). ``cycle_ms``: the control cycle, ms
+    (inferred from the samples when None)."""
+    contract = wire()
+    acc_at = [i for i, f in enumerate(frames) if isinstance(f, AccSample)]
+    acc = [frames[i] for i in acc_at]
+    placement = None
+    if len(acc) >= 2:
+        cycle = cycle_ms or infer_cycle_ms(acc, contract.seq_modulus, DEFAULT_CYCLE_MS)
+        placement = place_samples(acc, cycle, contract.seq_modulus, contract.sclk_wrap_ms)
+        for ev in placement.events:
+            _add(report, ev, f"frame {acc_at[ev.frame]}")
+    _check_others(frames, placement, report, contract.sclk_wrap_ms)
+    return placement
 
-    Accelerometer samples (every cycle, ``seq`` wrapping modulo ``wire().seq_modulus``): a
-    counter step of n > 1 is a ``sequence_gap`` of n - 1 frames (the SCLK step disambiguates gaps
-    longer than a counter period); a wrap (to a lower seq) is a ``sequence_wrap``; an SCLK step
-    other than n cycles is a ``clock_jump``; an SCLK at or before the newest one seen is
-    ``duplicate`` (same frame, or the same SCLK again) or ``out_of_order``. Housekeeping, sun
-    pulses and clock correlations are
-    checked for duplicates and order on their own clocks.
-    """
-    cycle = cycle_ms or infer_cycle_ms(frames)
-    modulus = wire().seq_modulus
-    prev_acc: AccSample | None = None
-    before_jump: AccSample | None = None  # the reference before the latest forward clock jump
-    newest: dict[type, tuple[int, Frame]] = {}
-    clocked = (Housekeeping, ClockCorrelation)
+
+def _add(report: DecodeReport, ev: Discontinuity, where: str) -> None:
+    lost = ev.cycles_missing if ev.kind == "telemetry_gap" else 0
+    report.add(ISSUE_OF[ev.kind], where, ev.detail, lost, ev.sclk_ms)
+
+
+def _check_others(frames: Sequence[Frame], placement: Placement | None, report: DecodeReport,
+                  sclk_modulus: int) -> None:
+    """Duplicates and order of the frames other than accelerometer samples, per kind, on the
+    continuous clock in force when each arrived (ms; sun-pulse edges in us)."""
+    seen: dict[type, set[int]] = {}
+    newest: dict[type, int] = {}
+    last_raw: dict[type, int] = {}
+    first: dict[tuple[type, int], Frame] = {}
+    n_acc = 0
     for i, frame in enumerate(frames):
         cls = type(frame)
         if cls is AccSample:
-            if prev_acc is not None:
-                # the common case, one cycle on: nothing to report
-                if (frame.sclk_ms - prev_acc.sclk_ms == cycle
-                        and (frame.seq - prev_acc.seq) % modulus == 1 and frame.seq):
-                    prev_acc = frame
-                    continue
-                where = f"frame {i}"
-                if (before_jump is not None and before_jump.sclk_ms < frame.sclk_ms
-                        < prev_acc.sclk_ms and _continues(before_jump, frame, cycle)):
-                    # the stream resumes from before the jump: the jumped-to sample was the
-                    # odd one (already reported as a clock jump); carry on from here
-                    report.add("clock_jump", where, f"SCLK back to {frame.sclk_ms} ms after a "
-                               f"lone sample at {prev_acc.sclk_ms} ms", 0, frame.sclk_ms)
-                    prev_acc, before_jump = frame, None
-                    continue
-                if _order(frame, frame.sclk_ms, prev_acc, prev_acc.sclk_ms, where, report):
-                    continue
-                if not _acc_step(prev_acc, frame, cycle, where, report):
-                    before_jump = prev_acc
-                else:
-                    before_jump = None
-            prev_acc = frame
-        elif cls in clocked or cls is SunPulse:
-            clock = frame.edge_us if cls is SunPulse else frame.sclk_ms
-            last = newest.get(cls)
-            if last is not None and clock <= last[0] and _order(
-                    frame, clock, last[1], last[0], f"frame {i}", report):
-                continue
-            newest[cls] = (clock, frame)
-
-
-def _order(frame: Frame, clock: int, last: Frame, last_clock: int, where: str,
-           report: DecodeReport) -> bool:
-    """Report a frame at or before the newest of its kind; True when it was one."""
-    sclk = getattr(frame, "sclk_ms", None)
-    if frame == last:
-        report.add("duplicate", where, f"{frame.KIND} repeated", 0, sclk)
-        return True
-    if clock == last_clock:
-        report.add("duplicate", where, f"{frame.KIND} with the same clock {clock} and different "
-                   "content", 0, sclk)
-        return True
-    if clock < last_clock:
-        report.add("out_of_order", where,
-                   f"{frame.KIND} at {clock} after one at {last_clock}", 0, sclk)
-        return True
-    return False
-
-
-def _continues(prev: AccSample, cur: AccSample, cycle: int) -> bool:
-    """True when ``cur`` follows ``prev`` by whole cycles matching the sequence counter."""
-    dt = cur.sclk_ms - prev.sclk_ms
-    modulus = wire().seq_modulus
-    return dt > 0 and dt % cycle == 0 and (dt // cycle) % modulus == (cur.seq - prev.seq) % modulus
-
-
-def _acc_step(prev: AccSample, cur: AccSample, cycle: int, where: str,
-              report: DecodeReport) -> bool:
-    """Report the step from ``prev`` to ``cur``; False when it was a clock jump."""
-    modulus = wire().seq_modulus
-    dseq = (cur.seq - prev.seq) % modulus
-    dt = cur.sclk_ms - prev.sclk_ms
-    if cur.seq < prev.seq:
-        report.add("sequence_wrap", where, f"seq {prev.seq} -> {cur.seq}", 0, cur.sclk_ms)
-    n_cycles = dt // cycle if dt % cycle == 0 else None
-    if n_cycles is not None and n_cycles % modulus == dseq and n_cycles >= 1:
-        if n_cycles > 1:
-            report.add("sequence_gap", where,
-                       f"seq {prev.seq} -> {cur.seq}, SCLK {prev.sclk_ms} -> {cur.sclk_ms}: "
-                       f"{n_cycles - 1} accelerometer samples missing", n_cycles - 1,
-                       cur.sclk_ms)
-        return True
-    if dseq > 1:
-        report.add("sequence_gap", where,
-                   f"seq {prev.seq} -> {cur.seq}: {dseq - 1} accelerometer samples missing",
-                   dseq - 1, cur.sclk_ms)
-    elif dseq == 0:
-        report.add("duplicate", where, f"seq {cur.seq} repeated with SCLK {cur.sclk_ms}",
-                   0, cur.sclk_ms)
-    report.add("clock_jump", where,
-               f"SCLK stepped {dt} ms over {dseq} cycle(s) of {cycle} ms", 0, cur.sclk_ms)
-    return False
+            n_acc += 1
+            continue
+        scale = 1000 if cls is SunPulse else 1
+        raw = frame.edge_us if cls is SunPulse else frame.sclk_ms
+        ref, offset = last_raw.get(cls, raw), 0
+        if placement is not None and n_acc:
+            ref = int(placement.ref_after[n_acc - 1]) * scale
+            offset = int(placement.offset_after[n_acc - 1]) * scale
+        u = unwrap_near(raw, ref, sclk_modulus * scale)
+        last_raw[cls] = u
+        clock = u - offset
+        kind_seen = seen.setdefault(cls, set())
+        sclk = getattr(frame, "sclk_ms", None)
+        if clock in kind_seen:
+            same = first[cls, clock] == frame
+            report.add("duplicate", f"frame {i}", f"{frame.KIND} repeated" if same else
+                       f"{frame.KIND} with the same clock {raw} and different content", 0, sclk)
+            continue
+        kind_seen.add(clock)
+        first[cls, clock] = frame
+        if clock < newest.get(cls, clock):
+            report.add("out_of_order", f"frame {i}",
+                       f"{frame.KIND} at {raw} after one at a later clock", 0, sclk)
+            continue
+        newest[cls] = clock

@@ -3,13 +3,15 @@ libraries; each discontinuity is named once, at the right time, and the rerun is
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 import pytest
 
 from sdanc_ground.ground.replay import replay
-from sdanc_ground.ground.timeline import place_samples
-from sdanc_ground.telemetry.frames import AccSample
+from sdanc_ground.telemetry.frames import AccSample, frame_sclk_ms
 from sdanc_ground.telemetry.stream import open_stream, write_stream
+from sdanc_ground.telemetry.timeline import place_samples
 
 from . import recording_edits as E
 
@@ -105,3 +107,29 @@ def test_wrap_and_long_gap_bounded():
     assert pl.n_cycles < 100  # longer than max_gap_s: a break of the grid, not an allocation
     assert [e.kind for e in pl.events] == ["telemetry_gap"]
     assert pl.events[0].cycles_missing == 72_000 * 3
+
+
+GAPS = {"gap60": (T0 + 40_000, T0 + 100_000), "gap1": (T0 + 40_000, T0 + 41_000)}
+
+
+@pytest.mark.parametrize("name", sorted(EDITS))
+def test_loss_per_kind(source, tmp_path, name):
+    """kept + lost = sent for every kind where inferable; a gap loses what was in it, kind by
+    kind; a discontinuity that loses nothing counts nothing."""
+    loss = _replay(source, tmp_path, name).recording.report.to_dict()["loss_by_kind"]
+    for kind, v in loss.items():
+        if v["sent"] != "unknown":
+            assert v["kept"] + v["lost"] == v["sent"], kind
+    frames = list(open_stream(source / "telemetry.mcap").frames)
+    lo, hi = GAPS.get(name, (0, 0))
+    inside = Counter(f.KIND for f in frames if lo <= frame_sclk_ms(f) < hi)
+    assert loss["acc_sample"]["lost"] == inside["acc_sample"]
+    assert loss["housekeeping"]["lost"] == inside["housekeeping"]
+    assert loss["sun_pulse"]["lost"] == inside["sun_pulse"]
+    total = Counter(f.KIND for f in frames)
+    assert loss["acc_sample"]["sent"] == total["acc_sample"]
+    assert loss["sun_pulse"]["sent"] == total["sun_pulse"]
+    if name not in GAPS:
+        assert all(v["lost"] == 0 for v in loss.values()), loss
+    else:
+        assert loss["axial_command"]["lost"] == "unknown"

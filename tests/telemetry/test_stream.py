@@ -22,7 +22,8 @@ from sdanc_ground.telemetry.stream import FORMATS, detect_format, open_stream, w
 from .test_can_strategies import frame_lists
 
 CAN = ("blf", "asc", "log", "csv", "trc")
-SEQUENCE_KINDS = {"sequence_gap", "sequence_wrap", "duplicate", "out_of_order", "clock_jump"}
+SEQUENCE_KINDS = {"sequence_gap", "sequence_jump", "corrupt_field", "duplicate", "out_of_order",
+                  "clock_jump"}
 
 
 def run(n: int = 60, sclk0: int = 1_000_000) -> list:
@@ -62,7 +63,7 @@ def test_all_formats_decode_to_identical_frames(tmp_path) -> None:
         assert rec.report.schema_version == "1.0.0"
         assert rec.report.frames_by_kind == {"acc_sample": 600, "housekeeping": 600,
                                              "sun_pulse": 60, "clock_correlation": 1}
-        assert rec.report.counts() == {"sequence_wrap": 2}
+        assert rec.report.counts() == {}
         assert len(rec.log_times_ns) == len(rec.frames)
     assert all(r.frames == frames for r in decoded.values())
     assert decoded["mcap"].metadata.get("scenario_name") == "t"
@@ -166,8 +167,8 @@ def _check(frames) -> DecodeReport:
     return report
 
 
-def test_clean_stream_has_only_wraps() -> None:
-    assert _check([_acc(k, 1000 + 50 * k) for k in range(600)]).counts() == {"sequence_wrap": 2}
+def test_clean_stream_has_no_issue_across_counter_wraps() -> None:
+    assert _check([_acc(k, 1000 + 50 * k) for k in range(600)]).counts() == {}
 
 
 def test_gap_counts_the_missing_samples() -> None:
@@ -185,14 +186,15 @@ def test_gap_longer_than_a_counter_period() -> None:
 def test_duplicate_and_out_of_order() -> None:
     f = [_acc(k, 1000 + 50 * k) for k in range(6)]
     report = _check([f[0], f[1], f[1], f[2], f[4], f[3], f[5]])
-    assert report.counts() == {"duplicate": 1, "sequence_gap": 1, "out_of_order": 1}
+    # the late sample fills its slot: nothing is missing
+    assert report.counts() == {"duplicate": 1, "out_of_order": 1} and report.frames_lost == 0
 
 
 def test_clock_jump_and_recovery() -> None:
     frames = [_acc(k, 1000 + 50 * k) for k in range(8)]
-    frames[4] = _acc(4, 9_999_999)  # a lone bogus clock value
+    frames[4] = _acc(4, 9_999_999)  # a lone bogus clock value: repaired from its neighbours
     report = _check(frames)
-    assert report.counts() == {"clock_jump": 2}
+    assert report.counts() == {"corrupt_field": 1} and report.frames_lost == 0
     report = _check([_acc(0, 1000), _acc(1, 1080), _acc(2, 1130)])
     assert report.counts() == {"clock_jump": 1}
 
@@ -200,4 +202,25 @@ def test_clock_jump_and_recovery() -> None:
 def test_other_kinds_checked_on_their_clocks() -> None:
     p = [SunPulse(1_000_000 * k, 10) for k in range(1, 4)]
     report = _check([p[0], p[2], p[1], p[1]])
-    assert report.counts() == {"out_of_order": 2}
+    assert report.counts() == {"out_of_order": 1, "duplicate": 1}
+
+
+def test_clock_step_back_is_one_issue() -> None:
+    """A -2 s SCLK step while the counter continues: one clock_jump, and the housekeeping and
+    sun pulses after it are on the new segment's clock (none out of order)."""
+    frames = []
+    for k in range(400):
+        step = -2000 if k >= 200 else 0
+        frames.append(_acc(k, 1000 + 50 * k + step))
+        if k % 10 == 0:
+            frames.append(SunPulse((1000 + 50 * k + step) * 1000 + 7, 10))
+    report = _check(frames)
+    assert report.counts() == {"clock_jump": 1} and report.frames_lost == 0
+
+
+def test_counter_jump_and_sclk_wrap_lose_nothing() -> None:
+    start = (1 << 32) - 50 * 100
+    frames = [_acc(k + (17 if k >= 50 else 0), (start + 50 * k) % (1 << 32)) for k in range(300)]
+    frames += [SunPulse(((start + 50 * k) % (1 << 32)) * 1000, 10) for k in range(0, 300, 7)]
+    report = _check(frames)
+    assert report.counts() == {"sequence_jump": 1} and report.frames_lost == 0

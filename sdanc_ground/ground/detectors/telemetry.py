@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...telemetry.timeline import Discontinuity
 from ..events import Anomaly, events_from_state
-from ..timeline import Discontinuity
 from .registry import severity
 from .view import DetectionView
 

@@ -67,6 +67,12 @@ pre { margin: 0; white-space: pre-wrap; font-size: 0.85em; }
 <table><tr><th>frame kind</th><th>frames kept</th></tr>
 {% for kind, count in frames_by_kind %}<tr><td>{{ kind }}</td><td class="n">{{ count }}</td></tr>
 {% endfor %}</table>
+{% if loss_by_kind %}<table><tr><th>frame kind</th><th>kept</th><th>lost</th><th>sent</th>
+<th>sent inferred from</th></tr>
+{% for kind, kept, lost, sent, how in loss_by_kind %}<tr><td>{{ kind }}</td>
+<td class="n">{{ kept }}</td><td class="n">{{ lost }}</td><td class="n">{{ sent }}</td>
+<td>{{ how }}</td></tr>
+{% endfor %}</table>{% endif %}
 {% for line in normal_lines %}<p>{{ line }}</p>{% endfor %}
 {% if issue_counts %}<table><tr><th>issue kind</th><th>issues</th><th>frames lost</th></tr>
 {% for kind, count, lost in issue_counts %}<tr><td>{{ kind }}</td><td class="n">{{ count }}</td>
@@ -131,6 +137,8 @@ def _decode_sections(decode: Mapping[str, Any]) -> dict[str, Any]:
             )
         ],
         "frames_by_kind": sorted(decode.get("frames_by_kind", {}).items()),
+        "loss_by_kind": [(kind, v["kept"], v["lost"], v["sent"], v["inferred_from"])
+                         for kind, v in decode.get("loss_by_kind", {}).items()],
         "normal_lines": normal,
         "issue_counts": [(k, n, lost) for k, (n, lost) in sorted(counts.items())],
         "decode_issues": issues[:ISSUES_SHOWN],

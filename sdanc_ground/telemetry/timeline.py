@@ -27,7 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..telemetry.frames import AccSample
+from .frames import AccSample
+
+DEFAULT_CYCLE_MS = 50
+"""The control cycle when the recording has no two consecutive samples to measure it, ms."""
 
 DISCONTINUITY_KINDS = (
     "telemetry_gap", "clock_jump", "sequence_jump", "corrupt_field", "duplicate", "out_of_order",
@@ -78,7 +81,8 @@ class Placement:
 
     cycle_ms: the control cycle; n_cycles: grid length; index: (m,) grid index of each kept
     sample, ascending; samples: the kept samples (fields repaired where a corrupt field was);
-    sclk_ms: (m,) their unwrapped telemetered SCLK; clock0_ms: the continuous clock of cycle 0
+    arrival: (m,) the input position of each; sclk_ms: (m,) their unwrapped telemetered SCLK;
+    clock0_ms: the continuous clock of cycle 0
     (cycle k is at clock0_ms + k * cycle_ms); ref_after / offset_after: (len(input),) after each
     input sample, the unwrapped SCLK of the latest in-order sample and the clock offset
     (telemetered - continuous, ms) then in force: the other frame kinds that arrive after it
@@ -89,6 +93,7 @@ class Placement:
     n_cycles: int
     index: np.ndarray
     samples: tuple[AccSample, ...]
+    arrival: np.ndarray
     sclk_ms: np.ndarray
     clock0_ms: int
     ref_after: np.ndarray
@@ -146,6 +151,7 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
     kept: list[AccSample] = []
     kept_k: list[int] = []
     kept_u: list[int] = []
+    kept_i: list[int] = []
     ref_after = np.zeros(n_in, dtype=np.int64)
     off_after = np.zeros(n_in, dtype=np.int64)
     offset = 0  # telemetered - continuous clock of the current segment, ms
@@ -156,6 +162,7 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
     kept.append(first)
     kept_k.append(0)
     kept_u.append(u0)
+    kept_i.append(0)
     ref_after[0] = u0
 
     def event(kind: str, k: int, u: int, missing: int, step: int, dq: int, i: int,
@@ -167,6 +174,7 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
         kept.append(sample)
         kept_k.append(k)
         kept_u.append(u)
+        kept_i.append(i)
 
     def follows(a_u: int, a_seq: int, b: AccSample, limit: int) -> bool:
         """True when ``b`` follows (a_u, a_seq) by 1..limit cycles matching the counter."""
@@ -263,15 +271,17 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
     sclk = np.asarray(kept_u, dtype=np.int64)[order]
     present = np.zeros(n_cycles, dtype=bool)
     present[index] = True
-    events += _gaps(present, index, sclk, cycle_ms)
+    arrival = np.asarray(kept_i, dtype=np.int64)[order]
+    events += _gaps(present, index, sclk, arrival, cycle_ms)
     events.sort(key=lambda e: (e.cycle, e.frame))
-    return Placement(cycle_ms, n_cycles, index, tuple(kept[j] for j in order), sclk, u0,
-                     ref_after, off_after, tuple(events))
+    return Placement(cycle_ms, n_cycles, index, tuple(kept[j] for j in order), arrival, sclk,
+                     u0, ref_after, off_after, tuple(events))
 
 
-def _gaps(present: np.ndarray, index: np.ndarray, sclk: np.ndarray,
+def _gaps(present: np.ndarray, index: np.ndarray, sclk: np.ndarray, arrival: np.ndarray,
           cycle_ms: int) -> list[Discontinuity]:
-    """A telemetry_gap per run of empty slots (after every late sample is in its slot)."""
+    """A telemetry_gap per run of empty slots (after every late sample is in its slot), shown
+    by the sample after it."""
     out = []
     empty = np.flatnonzero(~present)
     if not empty.size:
@@ -281,7 +291,7 @@ def _gaps(present: np.ndarray, index: np.ndarray, sclk: np.ndarray,
     pos = np.searchsorted(index, ends)
     for a, b, p in zip(starts.tolist(), ends.tolist(), pos.tolist(), strict=True):
         out.append(Discontinuity(
-            "telemetry_gap", b, int(sclk[p]), b - a, 0, 0, -1,
+            "telemetry_gap", b, int(sclk[p]), b - a, 0, 0, int(arrival[p]),
             f"{b - a} control cycles missing ({(b - a) * cycle_ms} ms)"))
     return out
 
