@@ -36,6 +36,7 @@ from ..telemetry.timeline import (
     place_samples,
     unwrap_near,
 )
+from .events import runs
 
 
 @dataclass(frozen=True)
@@ -229,8 +230,17 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
     first = np.flatnonzero(np.isfinite(modes))
     state = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
     changes = sorted(spin_changes.items())
+    # a change frame lost in a telemetry gap: after each gap, the mode bit of the first
+    # housekeeping takes over again
+    reseed = set()
+    for _, j in runs(~present):
+        after = first[np.searchsorted(first, j):]
+        if len(after):
+            reseed.add(int(after[0]))
     ci = 0
     for j, s in enumerate(clock.tolist()):
+        if j in reseed:
+            state = bool(int(modes[j]) & MODE_SPIN_ON)
         while ci < len(changes) and changes[ci][0] <= s:
             state = changes[ci][1]
             ci += 1

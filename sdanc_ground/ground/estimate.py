@@ -19,7 +19,13 @@ from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
 from .rerun import RerunTrack, rerun
-from .resync import ResyncWindow, resettling, resync_plan
+from .resync import (
+    ResyncWindow,
+    command_differs,
+    resettling,
+    restart_again,
+    resync_plan,
+)
 
 
 @dataclass(frozen=True)
@@ -98,6 +104,20 @@ def estimate(cycles: PassCycles, params: ControllerParams,
                                           tuple(sorted(at + lost)))
             rerun_s += again_s
         plan = [w for w in plan if w.cause.kind != "clock_jump" or w.resync in lost]
+    for _ in range(resync.again_max):
+        # schema-1.0.0 housekeeping lacks internal estimator state: where the commands differ
+        # again soon after a restart, restart there too
+        _, checked = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
+                                track.axial_thruster, plan, resync)
+        differs = command_differs(cycles, track.axial_on_ms, track.axial_thruster,
+                                  track.spin_thrusters_on)
+        again = restart_again(cycles, differs, checked, resync)
+        if not again:
+            break
+        plan = sorted(plan + again, key=lambda w: w.start)
+        at = tuple(sorted({w.resync for w in plan if w.resync is not None}))
+        track, again_s = _timed_rerun(cycles, params, settings.sdanc, at)
+        rerun_s += again_s
     if np.any(track.acc_source != 0):
         y, common = measurement(cycles, params, track.acc_source)
         best, again_s = smooth_from(track.spin_rate, y)

@@ -101,6 +101,13 @@ class ResyncSettings:
     rate_match_rad_s: float = setting(
         5e-4, "transverse-rate agreement that counts as matching (as spin_match_rad_s)",
         unit="rad/s", lo=0.0)
+    again_s: float = setting(
+        600.0, "a restart from schema-1.0.0 housekeeping misses internal estimator state: a "
+        "command difference this soon after it restarts the rerun again there", unit="s",
+        lo=0.0)
+    again_max: int = setting(
+        5, "restarts again per pass at most (each reruns the pass; a difference that persists "
+        "past them is a mismatch)", lo=0, hi=50)
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,36 @@ def resync_plan(cycles: PassCycles, settings: ResyncSettings) -> list[ResyncWind
     return out
 
 
+def command_differs(cycles: PassCycles, axial_on_ms: np.ndarray, axial_thruster: np.ndarray,
+                    spin_on: np.ndarray) -> np.ndarray:
+    """Per cycle with housekeeping: the rerun's axial or spin-thruster command (given) differs
+    from the telemetered one."""
+    have = np.isfinite(cycles.onboard.spin_rate_hat) & ~cycles.filled
+    axial = (axial_on_ms != cycles.axial_on_ms) | (
+        (axial_thruster != cycles.axial_thruster) & (cycles.axial_on_ms > 0))
+    return have & (axial | (spin_on != cycles.spin_on))
+
+
+def restart_again(cycles: PassCycles, differs: np.ndarray, windows: list[ResyncWindow],
+                  settings: ResyncSettings) -> list[ResyncWindow]:
+    """After each resynchronised window (``end`` set by ``resettling``), the first cycle within
+    ``again_s`` of its restart and before the next window where the commands differ
+    (``differs``): a window restarting the rerun there, for the same discontinuity."""
+    limit = int(round(settings.again_s * 1000 / cycles.cycle_ms))
+    starts = sorted(max(w.start, 0) for w in windows)
+    out = []
+    for w in windows:
+        if w.resync is None or w.end is None:
+            continue
+        nxt = [s for s in starts if s > w.resync]
+        stop = min([cycles.n, w.resync + limit] + nxt[:1])
+        k = np.flatnonzero(differs[w.end:stop])
+        if k.size:
+            at = w.end + int(k[0])
+            out.append(ResyncWindow(w.cause, at, at))
+    return out
+
+
 def resettling(cycles: PassCycles, spin: np.ndarray, omega_x: np.ndarray,
                axial_on_ms: np.ndarray, axial_thruster: np.ndarray, windows: list[ResyncWindow],
                settings: ResyncSettings) -> tuple[np.ndarray,

@@ -34,8 +34,8 @@ class Msg:
         """The spacecraft ms the message belongs to."""
         if "edge_us" in self.data:
             return self.data["edge_us"] // 1000
-        if "edge_us__ms" in self.data:
-            return int(self.data["edge_us__ms"]) // 1000
+        if "edge_us__ms" in self.data:  # raw CAN signal (scaling off): whole ms
+            return int(self.data["edge_us__ms"])
         return int(self.data.get("sclk_ms", self.data.get("sclk_ms__key", 0)))
 
 
@@ -127,8 +127,7 @@ def _shift(m: Msg, delta_ms: int) -> None:
     if "edge_us" in m.data:
         m.data["edge_us"] = (m.data["edge_us"] + delta_ms * 1000) % (SCLK_WRAP * 1000)
     if "edge_us__ms" in m.data:
-        m.data["edge_us__ms"] = (int(m.data["edge_us__ms"]) + delta_ms * 1000) % (
-            SCLK_WRAP * 1000)
+        m.data["edge_us__ms"] = (int(m.data["edge_us__ms"]) + delta_ms) % SCLK_WRAP
 
 
 def shift_clock_from(t_ms: int, delta_ms: int) -> Edit:

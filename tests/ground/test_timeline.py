@@ -10,6 +10,7 @@ import pytest
 
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.telemetry.frames import AccSample, frame_sclk_ms
+from sdanc_ground.telemetry.sequence import ISSUE_OF
 from sdanc_ground.telemetry.stream import open_stream, write_stream
 from sdanc_ground.telemetry.timeline import place_samples
 
@@ -38,10 +39,8 @@ def source(passes):
 
 def _replay(source, tmp_path, name, fmt="mcap"):
     edit = EDITS[name][0]
-    src = source / f"telemetry.{fmt}"
-    if not src.exists():  # the recording as the spacecraft's CAN logger would have written it
-        rec = open_stream(source / "telemetry.mcap")
-        write_stream(list(rec.frames), src, fmt, rec.metadata)
+    # the CAN log as the spacecraft's CAN logger would have written it
+    src = source / "telemetry.mcap" if fmt == "mcap" else _blf(source)
     rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
     path = rewrite(src, tmp_path / f"{name}.{fmt}", edit)
     return replay(path, tmp_path / f"{name}-out")
@@ -133,3 +132,68 @@ def test_loss_per_kind(source, tmp_path, name):
         assert all(v["lost"] == 0 for v in loss.values()), loss
     else:
         assert loss["axial_command"]["lost"] == "unknown"
+
+
+LONG_GAPS = {
+    "early_5min": (T0 + 20_000, T0 + 320_000),  # 70 -> 45 rpm: high spin, five minutes
+    "late_low_spin": (T0 + 780_000, T0 + 800_000),  # 4 -> 2 rpm, the end of the spin-down
+}
+
+
+@pytest.mark.parametrize("name", sorted(LONG_GAPS))
+def test_long_gap_on_the_spin_down(passes, tmp_path, name):
+    """A gap of minutes at high spin, or near the end of the spin-down at a few rpm: one
+    telemetry_gap, nothing else above info (no divergence, missed crossing or mismatch from the
+    gap); the rerun back within 0.5 % of the onboard spin 30 s after it; losses per kind."""
+    src = passes.sim("nominal", "nominal") / "telemetry.mcap"
+    lo, hi = LONG_GAPS[name]
+    result = replay(E.rewrite_mcap(src, tmp_path / f"{name}.mcap", E.drop_span(lo, hi)),
+                    tmp_path / f"{name}-out")
+    loud = _loud(result)
+    assert [a.kind for a in loud] == ["telemetry_gap"], [(a.kind, a.t_start) for a in loud]
+    assert loud[0].t_end == pytest.approx((hi - T0) / 1000, abs=0.06)
+    rec = result.reconstruction
+    after = (rec.t.to_numpy() >= (hi - T0) / 1000 + 30) & ~rec.filled.to_numpy()
+    ob, mine = rec.onboard_spin_rpm.to_numpy()[after], rec.spin_rpm.to_numpy()[after]
+    assert np.max(np.abs(mine - ob) / np.abs(ob)) < 0.005
+    loss = result.recording.report.loss_by_kind
+    frames = list(open_stream(src).frames)
+    inside = Counter(f.KIND for f in frames if lo <= frame_sclk_ms(f) < hi)
+    for kind in ("acc_sample", "housekeeping", "sun_pulse"):
+        assert loss[kind]["kept"] + loss[kind]["lost"] == loss[kind]["sent"]
+    assert loss["acc_sample"]["lost"] == inside["acc_sample"]
+    assert loss["housekeeping"]["lost"] == inside["housekeeping"]
+    # sun_count counts the pulses the onboard chain accepted: not the first ones after the
+    # eclipse exit at 240 s (inside the early gap)
+    assert 0 <= inside["sun_pulse"] - loss["sun_pulse"]["lost"] <= 3
+
+
+@pytest.fixture(scope="module")
+def blf_base(source, tmp_path_factory):
+    """What the unedited CAN log raises (its own one-grid-step estimate differences)."""
+    out = tmp_path_factory.mktemp("blf-base")
+    path = E.rewrite_blf(_blf(source), out / "base.blf", E.shift_all(0))
+    return {(a.kind, round(a.t_start, 1)) for a in _loud(replay(path, out / "replay"))}
+
+
+def _blf(source):
+    src = source / "telemetry.blf"
+    if not src.exists():
+        rec = open_stream(source / "telemetry.mcap")
+        write_stream(list(rec.frames), src, "blf", rec.metadata)
+    return src
+
+
+@pytest.mark.parametrize("name", ["step+2", "step-2", "seq"])
+def test_blf_clock_steps(source, blf_base, tmp_path, name):
+    """The CAN log edited with python-can and cantools: the same one kind at the step besides
+    what the unedited log raises, and nothing lost."""
+    result = _replay(source, tmp_path, name, "blf")
+    _, kind, at = EDITS[name]
+    loud = [a for a in _loud(result) if (a.kind, round(a.t_start, 1)) not in blf_base]
+    assert [a.kind for a in loud] == [kind], [(a.kind, a.t_start, a.summary) for a in loud]
+    assert loud[0].t_end == pytest.approx(at, abs=0.06)
+    loss = result.recording.report.loss_by_kind
+    assert all(v["lost"] == 0 for v in loss.values()), loss
+    issues = result.recording.report.counts()
+    assert issues.get(ISSUE_OF[loud[0].evidence["timeline_kind"]]) == 1, issues

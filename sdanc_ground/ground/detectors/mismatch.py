@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...telemetry.timeline import Discontinuity
 from ..events import Anomaly, events_from_state
+from ..resync import ResyncWindow
 from .registry import severity
 from .view import DetectionView
 
@@ -18,28 +20,33 @@ MISMATCH_COLUMNS = (
 
 def _resync_notes(view: DetectionView) -> list[Anomaly]:
     """Per discontinuity after which the rerun lost the onboard state: an info event over the
-    window where comparisons are suspended while it resettles, or a warning when it could not
-    restart from the telemetered state at all."""
+    windows where comparisons are suspended while it resettles (every restart from the
+    telemetered state it took), or a warning when it could not restart at all."""
     t, cyc = view.t, view.cycles
     last = len(t) - 1
     out = []
+    by_cause: dict[Discontinuity, list[ResyncWindow]] = {}
     for w in view.resyncs:
-        if w.resync is None:
-            k = min(w.cause.cycle, last)
+        by_cause.setdefault(w.cause, []).append(w)
+    for cause, windows in by_cause.items():
+        if any(w.resync is None for w in windows):
+            k = min(cause.cycle, last)
             out.append(Anomaly(
                 "onboard_ground_mismatch", severity("onboard_ground_mismatch"), float(t[k]),
                 float(t[last]), f"the rerun could not be resynchronised after the "
-                f"{w.cause.kind} (no housekeeping to restart from): it may stay diverged",
-                {"cause": w.cause.kind, "sclk_ms": w.cause.sclk_ms},
+                f"{cause.kind} (no housekeeping to restart from): it may stay diverged",
+                {"cause": cause.kind, "sclk_ms": cause.sclk_ms},
             ))
-        elif w.end is not None:
-            out.append(Anomaly(
-                "onboard_ground_mismatch", "info", float(t[max(w.start, 0)]),
-                float(t[min(w.end, last)]), "onboard/ground comparisons suspended while the "
-                f"rerun resettles after the {w.cause.kind} (restarted from the telemetered "
-                f"state at {t[w.resync]:.2f} s)",
-                {"cause": w.cause.kind, "resync_sclk_ms": int(cyc.sclk_ms[w.resync])},
-            ))
+            continue
+        first, end = windows[0], max(w.end if w.end is not None else last for w in windows)
+        restarts = [float(f"{t[w.resync]:.2f}") for w in windows if w.resync is not None]
+        out.append(Anomaly(
+            "onboard_ground_mismatch", "info", float(t[max(first.start, 0)]),
+            float(t[min(end, last)]), "onboard/ground comparisons suspended while the rerun "
+            f"resettles after the {cause.kind} (restarted from the telemetered state at "
+            f"{restarts[0]:.2f} s)", {"cause": cause.kind, "restarts_s": restarts,
+                                       "resync_sclk_ms": int(cyc.sclk_ms[first.resync])},
+        ))
     return out
 
 
