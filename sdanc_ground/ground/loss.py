@@ -6,7 +6,8 @@ For every kind ``kept + lost = sent`` where the loss can be inferred, and ``lost
 * ``acc_sample``: one per control cycle; lost are the cycles of the telemetry gaps of the
   timeline (filled cycles, and the counter's count across a break of the grid);
 * ``housekeeping``: on its own cadence of cycles (the most common step between the cycles that
-  have one); lost are the slots of that cadence inside the gaps (unknown across a break);
+  have one); lost are the slots of that cadence with none, in gaps or damaged (unknown across
+  a break of the grid);
 * ``sun_pulse``: the telemetered ``sun_count`` (sun pulses the onboard event chain accepted)
   across each gap, minus the pulses received between the same two housekeeping frames;
 * ``zero_crossing`` (not a frame: the onboard ZCD events): the telemetered ``zcd_count`` over
@@ -101,8 +102,8 @@ def loss_by_kind(cycles: PassCycles, kept_by_kind: dict[str, int]) -> tuple[Kind
     hk_at = np.flatnonzero(np.isfinite(cycles.onboard.spin_rate_hat))
     if len(hk_at) >= 2:
         period = Counter(np.diff(hk_at).tolist()).most_common(1)[0][0]
-        phase = int(hk_at[0]) % period
-        lost = sum(len(range(a + (phase - a) % period, b, period)) for a, b in gaps)
+        slots = len(range(int(hk_at[0]) % period, cycles.n, period))
+        lost = max(slots - len(hk_at), 0)
         out.append(KindLoss("housekeeping", len(hk_at), None if breaks else lost,
                             f"its cadence of {period} cycles"))
     else:
