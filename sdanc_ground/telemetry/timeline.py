@@ -62,7 +62,8 @@ class Discontinuity:
     after it); sclk_ms: the telemetered (unwrapped) SCLK there; cycles_missing: cycles with no
     sample because of it; clock_step_ms: the step of the clock beyond the cycles the counter
     accounts for, ms; seq_step: the counter's step; frame: the arrival index of the sample that
-    showed it; detail: for people.
+    showed it; detail: for people; field: for a corrupt_field, the one repaired (``sclk_ms``,
+    ``seq``) or ``both`` (the sample dropped), else empty.
     """
 
     kind: str
@@ -73,6 +74,7 @@ class Discontinuity:
     seq_step: int
     frame: int
     detail: str
+    field: str = ""
 
 
 @dataclass(frozen=True)
@@ -166,8 +168,8 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
     ref_after[0] = u0
 
     def event(kind: str, k: int, u: int, missing: int, step: int, dq: int, i: int,
-              detail: str) -> None:
-        events.append(Discontinuity(kind, k, u, missing, step, dq, i, detail))
+              detail: str, field: str = "") -> None:
+        events.append(Discontinuity(kind, k, u, missing, step, dq, i, detail, field))
 
     def put(k: int, u: int, sample: AccSample) -> None:
         slot[k] = len(kept)
@@ -222,23 +224,23 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
                 fixed = _replace_sclk(s, (last.u + cycle_ms) % sclk_modulus)
                 event("corrupt_field", k, last.u + cycle_ms, 0, 0, dq, i,
                       f"sample seq {s.seq}: SCLK {s.sclk_ms} ms disagrees with both "
-                      f"neighbours; repaired to {last.u + cycle_ms} ms")
+                      f"neighbours; repaired to {last.u + cycle_ms} ms", "sclk_ms")
             elif dt == cycle_ms:
                 fixed = _replace_seq(s, (last.seq + 1) % m)
                 event("corrupt_field", k, u, 0, 0, dq, i,
                       f"sample at SCLK {u} ms: seq {s.seq} disagrees with both neighbours; "
-                      f"repaired to {(last.seq + 1) % m}")
+                      f"repaired to {(last.seq + 1) % m}", "seq")
             else:
                 event("corrupt_field", k, last.u + cycle_ms, 0, 0, dq, i,
                       f"sample seq {s.seq} SCLK {s.sclk_ms} ms: both clocks disagree with "
-                      "the neighbours; dropped")
+                      "the neighbours; dropped", "both")
                 continue
             last = _Last(k, last.u + cycle_ms, fixed.seq)
             put(k, last.u, fixed)
             continue
         if nxt is None and not (dq == 1 or n == 1):
             event("corrupt_field", last.k + 1, u, 0, 0, dq, i,
-                  f"last sample seq {s.seq} SCLK {u} ms fits neither clock; dropped")
+                  f"last sample seq {s.seq} SCLK {u} ms fits neither clock; dropped", "both")
             continue
         if dq == 1:
             step = dt - cycle_ms

@@ -17,7 +17,8 @@ TIMELINE_ANOMALY = {
     "duplicate": "sequence_jump",
     "out_of_order": "sequence_jump",
 }
-"""Anomaly kind of each timeline discontinuity (a corrupt field: by the field repaired)."""
+"""Anomaly kind of each timeline discontinuity (a corrupt field: clock_jump for a repaired
+SCLK, else sequence_jump)."""
 
 RECOVERED = ("duplicate", "out_of_order", "corrupt_field")
 """Discontinuities whose frames were recovered (dropped or put back in their slot): info."""
@@ -26,7 +27,7 @@ RECOVERED = ("duplicate", "out_of_order", "corrupt_field")
 def _kind(ev: Discontinuity) -> tuple[str, str]:
     """The anomaly kind and severity of one discontinuity."""
     if ev.kind == "corrupt_field":
-        kind = "clock_jump" if ": SCLK" in ev.detail else "sequence_jump"
+        kind = "clock_jump" if ev.field == "sclk_ms" else "sequence_jump"
     else:
         kind = TIMELINE_ANOMALY[ev.kind]
     return kind, "info" if ev.kind in RECOVERED else severity(kind)
