@@ -19,6 +19,13 @@ from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
 from .rerun import RerunTrack, rerun
+from .resync import (
+    ResyncWindow,
+    command_differs,
+    resettling,
+    restart_again,
+    resync_plan,
+)
 
 
 @dataclass(frozen=True)
@@ -27,6 +34,8 @@ class Estimates:
 
     y: the TRE measurement V/k_m per cycle, rad/s (on the accelerometers the rerun trusted);
     common_mode: (V1 + V2)/2 per cycle, m/s; rerun_s, smoothing_s: wall time of each, s.
+    resettling: (n,) bool, the rerun lost the onboard state and has not matched it again
+    (onboard/ground comparisons are suspended there); resyncs: one window per discontinuity.
     """
 
     rerun: RerunTrack
@@ -35,12 +44,14 @@ class Estimates:
     common_mode: np.ndarray
     rerun_s: float
     smoothing_s: float
+    resettling: np.ndarray
+    resyncs: tuple[ResyncWindow, ...]
 
 
-def _timed_rerun(cycles: PassCycles, params: ControllerParams,
-                 tunables: SdancTunables) -> tuple[RerunTrack, float]:
+def _timed_rerun(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
+                 resync_at: tuple[int, ...]) -> tuple[RerunTrack, float]:
     t0 = time.perf_counter()
-    return rerun(cycles, params, tunables), time.perf_counter() - t0
+    return rerun(cycles, params, tunables, resync_at), time.perf_counter() - t0
 
 
 def estimate(cycles: PassCycles, params: ControllerParams,
@@ -53,8 +64,15 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     worker beside the smoother (``parallel.beside``: it dies with this process, and one that
     stalls past ``settings.worker`` is killed and the rerun done here, with the same result).
     Where the rerun fell back to one accelerometer the pass is smoothed again on what it
-    trusted.
+    trusted. After each gap or clock step the rerun restarts from the telemetered state
+    (``resync.resync_plan``) and is resettling until it matches again.
     """
+    resync = settings.resync
+    plan = resync_plan(cycles, resync)
+    # a gap always loses the state; the rerun runs on the continuous clock, so after a clock
+    # step it restarts only where it no longer matches the onboard (the onboard saw the step)
+    at = tuple(w.resync for w in plan if w.resync is not None and w.cause.kind != "clock_jump")
+    steps = [w for w in plan if w.resync is not None and w.cause.kind == "clock_jump"]
     y, common = measurement(cycles, params)
     onboard_spin = cycles.onboard.spin_rate_hat
     have = np.isfinite(onboard_spin)
@@ -66,19 +84,44 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         return best, time.perf_counter() - t0
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
-    job = beside(_timed_rerun, cycles, params, settings.sdanc, timeout_s=timeout_s) \
+    job = beside(_timed_rerun, cycles, params, settings.sdanc, at, timeout_s=timeout_s) \
         if telemetered else None
     if job is not None:
         best, smoothing_s = smooth_from(
             np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
         track, rerun_s = job.result()
     else:
-        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc)
+        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
             else track.spin_rate
         best, smoothing_s = smooth_from(prior, y)
+    if steps:
+        _, checked = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
+                                track.axial_thruster, steps, resync)
+        lost = tuple(w.resync for w in checked if w.end is not None and w.end > w.resync)
+        if lost:
+            track, again_s = _timed_rerun(cycles, params, settings.sdanc,
+                                          tuple(sorted(at + lost)))
+            rerun_s += again_s
+        plan = [w for w in plan if w.cause.kind != "clock_jump" or w.resync in lost]
+    for _ in range(resync.again_max):
+        # schema-1.0.0 housekeeping lacks internal estimator state: where the commands differ
+        # again soon after a restart, restart there too
+        _, checked = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
+                                track.axial_thruster, plan, resync)
+        differs = command_differs(cycles, track.axial_on_ms, track.axial_thruster,
+                                  track.spin_thrusters_on)
+        again = restart_again(cycles, differs, checked, resync)
+        if not again:
+            break
+        plan = sorted(plan + again, key=lambda w: w.start)
+        at = tuple(sorted({w.resync for w in plan if w.resync is not None}))
+        track, again_s = _timed_rerun(cycles, params, settings.sdanc, at)
+        rerun_s += again_s
     if np.any(track.acc_source != 0):
         y, common = measurement(cycles, params, track.acc_source)
         best, again_s = smooth_from(track.spin_rate, y)
         smoothing_s += again_s
-    return Estimates(track, best, y, common, rerun_s, smoothing_s)
+    state, windows = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
+                                track.axial_thruster, plan, resync)
+    return Estimates(track, best, y, common, rerun_s, smoothing_s, state, tuple(windows))

@@ -84,6 +84,33 @@ class WorkerSettings:
 
 
 @dataclass(frozen=True)
+class ResyncSettings:
+    """Where the rerun restarts from the telemetered state after a discontinuity, and when it
+    matches the onboard again (``--set resync.<field>``)."""
+
+    search_s: float = setting(
+        10.0, "the first cycle with housekeeping after a discontinuity is looked for this long; "
+        "none sooner and the rerun is said not to be resynchronised", unit="s", lo=0.0)
+    hold_s: float = setting(
+        10.0, "the rerun matches again once its spin and axial commands agree with the onboard "
+        "this long (the TRE settle time)", unit="s", lo=0.0)
+    spin_match_rad_s: float = setting(
+        5e-4, "spin agreement that counts as matching: 50 housekeeping grid steps, what a "
+        "restart from schema-1.0.0 housekeeping reaches once the TRE settled", unit="rad/s",
+        lo=0.0)
+    rate_match_rad_s: float = setting(
+        5e-4, "transverse-rate agreement that counts as matching (as spin_match_rad_s)",
+        unit="rad/s", lo=0.0)
+    again_s: float = setting(
+        600.0, "a restart from schema-1.0.0 housekeeping misses internal estimator state: a "
+        "command difference this soon after it restarts the rerun again there", unit="s",
+        lo=0.0)
+    again_max: int = setting(
+        5, "restarts again per pass at most (each reruns the pass; a difference that persists "
+        "past them is a mismatch)", lo=0, hi=50)
+
+
+@dataclass(frozen=True)
 class EstimatorSettings:
     """Every tunable of the estimate stage: the ground estimators' and the rerun SDANC's
     (``--set sdanc.<field>``: a what-if rerun with other onboard gates and thresholds)."""
@@ -92,6 +119,7 @@ class EstimatorSettings:
     spin_fit: SpinFitSettings = SpinFitSettings()
     worker: WorkerSettings = WorkerSettings()
     sdanc: SdancTunables = SdancTunables()
+    resync: ResyncSettings = ResyncSettings()
 
 
 def estimator_settings(overrides: Mapping[str, Mapping[str, object]]) -> EstimatorSettings:

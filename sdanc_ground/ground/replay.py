@@ -36,6 +36,7 @@ from .detectors import (
 from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
+from .loss import loss_by_kind
 from .products import write
 from .rerun import RerunTrack
 
@@ -155,6 +156,8 @@ def replay(
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
     cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
+    recording.report.loss_by_kind = {
+        k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
     timings["decoding"] = time.perf_counter() - t0
 
     tell("rerunning the SDANC and smoothing", 0.1)
@@ -163,7 +166,8 @@ def replay(
 
     t0 = tell("detecting anomalies", 0.75)
     view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
-                          est.common_mode, housekeeping_grid(), config)
+                          est.common_mode, housekeeping_grid(), config, est.resettling,
+                          est.resyncs)
     anomalies = run_detectors(view)
     timings["detection"] = time.perf_counter() - t0
 

@@ -14,7 +14,6 @@ from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from itertools import chain, islice
 from pathlib import Path
 
 import telemetry_schemas as ts
@@ -31,15 +30,12 @@ from .mcap_reader import read_mcap
 from .mcap_writer import write_mcap
 from .recording import Recording
 from .report import DecodeReport
-from .sequence import check_sequence, infer_cycle_ms
+from .sequence import check_sequence
 
 FORMATS = ("mcap", *CAN_FORMATS)
 MAX_ISSUES_PER_KIND = 10_000
 """Issues of one kind ``scan_stream`` lists one by one (a real pass has a few dozen); the rest
 are counted in one issue, so inspecting a file where every frame is damaged stays bounded."""
-CYCLE_PREFIX_FRAMES = 100_000
-"""Frames the control cycle is inferred from (it needs 200 one-cycle accelerometer steps, found
-in the first few hundred frames of any real pass); held while the sequence checks start."""
 
 _CANDUMP_LINE = re.compile(r"^\(\d+(\.\d+)?\)\s+\S+\s+[0-9A-Fa-f]+#")
 
@@ -309,10 +305,10 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
 
 
 def check_sequence_stream(frames: Iterator[Frame], report: DecodeReport) -> None:
-    """``check_sequence`` in one pass over ``frames``, the cycle inferred from its first
-    ``CYCLE_PREFIX_FRAMES`` (held meanwhile)."""
-    head = list(islice(frames, CYCLE_PREFIX_FRAMES))
-    check_sequence(chain(head, frames), report, infer_cycle_ms(head))
+    """``check_sequence`` over ``frames``. The pass timeline places every accelerometer sample
+    against its neighbours on both sides, so the frames are held while it runs (their payload
+    only: about 100 bytes a frame)."""
+    check_sequence(list(frames), report)
 
 
 @contextmanager

@@ -27,7 +27,10 @@ from .sink import DissipationWindows, dissipation_windows
 class PassAnalysis:
     """Shared per-pass analyses (n cycles; SI).
 
-    after_gap: (n,) bool, inside a telemetry gap or within ``telemetry.gap_settle_s`` after one.
+    suspended: (n,) bool, inside a telemetry gap or while the rerun resettles after a
+    discontinuity (it lost the onboard state and has not matched it again): onboard/ground
+    comparisons are suspended there. after_gap: (n,) bool, suspended or within
+    ``telemetry.gap_settle_s`` after a gap.
     zcd_steps / onboard_zcd_steps: (n,) increments of the rerun's and the telemetered ZCD
     counters (unwrapped; NaN counts as no step). acc_steps: (n, 2) int increments of the two
     accelerometer counters (unwrapped). ht2: (n,) (N m s)^2, the best estimate's transverse
@@ -38,6 +41,7 @@ class PassAnalysis:
     windows computed with that impulse.
     """
 
+    suspended: np.ndarray
     after_gap: np.ndarray
     zcd_steps: np.ndarray
     onboard_zcd_steps: np.ndarray
@@ -67,17 +71,22 @@ def _wrap_bits(field: str) -> int:
     return rule.bits
 
 
-def after_gap(t: np.ndarray, filled: np.ndarray, settle_s: float) -> np.ndarray:
-    """Per cycle: inside a telemetry gap or within ``settle_s`` (s) after one."""
-    mask = filled.copy()
+def after_gap(t: np.ndarray, filled: np.ndarray, settle_s: float,
+              suspended: np.ndarray | None = None) -> np.ndarray:
+    """Per cycle: inside a telemetry gap, ``suspended``, or within ``settle_s`` (s) after a
+    gap."""
+    mask = filled.copy() if suspended is None else filled | suspended
     for i, j in runs(filled):
         mask[i: int(np.searchsorted(t, t[j - 1] + settle_s))] = True
     return mask
 
 
 def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
-            params: ControllerParams, y: np.ndarray, configs: DetectorConfigs) -> PassAnalysis:
-    """The shared analyses of one pass. ``y`` is the TRE measurement V/k_m (rad/s)."""
+            params: ControllerParams, y: np.ndarray, configs: DetectorConfigs,
+            resettling: np.ndarray | None = None) -> PassAnalysis:
+    """The shared analyses of one pass. ``y`` is the TRE measurement V/k_m (rad/s);
+    ``resettling`` (n,) bool where the rerun resettles after a discontinuity (None: nowhere)."""
+    suspended = cycles.filled.copy() if resettling is None else cycles.filled | resettling
     inertia = params.inertia
     wx = best.omega_x
     wy = best.omega_y
@@ -97,7 +106,8 @@ def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
     windows = dissipation_windows(cycles.t, cycles.filled, wx, wy, ht2, hz, impulse, inertia,
                                   configs.dissipation)
     return PassAnalysis(
-        after_gap=after_gap(cycles.t, cycles.filled, configs.telemetry.gap_settle_s),
+        suspended=suspended,
+        after_gap=after_gap(cycles.t, cycles.filled, configs.telemetry.gap_settle_s, suspended),
         zcd_steps=counter_steps(rerun.zcd_count, zcd_bits),
         onboard_zcd_steps=counter_steps(cycles.onboard.zcd_count, zcd_bits),
         acc_steps=acc_steps, ht2=ht2, hz=hz, firing=eff, broken=broken, effect_ratio=ratio,

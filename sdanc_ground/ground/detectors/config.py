@@ -208,6 +208,10 @@ class MismatchConfig:
 
     merge_gap_s: float = setting(30.0, "differing cycles closer than this are one event",
                                  unit="s", lo=0.0)
+    resync_grid_steps: float = setting(50.0, "after a resync from schema-1.0.0 housekeeping "
+                                       "(values on the DBC grid) the rerun's estimates agree "
+                                       "with the onboard to this many grid steps",
+                                       unit="grid steps", lo=0.0)
 
 
 @dataclass(frozen=True)

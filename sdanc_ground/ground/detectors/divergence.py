@@ -15,8 +15,8 @@ from .view import DetectionView
 def detect(view: DetectionView) -> list[Anomaly]:
     """Windowed RMS of the innovations above ``innovation_factor`` x ``model_error_factor`` x
     the quantization spread, and rising: more than ``rise_factor`` times the level it had
-    settled to over the previous ``lookback_s``. The TRE's own transient after the start or a
-    gap decays (convergence) and is not tested."""
+    settled to over the previous ``lookback_s``. The TRE's own transient after the start, a
+    gap or a resync decays (convergence) and is not tested, nor the rerun while it resettles."""
     t, rr, p, cfg = view.t, view.rerun, view.params, view.configs.divergence
     nu = rr.innovation
     km = p.inertia.km(p.acc_radius_m)
@@ -30,7 +30,7 @@ def detect(view: DetectionView) -> list[Anomaly]:
     rms = np.sqrt(np.convolve(nu * nu, np.ones(w) / w, mode="same"))
     settle = np.ones(len(t), dtype=bool)
     settle[: cfg.settle_windows * w] = False
-    for i, j in runs(view.cycles.filled):
+    for i, j in runs(view.analysis.suspended):
         settle[i: j + cfg.settle_windows * w] = False
     back = max(1, int(cfg.lookback_s / h))
     past_min = pd.Series(rms).rolling(back, min_periods=1).min().shift(1).bfill().to_numpy()

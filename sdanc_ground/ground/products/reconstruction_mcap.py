@@ -65,9 +65,10 @@ CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
 BLOCK_CYCLES = 1024
 """Cycles whose ground messages are built at once: large enough for the per-column bulk
 conversion to pay, small enough to keep about 1.5 MB of texts (about a chunk's worth)."""
-_SCLK = re.compile(rb'"sclk_ms":(-?[0-9]+)')
+_SCLK = re.compile(rb'"sclk_ms"\s*:\s*(-?[0-9]+)')
 """The ``sclk_ms`` of a clock message: a top-level integer of both schemas, the only key so
-named (the tests check the cycle times against ``json.loads`` of the messages)."""
+named, with or without JSON's optional white space (other writers put a space after the colon;
+the tests check the cycle times against ``json.loads`` of the messages)."""
 _NS_PER_MS = 1_000_000
 _GROUND_KEYS = ("rerun", "best", "anomalies")
 
