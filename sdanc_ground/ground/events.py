@@ -21,6 +21,7 @@ KINDS = (
     "missed_zero_crossing",
     "dissipation_over_limit",
     "acc_failure",
+    "acc_misalignment",
     "sun_sensor_dropout",
     "spurious_sun_pulse",
     "telemetry_gap",

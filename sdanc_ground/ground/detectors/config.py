@@ -79,35 +79,63 @@ class DissipationConfig:
 
 @dataclass(frozen=True)
 class AccelerometerConfig:
-    """A dead, stuck or biased accelerometer, from the common mode of the pair."""
+    """A dead, stuck or biased accelerometer; a misalignment off the onboard value (all causal)."""
 
-    window_s: float = setting(1.0, "the common-mode rate is tested per window of this length",
-                              unit="s", lo=0.0)
+    window_s: float = setting(1.0, "the state is evaluated at the end of each window of this "
+                              "length", unit="s", lo=0.0)
     min_windows: int = setting(4, "passes shorter than this many windows are not tested",
                                unit="windows", lo=1)
-    quantization_sigmas: float = setting(3.0, "the healthy bound allows this many quantization "
-                                         "steps of common-mode rate", lo=0.0)
+    fit_s: float = setting(20.0, "the common-mode rate is fitted over the trailing this long "
+                           "(a 0.05 m/s^2 bias is then found within 30 s)", unit="s", lo=1.0)
+    fit_periods: float = setting(2.0, "the trailing fit spans at least this many nutation "
+                                 "periods, so the centre-of-mass ripple is fitted out", lo=1.0)
+    max_fit_s: float = setting(40.0, "the trailing fit is never longer than this (at low spin "
+                               "the ripple is small and is bounded instead)", unit="s", lo=1.0)
+    min_fit_s: float = setting(5.0, "no verdict from a trailing fit shorter than this (after "
+                               "the start or a gap)", unit="s", lo=0.0)
+    quantization_sigmas: float = setting(5.0, "the healthy bound allows this many sigmas of the "
+                                         "fitted rate (at least the quantization floor)", lo=0.0)
     cm_offset_max_m: float = setting(0.02, "the largest centre-of-mass offset the design allows "
                                      "(the paper: 2 cm)", unit="m", lo=0.0)
-    fit_iterations: int = setting(5, "passes of the robust fit that drop the failed stretch",
-                                  lo=1)
-    min_fit_windows: int = setting(3, "the robust fit needs at least this many healthy windows",
-                                   unit="windows", lo=2)
-    outlier_mads: float = setting(6.0, "residuals beyond this many robust sigmas (1.4826 MAD) are "
-                                  "outliers", lo=0.0)
-    frozen_other_counts: int = setting(2, "a window is frozen when one counter did not move while "
-                                       "the other moved at least this many counts",
-                                       unit="counts", lo=1)
-    frozen_majority: float = setting(0.5, "the frozen accelerometer is blamed when it was frozen "
-                                     "in more than this fraction of the event's windows", lo=0.0,
-                                     hi=1.0)
-    history_windows: int = setting(10, "the healthy misalignment is taken from before the event "
-                                   "when at least this many windows precede it", unit="windows",
-                                   lo=1)
+    misalignment_tolerance_rad: float = setting(0.005, "the true misalignment may differ from "
+                                                "the onboard one by this much (+-5 mrad) "
+                                                "without an acc_failure", unit="rad", lo=0.0)
+    thrust_tolerance: float = setting(0.1, "the axial thrust level is known to this (the paper: "
+                                      "+-10 %): its common mode is allowed", lo=0.0)
+    jump_counts: float = setting(4.0, "a common-mode step over one cycle beyond this many counts "
+                                 "is a jump (a healthy pair steps at most one)", unit="counts",
+                                 lo=1.0)
+    frozen_other_counts: int = setting(2, "frozen: one counter unchanged while the other "
+                                       "(less the thrust) spans this many counts (a healthy "
+                                       "pair spans at most one meanwhile)", unit="counts", lo=1)
+    frozen_majority: float = setting(0.5, "a counter is blamed as frozen when frozen in more "
+                                     "than this fraction of the cycles since it first was (a "
+                                     "bias on the other only flickers it)", lo=0.0, hi=1.0)
+    history_s: float = setting(10.0, "the healthy misalignment for the blame is the rerun's this "
+                               "long before the trailing fit that first saw the fault", unit="s",
+                               lo=0.0)
     merge_gap_s: float = setting(15.0, "fault windows closer than this are one event (stuck "
                                  "bits come and go)", unit="s", lo=0.0)
-    persistence_s: float = setting(3.0, "a fault must last this long to be an event", unit="s",
-                                   lo=0.0)
+    persistence_s: float = setting(3.0, "a fault must last this long to be an event; the blame "
+                                   "uses only these first seconds (causal)", unit="s", lo=0.0)
+    misalignment_settle_s: float = setting(30.0, "the rerun's misalignment estimate is not "
+                                           "read before this (its transient)", unit="s",
+                                           lo=0.0)
+    misalignment_window_s: float = setting(30.0, "the misalignment is fitted over the trailing "
+                                           "this long at least (and at least fit_periods "
+                                           "nutation periods)", unit="s", lo=1.0)
+    misalignment_max_s: float = setting(90.0, "the misalignment fit is never longer than this",
+                                        unit="s", lo=1.0)
+    misalignment_min_offset_rad: float = setting(0.001, "a misalignment off the onboard value "
+                                                 "by less than this is not reported (the TRE "
+                                                 "absorbs it)", unit="rad", lo=0.0)
+    misalignment_sigmas: float = setting(5.0, "and it must be off by this many of its sigmas",
+                                         lo=0.0)
+    misalignment_sigma_floor_rad: float = setting(5e-5, "added to the fit's sigma in quadrature "
+                                                  "(the spin rate's and the ripple model's "
+                                                  "share)", unit="rad", lo=0.0)
+    min_spin_rpm: float = setting(2.0, "below this spin the misalignment drift is too small to "
+                                  "estimate it", unit="rpm", lo=0.0)
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,9 @@ REGISTRY: dict[str, KindInfo] = {
                                        "stability limit"),
     "acc_failure": KindInfo("accelerometer", "critical", AccelerometerConfig,
                             "an accelerometer dead, stuck or biased"),
+    "acc_misalignment": KindInfo("accelerometer", "info", AccelerometerConfig,
+                                 "misalignment differs from the onboard value (estimate and "
+                                 "sigma)"),
     "sun_sensor_dropout": KindInfo("sun", "warning", SunConfig, "sun pulses missing"),
     "spurious_sun_pulse": KindInfo("sun", "warning", SunConfig,
                                    "a sun pulse where none was due"),
