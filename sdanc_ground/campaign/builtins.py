@@ -41,18 +41,25 @@ BUILTIN_SPECS: dict[str, dict[str, Any]] = {
         },
     },
     "ground-accuracy": {
-        "description": "dispersed 300 s spin-downs replayed on the ground: best-estimate errors "
-                       "against truth and normalized errors (error / sigma)",
+        "description": "dispersed 150 s spin-downs replayed on the ground (35-70 rpm, 1-5 deg, "
+                       "0-1 W, thrust +-10 %, misalignment, CM offset, sun): best-estimate "
+                       "errors against truth and normalized errors (error / sigma)",
         "base": "nominal",
         "runs": 50,
         "seed": 11,
-        "set": {"duration_s": 300.0},
+        "set": {"duration_s": 150.0},
         "dispersions": {
-            "initial.spin_rpm": {"dist": "uniform", "lo": 60.0, "hi": 70.0},
+            "initial.spin_rpm": {"dist": "uniform", "lo": 35.0, "hi": 70.0},
             "initial.nutation_deg": {"dist": "uniform", "lo": 1.0, "hi": 5.0},
+            "initial.nutation_phase_deg": {"dist": "uniform", "lo": -180.0, "hi": 180.0},
+            "dissipation.power_w": {"dist": "uniform", "lo": 0.0, "hi": 1.0},
+            "actuators.axial_thrust_error": _THRUST_10PCT,
+            "actuators.spin_thrust_error": _THRUST_10PCT,
+            "spacecraft.cm_offset_m": _CM_2CM,
             "sun.elevation_deg": {"dist": "uniform", "lo": -30.0, "hi": 30.0},
-            "sensors.acc_misalignment_mrad": {"dist": "normal", "mean": 12.0, "sd": 1.0,
-                                              "lo": 9.0, "hi": 15.0},
+            "sun.eclipse_exit_s": {"dist": "uniform", "lo": 0.0, "hi": 100.0},
+            "sensors.acc_misalignment_mrad": {"dist": "normal", "mean": 12.0, "sd": 2.0,
+                                              "lo": 7.0, "hi": 17.0},
         },
     },
 }

@@ -53,6 +53,8 @@ GROUND_COLUMNS: dict[str, str] = {
     "best_final_spin_rpm": "float64", "best_max_nutation_deg": "float64",
     **{f"err_{name}_rms": "float64" for name, _ in _ESTIMATES},
     **{f"nerr_{name}_rms": "float64" for name, _ in _ESTIMATES},
+    **{f"nerr_{name}_mean": "float64" for name, _ in _ESTIMATES},
+    "nerr_power_rms": "float64", "nerr_power_mean": "float64", "power_windows": "Int64",
 }
 """Ground result columns (replay against truth) and their dtypes; NA without a replay."""
 
@@ -98,8 +100,10 @@ def truth_outcome(sim: Any, config: OutcomeConfig = OutcomeConfig()) -> dict[str
 def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
     """Ground columns from a ``ReplayResult`` measured against the run's truth table.
 
-    err_*_rms: RMS of best estimate minus truth over the pass (rpm, deg, rad/s); nerr_*_rms: RMS
-    of that error divided by the estimate's one-sigma (about 1 when the sigmas are honest).
+    err_*_rms: RMS of best estimate minus truth over the pass (rpm, deg, rad/s); nerr_*_rms and
+    nerr_*_mean: RMS and mean of that error divided by the estimate's one-sigma (about 1 and 0
+    when the sigmas are honest); the same for the dissipated power of each dissipation window
+    (nerr_power_*, against the truth at the window's middle; NaN without windows).
     """
     rec = result.reconstruction
     report = result.recording.report
@@ -121,9 +125,24 @@ def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
         ok = np.isfinite(err)
         row[f"err_{name}_rms"] = float(np.sqrt(np.mean(err[ok] ** 2))) if ok.any() else math.nan
         ok &= np.isfinite(sigma) & (sigma > 0.0)
-        row[f"nerr_{name}_rms"] = (float(np.sqrt(np.mean((err[ok] / sigma[ok]) ** 2)))
-                                   if ok.any() else math.nan)
+        z = err[ok] / sigma[ok]
+        row[f"nerr_{name}_rms"] = float(np.sqrt(np.mean(z * z))) if ok.any() else math.nan
+        row[f"nerr_{name}_mean"] = float(np.mean(z)) if ok.any() else math.nan
+    row.update(power_outcome(result, truth))
     return row
+
+
+def power_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
+    """Normalized errors of the dissipated power per dissipation window, against the truth
+    (W) at the window's middle: nerr_power_rms, nerr_power_mean and power_windows."""
+    win = result.view.analysis.dissipation
+    mid = 0.5 * (np.asarray(win.t_start) + np.asarray(win.t_end))
+    true = np.interp(mid, truth["t"].to_numpy(), truth["dissipation_w"].to_numpy())
+    z = (np.asarray(win.power_w) - true) / np.asarray(win.sigma_w)
+    z = z[np.isfinite(z)]
+    return {"nerr_power_rms": float(np.sqrt(np.mean(z * z))) if len(z) else math.nan,
+            "nerr_power_mean": float(np.mean(z)) if len(z) else math.nan,
+            "power_windows": len(z)}
 
 
 def batch_outcome(result: Any) -> dict[str, Any]:
@@ -156,3 +175,30 @@ BATCH_COLUMNS: dict[str, str] = {
     "best_max_nutation_deg": "float64", "report": "string",
 }
 """replay-batch result columns and their dtypes (NA for a recording that failed)."""
+
+
+CALIBRATED = {"spin_rpm": "spin rate", "nutation_deg": "nutation angle",
+              "omega_x": "omega_x", "omega_y": "omega_y", "power": "dissipated power"}
+"""Column stem -> quantity whose sigma is calibrated (nerr_<stem>_rms and _mean per run)."""
+
+CALIBRATION_RMS = (0.7, 1.4)
+"""Honest sigmas: the pooled RMS of the normalized errors lies within these (issue 13)."""
+CALIBRATION_MEAN = 0.5
+"""and their mean within +- this."""
+
+
+def calibration_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per calibrated quantity over the ok runs: the pooled RMS and the mean of the normalized
+    error (each run weighs alike), the runs used, and whether both are within the bounds."""
+    ok = runs[runs["status"] == "ok"]
+    rows = []
+    for stem, what in CALIBRATED.items():
+        rms = ok[f"nerr_{stem}_rms"].astype(float).to_numpy()
+        mean = ok[f"nerr_{stem}_mean"].astype(float).to_numpy()
+        keep = np.isfinite(rms) & np.isfinite(mean)
+        r = float(np.sqrt(np.mean(rms[keep] ** 2))) if keep.any() else math.nan
+        m = float(np.mean(mean[keep])) if keep.any() else math.nan
+        rows.append({"quantity": what, "runs": int(keep.sum()), "rms": r, "mean": m,
+                     "within": bool(CALIBRATION_RMS[0] <= r <= CALIBRATION_RMS[1]
+                                    and abs(m) <= CALIBRATION_MEAN)})
+    return pd.DataFrame(rows)

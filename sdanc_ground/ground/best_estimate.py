@@ -214,14 +214,21 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
     hz = inertia.iz * spin
     nut = np.arctan2(ht, hz)
-    sig_ht = np.hypot(inertia.ix * sm.sigma[:, 0], inertia.iy * sm.sigma[:, 1]) / math.sqrt(2.0)
+    # model errors the smoother and the fit cannot see, calibrated over the ground-accuracy
+    # campaign (normalized errors RMS ~1): relative to omega_t and to the spin
+    wt = np.hypot(wx, wy)
+    sig_wx = np.hypot(sm.sigma[:, 0], smoother.transverse_model_rel * wt)
+    sig_wy = np.hypot(sm.sigma[:, 1], smoother.transverse_model_rel * wt)
+    sig_spin = np.hypot(fit.sigma, spin * (spin_fit.spin_model_rel
+                                           + spin_fit.spin_model_nutation * nut**2))
+    sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
-                       nut * fit.sigma / spin)  # ht error, and the spin error in Iz * omega_z
+                       nut * sig_spin / spin)  # ht error, and the spin error in Iz * omega_z
     return BestEstimate(
         omega_x=wx, omega_y=wy, spin_rate=spin, alpha_z=fit.alpha,
         misalignment=-sm.x[:, 3] * km / params.acc_radius_m, nutation_rad=nut,
-        sigma_omega_x=sm.sigma[:, 0], sigma_omega_y=sm.sigma[:, 1],
-        sigma_spin_rate=fit.sigma, sigma_nutation_rad=sig_nut,
+        sigma_omega_x=sig_wx, sigma_omega_y=sig_wy,
+        sigma_spin_rate=sig_spin, sigma_nutation_rad=sig_nut,
         sigma_misalignment=sm.sigma[:, 3] * km / params.acc_radius_m,
         innovation=sm.innovation, sun_intervals=fit.n_sun, crossing_intervals=fit.n_crossings,
         rejected_events=fit.rejected,

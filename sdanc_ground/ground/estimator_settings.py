@@ -32,6 +32,10 @@ class SmootherSettings:
         10.0, "above this nutation the sink's effect on the spin is not modelled (zero "
         "expected): the firing terms of H_t^2 hold only at small angles", unit="deg", lo=0.0,
         hi=90.0)
+    transverse_model_rel: float = setting(
+        0.008, "one-sigma model error of omega_x, omega_y relative to omega_t, added to the "
+        "smoother's sigma (misalignment and spin errors it cannot see; measured 0.25-1.4 % "
+        "over the ground-accuracy campaign)", lo=0.0)
     sun_jitter_per_rad: float = setting(
         0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "
         "tan(elevation)): 0.5 covers sun elevations up to about 25 deg", unit="rad/rad", lo=0.0)
@@ -63,6 +67,13 @@ class SpinFitSettings:
     max_knot_spacing_s: float = setting(
         120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
         unit="s", lo=1.0)
+    spin_model_rel: float = setting(
+        4e-4, "relative one-sigma model error of the fitted spin, added to the fit's sigma "
+        "(thrust level, sink and sun geometry; measured 0-1e-3 over the ground-accuracy "
+        "campaign)", lo=0.0)
+    spin_model_nutation: float = setting(
+        0.1, "plus this times the nutation squared (rad^2): the nutation terms of the events' "
+        "rates grow with it", unit="1/rad^2", lo=0.0)
     outlier_sigmas: float = setting(
         5.0, "an event whose residual exceeds this many sigmas is rejected (a spurious or "
         "missed event)", lo=1.0)
