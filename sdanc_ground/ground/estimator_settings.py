@@ -33,7 +33,7 @@ class SmootherSettings:
         "expected): the firing terms of H_t^2 hold only at small angles", unit="deg", lo=0.0,
         hi=90.0)
     transverse_model_rel: float = setting(
-        0.008, "one-sigma model error of omega_x, omega_y relative to omega_t, added to the "
+        0.009, "one-sigma model error of omega_x, omega_y relative to omega_t, added to the "
         "smoother's sigma (misalignment and spin errors it cannot see; measured 0.25-1.4 % "
         "over the ground-accuracy campaign)", lo=0.0)
     sun_jitter_per_rad: float = setting(
@@ -49,11 +49,11 @@ class SpinFitSettings:
         20e-6, "one-sigma timing error of a sun-pulse leading edge (us quantization and edge "
         "jitter)", unit="s", lo=0.0)
     crossing_systematic: float = setting(
-        1e-4, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
-        "phase residue)", lo=0.0)
+        8e-4, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
+        "phase residue; calibrated over the ground-accuracy campaign)", lo=0.0)
     sun_systematic: float = setting(
-        2e-5, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
-        "their rate)", lo=0.0)
+        1e-4, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
+        "their rate, sun geometry; calibrated over the ground-accuracy campaign)", lo=0.0)
     min_events_for_scatter: int = setting(
         20, "events of one kind needed before their observed scatter replaces their a-priori "
         "sigma", lo=2)
@@ -67,13 +67,10 @@ class SpinFitSettings:
     max_knot_spacing_s: float = setting(
         120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
         unit="s", lo=1.0)
-    spin_model_rel: float = setting(
-        4e-4, "relative one-sigma model error of the fitted spin, added to the fit's sigma "
-        "(thrust level, sink and sun geometry; measured 0-1e-3 over the ground-accuracy "
-        "campaign)", lo=0.0)
     spin_model_nutation: float = setting(
-        0.1, "plus this times the nutation squared (rad^2): the nutation terms of the events' "
-        "rates grow with it", unit="1/rad^2", lo=0.0)
+        0.5, "relative one-sigma model error of the fitted spin per rad^2 of nutation, added to "
+        "the fit's sigma (the sink and the nutation terms of the events' rates; calibrated over "
+        "the ground-accuracy campaign)", unit="1/rad^2", lo=0.0)
     outlier_sigmas: float = setting(
         5.0, "an event whose residual exceeds this many sigmas is rejected (a spurious or "
         "missed event)", lo=1.0)

@@ -11,11 +11,11 @@ from sdanc_ground.campaign.outcome import CALIBRATED, calibration_table
 from sdanc_ground.campaign.run import run_one
 from sdanc_ground.campaign.spec import load_spec
 
-RUNS = 4
+RUNS = 8
 
 
 def test_normalized_errors_are_calibrated(tmp_path):
-    spec = load_spec("ground-accuracy", ("set.duration_s=100",), runs=RUNS)
+    spec = load_spec("ground-accuracy", ("set.duration_s=80",), runs=RUNS)
     runs = pd.DataFrame([run_one(spec, i, tmp_path / f"run-{i}") for i in range(RUNS)])
     table = calibration_table(runs)
     print("\n" + table.to_string(index=False))

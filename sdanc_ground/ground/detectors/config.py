@@ -71,7 +71,7 @@ class DissipationConfig:
                                        "nutation (fitted to the two measurements above)", lo=1.0)
     edge_s: float = setting(5.0, "the smoother's start and end transients: no window and no "
                             "thrust fit this close to the pass's ends", unit="s", lo=0.0)
-    model_floor: float = setting(0.025, "relative sigma floor of the power: what the smoothed "
+    model_floor: float = setting(0.03, "relative sigma floor of the power: what the smoothed "
                                  "rates' amplitude error, the thrust and CM-offset dispersions "
                                  "leave (calibrated: normalized errors RMS ~1 over the "
                                  "ground-accuracy campaign)", lo=0.0)
