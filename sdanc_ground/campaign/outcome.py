@@ -97,15 +97,8 @@ def truth_outcome(sim: Any, config: OutcomeConfig = OutcomeConfig()) -> dict[str
     }
 
 
-def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
-    """Ground columns from a ``ReplayResult`` measured against the run's truth table.
-
-    err_*_rms: RMS of best estimate minus truth over the pass (rpm, deg, rad/s); nerr_*_rms and
-    nerr_*_mean: RMS and mean of that error divided by the estimate's one-sigma (about 1 and 0
-    when the sigmas are honest); the same for the dissipated power of each dissipation window
-    (nerr_power_*, against the truth at the window's middle; NaN without windows).
-    """
-    rec = result.reconstruction
+def _decode_and_anomaly_counts(result: Any) -> dict[str, Any]:
+    """The decode totals and the anomaly counts (by severity, by kind) of one replay."""
     report = result.recording.report
     row: dict[str, Any] = {
         "frames_kept": report.frames_kept,
@@ -115,6 +108,19 @@ def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
     row.update({f"anomalies_{s}": sum(a.severity == s for a in result.anomalies)
                 for s in SEVERITIES})
     row.update({f"anomaly_{k}": sum(a.kind == k for a in result.anomalies) for k in KINDS})
+    return row
+
+
+def ground_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
+    """Ground columns from a ``ReplayResult`` measured against the run's truth table.
+
+    err_*_rms: RMS of best estimate minus truth over the pass (rpm, deg, rad/s); nerr_*_rms and
+    nerr_*_mean: RMS and mean of that error divided by the estimate's one-sigma (about 1 and 0
+    when the sigmas are honest); the same for the dissipated power of each dissipation window
+    (nerr_power_*, against the truth at the window's middle; NaN without windows).
+    """
+    rec = result.reconstruction
+    row = _decode_and_anomaly_counts(result)
     t = np.asarray(rec["t"], dtype=float)
     row["best_final_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[-1])
     row["best_max_nutation_deg"] = float(np.nanmax(np.asarray(rec["best_nutation_deg"])))
@@ -148,17 +154,9 @@ def power_outcome(result: Any, truth: pd.DataFrame) -> dict[str, Any]:
 def batch_outcome(result: Any) -> dict[str, Any]:
     """replay-batch columns of one recording: decode totals, anomalies, key estimates."""
     rec = result.reconstruction
-    report = result.recording.report
-    row: dict[str, Any] = {
-        "format": result.recording.format,
-        "pass_length_s": float(np.asarray(rec["t"])[-1]),
-        "frames_kept": report.frames_kept,
-        "records_lost": report.records_lost,
-        "samples_missing": report.samples_missing,
-    }
-    row.update({f"anomalies_{s}": sum(a.severity == s for a in result.anomalies)
-                for s in SEVERITIES})
-    row.update({f"anomaly_{k}": sum(a.kind == k for a in result.anomalies) for k in KINDS})
+    row = {"format": result.recording.format,
+           "pass_length_s": float(np.asarray(rec["t"])[-1]),
+           **_decode_and_anomaly_counts(result)}
     row["best_first_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[0])
     row["best_final_spin_rpm"] = float(np.asarray(rec["best_spin_rpm"])[-1])
     row["best_max_nutation_deg"] = float(np.nanmax(np.asarray(rec["best_nutation_deg"])))

@@ -57,6 +57,7 @@ from .mcap_channels import (
     channel_specs,
 )
 from .mcap_codec import encode_texts
+from .mcap_output import RecordOutput
 
 MAGIC = b"\x89MCAP0\r\n"
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -115,7 +116,7 @@ def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
     return meta
 
 
-class McapWriter:
+class McapWriter(RecordOutput):
     """An MCAP file written block by block: ``write(frames)`` any number of times, then
     ``close()`` (or ``abort()`` to drop the handle without the summary).
 
@@ -211,19 +212,6 @@ class McapWriter:
             last[k] = t
             out.append(t)
         return out
-
-    def _put(self, data: bytes) -> None:
-        self.stream.write(data)
-        self.crc = zlib.crc32(data, self.crc)
-        self.offset += len(data)
-
-    def _record(self, record) -> tuple[int, int]:
-        builder = RecordBuilder()
-        record.write(builder)
-        data = builder.end()
-        start = self.offset
-        self._put(data)
-        return start, len(data)
 
     def _open(self, first_time: int) -> None:
         """Create the file and write everything before the first chunk (once)."""

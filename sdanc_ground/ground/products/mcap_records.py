@@ -44,6 +44,8 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from ...telemetry.mcap_output import RecordOutput
+
 MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
@@ -210,7 +212,7 @@ class ChunkBuilder:
         self.size += len(record)
 
 
-class McapOut:
+class McapOut(RecordOutput):
     """Writes one MCAP file to a binary stream: records in order, then ``finish``."""
 
     def __init__(self, stream: BinaryIO, library: str) -> None:
@@ -228,19 +230,6 @@ class McapOut:
         self.last_time = 0  # the latest, ns
         self._put(MAGIC)
         self._record(Header(profile="", library=library))
-
-    def _put(self, data: bytes) -> None:
-        self.stream.write(data)
-        self.crc = zlib.crc32(data, self.crc)
-        self.offset += len(data)
-
-    def _record(self, record) -> tuple[int, int]:
-        builder = RecordBuilder()
-        record.write(builder)
-        data = builder.end()
-        start = self.offset
-        self._put(data)
-        return start, len(data)
 
     def schema(self, schema: Schema) -> None:
         self.schemas.append(schema)
