@@ -4,10 +4,16 @@ The child gets an address-space limit (``RLIMIT_AS``, set before it execs) and i
 (so a shell line and everything it started are killed together on a timeout). It is reaped with
 ``os.wait4``, whose resource usage is that one child's (and its waited-for descendants'), so
 the peak RSS measured is the command's even when several cases run side by side.
+
+The child is started by a small launcher process (this module run as a script), never forked
+from the test process itself: Linux carries a process's RSS high-water mark across fork and
+exec into the child's ``ru_maxrss``, so a child forked from a pytest process that has grown to
+800 MB would report 800 MB whatever it did. The launcher, a bare interpreter, adds ~10 MB.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import resource
 import signal
@@ -52,7 +58,18 @@ def _limit_address_space() -> None:
 
 
 def run_bounded(argv: list[str], timeout_s: float, cwd: Path, shell: bool = False) -> Outcome:
-    """Run ``argv`` (or the bash line ``argv[0]`` when ``shell``) with the limits above."""
+    """Run ``argv`` (or the bash line ``argv[0]`` when ``shell``) with the limits above, through
+    the launcher (see the module doc)."""
+    request = json.dumps({"argv": argv, "timeout_s": timeout_s, "cwd": str(cwd), "shell": shell})
+    done = subprocess.run([sys.executable, __file__, request], capture_output=True,
+                          timeout=timeout_s + 60.0, stdin=subprocess.DEVNULL)
+    if done.returncode != 0:
+        raise RuntimeError(f"hostile launcher failed: {done.stderr.decode(errors='replace')}")
+    return Outcome(**json.loads(done.stdout))
+
+
+def _run_here(argv: list[str], timeout_s: float, cwd: Path, shell: bool = False) -> Outcome:
+    """The launcher's part: start the case, reap it with ``wait4``, measure it."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg",
                PYTHONDONTWRITEBYTECODE="1")
     args = ["bash", "-c", argv[0]] if shell else argv
@@ -89,3 +106,9 @@ def _kill_session(pid: int) -> None:
         os.killpg(pid, signal.SIGKILL)
     except ProcessLookupError:
         pass
+
+
+if __name__ == "__main__":  # the launcher: one case, its Outcome as JSON on stdout
+    req = json.loads(sys.argv[1])
+    outcome = _run_here(req["argv"], req["timeout_s"], Path(req["cwd"]), req["shell"])
+    sys.stdout.write(json.dumps(outcome.__dict__))
