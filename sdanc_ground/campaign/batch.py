@@ -16,6 +16,7 @@ from typing import Any
 import jinja2
 import pandas as pd
 
+from ..errors import SdancError
 from ..ground.replay import replay
 from .engine import open_client, run_tasks
 from .outcome import BATCH_COLUMNS, batch_outcome
@@ -37,7 +38,8 @@ def batch_task(index: int, input_path: str, out_dir: str) -> dict[str, Any]:
     try:
         result = replay(Path(input_path), Path(out_dir) / pass_dir_name(index, input_path))
         row.update(batch_outcome(result))
-    except Exception as exc:  # one unreadable pass is a failed row; the batch goes on
+    except (SdancError, OSError) as exc:  # an unreadable pass is a failed row; the batch goes
+        # on (a coding error is not an unreadable pass: it fails the task, and the tests)
         row.update(status="failed", error=f"{type(exc).__name__}: {exc}".splitlines()[0])
     row["wall_s"] = time.perf_counter() - t0
     row["worker"] = worker_name()

@@ -77,7 +77,7 @@ class WarmUp(WorkerPlugin):
         for name in self.modules:
             try:
                 importlib.import_module(name)
-            except Exception:  # only a cost: the first run imports it instead
+            except ImportError:  # an optional stack absent: the first run reports it instead
                 log.exception("worker warm-up: cannot import %s", name)
 
 
