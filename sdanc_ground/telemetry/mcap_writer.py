@@ -24,7 +24,6 @@ from collections.abc import Sequence
 from os import PathLike
 
 import zstandard
-from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
     Attachment,
@@ -33,13 +32,11 @@ from mcap.records import (
     Chunk,
     ChunkIndex,
     DataEnd,
-    Footer,
     Header,
     Metadata,
     MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
 from telemetry_schemas import SCHEMA_VERSION
@@ -57,9 +54,8 @@ from .mcap_channels import (
     channel_specs,
 )
 from .mcap_codec import encode_texts
-from .mcap_output import RecordOutput
+from .mcap_output import MAGIC, RecordOutput
 
-MAGIC = b"\x89MCAP0\r\n"
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk (a new chunk starts once this is reached)."""
 ZSTD_LEVEL = 3
@@ -340,31 +336,11 @@ class McapWriter(RecordOutput):
             ),
             MetadataIndex(offset=self.meta_at[0], length=self.meta_at[1], name=METADATA_NAME),
         ]
-        summary_start = self.offset
-        builder = RecordBuilder()
-        groups = []
-        for opcode, records in (
+        self._summary_and_footer((
             (Opcode.SCHEMA, schemas),
             (Opcode.CHANNEL, channels),
             (Opcode.STATISTICS, [stats]),
             (Opcode.CHUNK_INDEX, self.chunk_indexes),
             (Opcode.ATTACHMENT_INDEX, indexes[:1]),
             (Opcode.METADATA_INDEX, indexes[1:]),
-        ):
-            group_start = builder.count
-            for record in records:
-                record.write(builder)
-            groups.append(
-                SummaryOffset(opcode, summary_start + group_start, builder.count - group_start)
-            )
-        offsets_start = summary_start + builder.count
-        for group in groups:
-            group.write(builder)
-        summary = builder.end()
-        crc = zlib.crc32(summary)
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offsets_start), crc)
-        self._put(summary)
-        self._record(
-            Footer(summary_start=summary_start, summary_offset_start=offsets_start, summary_crc=crc)
-        )
-        self._put(MAGIC)
+        ))

@@ -27,7 +27,7 @@ from typing import BinaryIO
 
 import numpy as np
 import zstandard
-from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import (
     Attachment,
@@ -35,18 +35,15 @@ from mcap.records import (
     Channel,
     ChunkIndex,
     DataEnd,
-    Footer,
     Header,
     Metadata,
     MetadataIndex,
     Schema,
     Statistics,
-    SummaryOffset,
 )
 
-from ...telemetry.mcap_output import RecordOutput
+from ...telemetry.mcap_output import MAGIC, RecordOutput
 
-MAGIC = b"\x89MCAP0\r\n"
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
 ZSTD_LEVEL = 1
@@ -324,27 +321,8 @@ class McapOut(RecordOutput):
             metadata_count=len(self.metadata_indexes), chunk_count=len(self.chunk_indexes),
             message_start_time=self.first_time or 0, message_end_time=self.last_time,
             channel_message_counts=dict(sorted(self.counts.items())))
-        summary_start = self.offset
-        builder = RecordBuilder()
-        groups = []
-        for opcode, records in ((Opcode.SCHEMA, self.schemas), (Opcode.CHANNEL, self.channels),
-                                (Opcode.STATISTICS, [stats]),
-                                (Opcode.CHUNK_INDEX, self.chunk_indexes),
-                                (Opcode.ATTACHMENT_INDEX, self.attachment_indexes),
-                                (Opcode.METADATA_INDEX, self.metadata_indexes)):
-            group_start = builder.count
-            for record in records:
-                record.write(builder)
-            groups.append(SummaryOffset(opcode, summary_start + group_start,
-                                        builder.count - group_start))
-        offsets_start = summary_start + builder.count
-        for group in groups:
-            group.write(builder)
-        summary = builder.end()
-        crc = zlib.crc32(summary)
-        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, offsets_start),
-                         crc)
-        self._put(summary)
-        self._record(Footer(summary_start=summary_start, summary_offset_start=offsets_start,
-                            summary_crc=crc))
-        self._put(MAGIC)
+        self._summary_and_footer((
+            (Opcode.SCHEMA, self.schemas), (Opcode.CHANNEL, self.channels),
+            (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, self.chunk_indexes),
+            (Opcode.ATTACHMENT_INDEX, self.attachment_indexes),
+            (Opcode.METADATA_INDEX, self.metadata_indexes)))
