@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+from .cli.listing import aligned
 from .ground.replay import replay
 from .scenario import load_scenario
 from .simulate import save_run, simulate
@@ -27,9 +28,8 @@ def main(root: Path = Path("out/demo")) -> int:
     t0 = time.perf_counter()
     result = replay(paths[3], root / "replay")
     print(f"  {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    width = max(len(k) for k, _ in result.summary)
-    for key, value in result.summary:
-        print(f"{key:<{width}}  {value}")
+    for line in aligned(result.summary):
+        print(line)
     print(f"report: {result.report_path.resolve()}")
     return 0
 

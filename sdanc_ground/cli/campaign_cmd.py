@@ -14,6 +14,7 @@ from ..campaign.progress import Progress
 from ..campaign.run import run_one
 from ..campaign.spec import check_size, load_spec
 from ..errors import UsageError
+from .listing import aligned
 
 INTERRUPTED_EXIT = 130
 """The shell's code for a command stopped by SIGINT."""
@@ -80,10 +81,8 @@ def campaign_cmd(spec_source: str, out_dir: Path, runs: int | None, sets: tuple[
 @click.command("campaigns")
 def campaigns_cmd() -> None:
     """List the built-in campaigns, one line each."""
-    names = describe_specs()
-    width = max(len(name) for name, _ in names)
-    for name, description in names:
-        click.echo(f"{name:<{width}}  {description}")
+    for line in aligned(describe_specs()):
+        click.echo(line)
 
 
 @click.command("replay-batch")

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..ground.events import SEVERITIES, severity_rank
+from .listing import aligned
 from .paths import check_input, check_output_dir, reading
 from .telemetry_cmds import max_chunk_option
 
@@ -53,10 +54,8 @@ def replay_cmd(input_path: Path, out_dir: Path, params_file: Path | None,
             result = replay(input_path, out_dir, params_file=params_file, overrides=overrides,
                             progress=progress, max_chunk_mb=max_chunk_mb)
     if not quiet:
-        rows = result.summary
-        width = max(len(k) for k, _ in rows)
-        for key, value in rows:
-            click.echo(f"{key:<{width}}  {value}")
+        for line in aligned(result.summary):
+            click.echo(line)
         for a in result.anomalies:
             if a.severity != "info":
                 click.echo(f"  {a.severity:<8} {a.kind:<24} {a.t_start:9.2f} s  {a.summary}")

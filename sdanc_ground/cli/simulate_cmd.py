@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from .listing import aligned
 from .paths import check_output_dir, writing
 
 FORMATS = ("mcap", "blf", "asc", "log", "csv", "trc")
@@ -65,7 +66,5 @@ def scenarios_cmd() -> None:
     """List the built-in scenarios, one line each."""
     from ..scenario import describe_builtins
 
-    names = describe_builtins()
-    width = max(len(name) for name, _ in names)
-    for name, description in names:
-        click.echo(f"{name:<{width}}  {description}")
+    for line in aligned(describe_builtins()):
+        click.echo(line)
