@@ -36,6 +36,13 @@ def _spin(ax, run, title: str) -> None:
     ax.legend(fontsize=8)
 
 
+def _single(plot, run, title: str, path: Path) -> Path:
+    """One panel drawn by ``plot(ax, run, title)``, saved to ``path``."""
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    plot(ax, run, title)
+    return _save(fig, path)
+
+
 def _save(fig, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=_DPI)
@@ -53,25 +60,25 @@ def paper_figures(run: Callable[[str], SimulationResult], grid: Sequence[tuple],
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     fig45 = run("paper-fig4-5")
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    _rates(ax, fig45, "Fig. 4: actual and estimated transverse rates at high spin rates")
-    paths.append(_save(fig, out_dir / "fig4_transverse_high_spin.png"))
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    _spin(ax, fig45, "Fig. 5: actual and estimated spin rates at high spin rates")
-    paths.append(_save(fig, out_dir / "fig5_spin_high_spin.png"))
+    paths.append(_single(
+        _rates, fig45, "Fig. 4: actual and estimated transverse rates at high spin rates",
+        out_dir / "fig4_transverse_high_spin.png"))
+    paths.append(_single(
+        _spin, fig45, "Fig. 5: actual and estimated spin rates at high spin rates",
+        out_dir / "fig5_spin_high_spin.png"))
 
     low = run("paper-fig6-7")
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    _spin(ax, low, "Fig. 6: actual and estimated spin rates at low spin rates")
-    paths.append(_save(fig, out_dir / "fig6_spin_low_spin.png"))
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    _rates(ax, low, "Fig. 7: actual and estimated transverse rates at low spin rates")
-    paths.append(_save(fig, out_dir / "fig7_transverse_low_spin.png"))
+    paths.append(_single(
+        _spin, low, "Fig. 6: actual and estimated spin rates at low spin rates",
+        out_dir / "fig6_spin_low_spin.png"))
+    paths.append(_single(
+        _rates, low, "Fig. 7: actual and estimated transverse rates at low spin rates",
+        out_dir / "fig7_transverse_low_spin.png"))
 
     stable = run("paper-fig8-9")
-    fig, ax = plt.subplots(figsize=(9, 3.5))
-    _rates(ax, stable, "Fig. 8: transverse rates, stable case of energy dissipation (2.5 W)")
-    paths.append(_save(fig, out_dir / "fig8_transverse_2p5w.png"))
+    paths.append(_single(
+        _rates, stable, "Fig. 8: transverse rates, stable case of energy dissipation (2.5 W)",
+        out_dir / "fig8_transverse_2p5w.png"))
     fig, ax = plt.subplots(figsize=(9, 3.5))
     t = stable.truth.t.to_numpy()
     ax.plot(t, stable.truth.dissipation_w, lw=1.2)
