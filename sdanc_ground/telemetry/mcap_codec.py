@@ -11,6 +11,8 @@ Messages are JSON objects built from per-kind templates (no ``dataclasses.asdict
 round trip gives the same float), booleans as ``true``/``false``. Decoding parses one channel's
 messages of a chunk with a single ``json.loads`` and falls back to one message at a time only when
 something in the batch is wrong, so that each damaged message is reported on its own.
+The batch is parsed with orjson straight into columns (numpy arrays, one per field); the one
+message at a time fallback is the reference (``json.loads``) and decides every damaged case.
 """
 
 from __future__ import annotations
@@ -19,10 +21,13 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import starmap
-from operator import attrgetter, itemgetter
+from operator import attrgetter
+
+import numpy as np
+import orjson
 
 from . import contract
+from .columns import DTYPES
 from .contract import WireRangeError
 from .frames import Frame
 from .mcap_channels import ChannelSpec
@@ -114,20 +119,17 @@ def _column_holds(rule: contract.FieldRule, col: list) -> bool:
 # -- decoding ----------------------------------------------------------------------------------
 
 
-def decode_messages(spec: ChannelSpec, datas: list[bytes], times: list[int], where: str
-                    ) -> tuple[list[Frame | None], list[MessageDamage]]:
-    """Frames of one channel's messages (None where one could not be decoded) and the damage.
+def decode_columns(spec: ChannelSpec, datas: list[bytes], times: list[int], where: str
+                   ) -> tuple[dict[str, np.ndarray], np.ndarray | None, list[MessageDamage]]:
+    """Columns of one channel's decodable messages, which messages they are, and the damage.
 
-    times: each message's log_time (for the damage report); where: the place of the batch.
+    Returns (field -> array over the kept messages, boolean mask over ``datas`` of the kept ones
+    or None when every message was kept, damage). times: each message's log_time (for the damage
+    report); where: the place of the batch.
     """
-    try:
-        objs = json.loads(b"[" + b",".join(datas) + b"]")
-    except _DECODE_ERRORS:
-        objs = None
-    if type(objs) is list and len(objs) == len(datas) and _batch_ok(spec, objs):
-        getter = itemgetter(*spec.fields)
-        rows = list(map(getter, objs)) if len(spec.fields) > 1 else [(getter(o),) for o in objs]
-        return list(starmap(spec.cls, rows)), []
+    cols = _batch_columns(spec, datas)
+    if cols is not None:
+        return cols, None, []
     frames: list[Frame | None] = []
     damage: list[MessageDamage] = []
     for data, log_time in zip(datas, times, strict=True):
@@ -136,23 +138,35 @@ def decode_messages(spec: ChannelSpec, datas: list[bytes], times: list[int], whe
         frames.append(frame)
         if bad is not None:
             damage.append(bad)
-    return frames, damage
+    kept = [f for f in frames if f is not None]
+    dtypes = DTYPES[spec.kind]
+    out = {name: np.fromiter(map(attrgetter(name), kept), dtypes[name], len(kept))
+           for name in spec.fields}
+    return out, np.fromiter((f is not None for f in frames), bool, len(frames)), damage
 
 
-def _batch_ok(spec: ChannelSpec, objs: list) -> bool:
-    """True when every object has every field, of the exact JSON type, inside the contract."""
-    if not all(type(o) is dict for o in objs):
-        return False
+def _batch_columns(spec: ChannelSpec, datas: list[bytes]) -> dict[str, np.ndarray] | None:
+    """The columns of a batch in which every message is intact, else None (then each message is
+    decoded on its own): every object has every field, of the exact JSON type, in the contract."""
     try:
-        columns = [[o[name] for o in objs] for name in spec.fields]
+        objs = orjson.loads(b"[" + b",".join(datas) + b"]")
+    except orjson.JSONDecodeError:
+        return None
+    if len(objs) != len(datas) or not set(map(type, objs)) <= {dict}:
+        return None
+    try:
+        lists = [[o[name] for o in objs] for name in spec.fields]
     except KeyError:
-        return False
-    for name, jtype, col in zip(spec.fields, spec.json_types, columns, strict=True):
+        return None
+    dtypes = DTYPES[spec.kind]
+    out = {}
+    for name, jtype, col in zip(spec.fields, spec.json_types, lists, strict=True):
         if not set(map(type, col)) <= {_EXACT[jtype]}:
-            return False
+            return None
         if jtype != "boolean" and not _column_holds(contract.wire().rule(spec.kind, name), col):
-            return False
-    return True
+            return None
+        out[name] = np.array(col, dtype=dtypes[name]) if col else np.empty(0, dtypes[name])
+    return out
 
 
 def _decode_one(spec: ChannelSpec, data: bytes, what: str

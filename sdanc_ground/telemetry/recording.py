@@ -2,26 +2,69 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 
+from .columns import FrameColumns, FrameView, columns_from_frames
 from .frames import Frame
 from .report import DecodeReport
 
 
-@dataclass
 class Recording:
     """A decoded recording.
 
-    frames: the intact frames, in stream order (the order they appear in the file).
+    columns: the intact frames as columns, in stream order (the order they appear in the file;
+        see ``columns.FrameColumns``). This is what the decoders produce and what long recordings
+        should be read through.
+    frames: the same frames as ``Frame`` objects (a compatibility list, built on first use and
+        kept; ``view()`` walks them without holding them all).
     report: what could not be kept and every irregularity seen (DESIGN.md principle 4).
     metadata: string key/values carried by the file (MCAP metadata; CAN logs carry few).
     log_times_ns: ground receive time of each frame, ns since the Unix epoch, parallel to
         ``frames`` (advisory: several CAN log formats alter it), or None when the file has none.
     format: "blf", "asc", "log", "csv", "trc" or "mcap".
+
+    Build it from columns (``Recording.of_columns``) or, for tests and small tools, from frame
+    objects: ``Recording(frames, report, metadata, log_times_ns, format)``.
     """
 
-    frames: list[Frame]
-    report: DecodeReport
-    metadata: dict[str, str] = field(default_factory=dict)
-    log_times_ns: list[int] | None = None
-    format: str = ""
+    def __init__(self, frames: Sequence[Frame], report: DecodeReport,
+                 metadata: dict[str, str] | None = None,
+                 log_times_ns: Sequence[int | None] | None = None, format: str = "") -> None:
+        self.report = report
+        self.metadata = dict(metadata or {})
+        self.format = format
+        self._frames: list[Frame] | None = list(frames)
+        self.columns = columns_from_frames(self._frames, log_times_ns)
+
+    @classmethod
+    def of_columns(cls, columns: FrameColumns, report: DecodeReport,
+                   metadata: dict[str, str] | None = None, format: str = "") -> Recording:
+        """A recording of decoded columns (no frame object is built)."""
+        rec = cls.__new__(cls)
+        rec.report = report
+        rec.metadata = dict(metadata or {})
+        rec.format = format
+        rec._frames = None
+        rec.columns = columns
+        return rec
+
+    @property
+    def frames(self) -> list[Frame]:
+        """Every frame as an object, stream order (built on first use, then kept)."""
+        if self._frames is None:
+            self._frames = self.columns.frames()
+        return self._frames
+
+    def view(self) -> FrameView | list[Frame]:
+        """The frames, stream order, for one or more walks: the kept list when there is one,
+        else built block by block while walked (never all held)."""
+        return self._frames if self._frames is not None else self.columns.view()
+
+    @property
+    def log_times_ns(self) -> list[int] | None:
+        """Receive time of each frame, ns since the Unix epoch, or None (a new list)."""
+        times = self.columns.log_times_ns
+        return None if times is None else times.tolist()
+
+    def __len__(self) -> int:
+        return len(self.columns)

@@ -23,6 +23,7 @@ from .blf_reader import BLF_MAGIC, read_blf
 from .can_codec import CanFrameAssembler, default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
+from .columns import columns_from_frames
 from .frames import Frame
 from .inputs import Input, InputLimits, open_input
 from .mcap_reader import MAGIC as MCAP_MAGIC
@@ -121,7 +122,7 @@ def open_stream(path: str | Path, *, max_chunk_mb: float | None = None,
     finally:
         src.close()
     with _gc_paused():
-        check_sequence(rec.frames, rec.report)
+        check_sequence(rec.view(), rec.report)
     return rec
 
 
@@ -160,7 +161,9 @@ def _read_can(src: Input, fmt: str, limits: InputLimits) -> Recording:
         counts = report.counts()
         why = ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) or "no CAN messages"
         raise InputUnreadableError(f"{src.path}: no frame could be decoded as {fmt} ({why})")
-    return Recording(asm.frames, report, {}, list(asm.log_times_ns), fmt)
+    columns = columns_from_frames(asm.frames, asm.log_times_ns)
+    del asm
+    return Recording.of_columns(columns, report, {}, fmt)
 
 
 def write_stream(frames: Sequence[Frame], path: str | Path, fmt: str | None = None,
