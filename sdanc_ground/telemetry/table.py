@@ -4,19 +4,19 @@ Columns: ``kind``, ``sclk_ms`` (the frame's spacecraft clock; a sun pulse's lead
 to ms), ``sclk_s``, ``utc`` (from the latest clock correlation, or the first one before any; NaT
 without any), then every frame field of every kind (empty where a kind has no such field).
 Integer fields are nullable ``Int64`` (exact), booleans ``boolean``, scaled values ``float64``.
+Built from the decoders' columns (``columns_table``) with numpy scatters, no per-frame Python work.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import gc
 from collections.abc import Sequence
-from operator import attrgetter
 
 import numpy as np
 import pandas as pd
 
-from .frames import FRAME_TYPES, ClockCorrelation, Frame, frame_sclk_ms
+from .columns import FrameColumns, columns_from_frames
+from .frames import FRAME_TYPES, ClockCorrelation, Frame, SunPulse
 
 BASE_COLUMNS = ("kind", "sclk_ms", "sclk_s", "utc")
 
@@ -39,49 +39,38 @@ _NUMPY = {"int": np.int64, "float": np.float64, "bool": np.bool_}
 
 
 def frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
-    """The frame table of ``frames`` (see the module docstring)."""
-    was = gc.isenabled()
-    gc.disable()  # no cycles are made here; the collector's scans of the frames cost ~20%
-    try:
-        return _frames_table(frames)
-    finally:
-        if was:
-            gc.enable()
+    """The frame table of frame objects (see the module docstring)."""
+    return columns_table(columns_from_frames(frames))
 
 
-def _frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
-    n = len(frames)
-    kinds = np.empty(n, dtype=object)
+def columns_table(columns: FrameColumns) -> pd.DataFrame:
+    """The frame table of decoded columns (``Recording.columns``; see the module docstring)."""
+    n = len(columns)
+    kind_names = np.array([cls.KIND for cls in FRAME_TYPES], dtype=object)
+    kinds = kind_names[columns.kinds.astype(np.intp)] if n else np.empty(0, dtype=object)
     sclk = np.zeros(n, dtype=np.int64)
-    code = {cls: i for i, cls in enumerate(FRAME_TYPES)}
-    codes = np.fromiter(map(code.__getitem__, map(type, frames)), np.int8, n)
-    groups = {cls: np.flatnonzero(codes == c) for cls, c in code.items()}
-    groups = {cls: idx for cls, idx in groups.items() if len(idx)}
     values: dict[str, np.ndarray] = {}
     present: dict[str, np.ndarray] = {}
     for name, typ in FIELD_COLUMNS.items():
         values[name] = np.zeros(n, dtype=_NUMPY[typ])
         present[name] = np.zeros(n, dtype=bool)
-    for cls, idx in groups.items():
-        fields = [f.name for f in dataclasses.fields(cls)]
-        index = idx
-        items = list(map(frames.__getitem__, idx.tolist()))
-        kinds[index] = cls.KIND
-        for name in fields:
+    for cls in FRAME_TYPES:
+        idx = columns.positions(cls.KIND)
+        if not len(idx):
+            continue
+        for name, col in columns.fields[cls.KIND].items():
             if name == "sclk_ms":
-                sclk[index] = np.fromiter(map(attrgetter(name), items), np.int64, len(items))
+                sclk[idx] = col
             else:
-                column = values[name]
-                column[index] = np.fromiter(map(attrgetter(name), items), column.dtype,
-                                            len(items))
-                present[name][index] = True
-        if "sclk_ms" not in fields:
-            sclk[index] = np.fromiter(map(frame_sclk_ms, items), np.int64, len(items))
+                values[name][idx] = col
+                present[name][idx] = True
+        if cls is SunPulse:
+            sclk[idx] = columns.fields[cls.KIND]["edge_us"] // 1000
     out: dict[str, object] = {
         "kind": kinds,
         "sclk_ms": pd.arrays.IntegerArray(sclk, np.zeros(n, dtype=bool)),
         "sclk_s": sclk / 1000.0,
-        "utc": _utc(frames, sclk, groups.get(ClockCorrelation)),
+        "utc": _utc(columns, sclk),
     }
     for name, typ in FIELD_COLUMNS.items():
         missing = ~present[name]
@@ -96,14 +85,13 @@ def _frames_table(frames: Sequence[Frame]) -> pd.DataFrame:
     return pd.DataFrame(out, index=pd.RangeIndex(n))
 
 
-def _utc(frames: Sequence[Frame], sclk: np.ndarray, at: np.ndarray | None):
-    if at is None:
-        return pd.array([pd.NaT] * len(frames), dtype="datetime64[ns, UTC]")
-    corr = [(i, frames[i]) for i in at.tolist()]
-    starts = at
-    which = np.searchsorted(starts, np.arange(len(frames)), side="right") - 1
+def _utc(columns: FrameColumns, sclk: np.ndarray):
+    n = len(columns)
+    starts = columns.positions(ClockCorrelation.KIND)
+    if not len(starts):
+        return pd.array([pd.NaT] * n, dtype="datetime64[ns, UTC]")
+    corr = columns.fields[ClockCorrelation.KIND]
+    which = np.searchsorted(starts, np.arange(n), side="right") - 1
     which[which < 0] = 0
-    c_sclk = np.array([f.sclk_ms for _, f in corr], dtype=np.int64)[which]
-    c_utc = np.array([f.utc_ns for _, f in corr], dtype=np.int64)[which]
-    utc_ns = c_utc + (sclk - c_sclk) * 1_000_000
+    utc_ns = corr["utc_ns"][which] + (sclk - corr["sclk_ms"][which]) * 1_000_000
     return pd.to_datetime(utc_ns, unit="ns", utc=True)
