@@ -31,7 +31,7 @@ from .mcap_reader import read_mcap
 from .mcap_writer import write_mcap
 from .recording import Recording
 from .report import DecodeReport
-from .sequence import check_sequence
+from .sequence_columns import check_sequence_columns
 
 FORMATS = ("mcap", *CAN_FORMATS)
 
@@ -122,7 +122,7 @@ def open_stream(path: str | Path, *, max_chunk_mb: float | None = None,
     finally:
         src.close()
     with _gc_paused():
-        check_sequence(rec.view(), rec.report)
+        check_sequence_columns(rec.columns, rec.report)
     return rec
 
 
