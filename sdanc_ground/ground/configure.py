@@ -170,7 +170,7 @@ def _recording_load(recording: Recording,
 def _default_spin_rpm(recording: Recording) -> float:
     """The initial spin estimate when no load gives one: the first telemetered onboard estimate
     (where the onboard software started from), else the scenario default initial spin."""
-    first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
+    first = next((f for f in recording.view() if f.KIND == "housekeeping"), None)
     if first is not None:
         return abs(first.spin_rate_hat) / RPM
     return SCHEMA["initial"]["spin_rpm"].default

@@ -154,7 +154,7 @@ def replay(
     recording = open_stream(input_path, max_chunk_mb=max_chunk_mb)
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
-    cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
+    cycles = assemble(recording.view(), params.acc_counter_bits, str(input_path))
     timings["decoding"] = time.perf_counter() - t0
 
     tell("rerunning the SDANC and smoothing", 0.1)
