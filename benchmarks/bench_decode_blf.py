@@ -1,8 +1,11 @@
-"""Decode a one-hour BLF (20 Hz control cycle, ~170k frames) into the frame table.
+"""Decode a one-hour BLF (20 Hz control cycle, ~170k frames) into columns and the frame table.
 
-Prints frames/s and CAN messages/s of ``open_stream`` alone and of ``open_stream`` plus the frame
-table (``frames_table``), and the peak traced memory (tracemalloc) of the decode beside the size
-of what it returns. Run: ``python benchmarks/bench_decode_blf.py [--hours H]``.
+Prints frames/s and CAN messages/s as ranges over several runs, wall and CPU (the machine is
+shared: CPU time is the steadier figure), of ``open_stream`` (-> ``Recording.columns``), of it
+plus the frame table (``columns_table``), of a whole process that imports and decodes the file
+(wall, CPU, peak RSS), and the peak traced memory (tracemalloc) of the decode beside the size of
+what it returns. Target (issue 11): >= 400k frames/s.
+Run: ``python benchmarks/bench_decode_blf.py [--hours H] [--runs 3]``.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import time
 import tracemalloc
 from pathlib import Path
 
+from decode_timing import in_process, rate, whole_process
+
 from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import (
     AccSample,
@@ -24,7 +29,7 @@ from sdanc_ground.telemetry.frames import (
     SunPulse,
 )
 from sdanc_ground.telemetry.stream import open_stream, write_stream
-from sdanc_ground.telemetry.table import frames_table
+from sdanc_ground.telemetry.table import columns_table
 
 
 def synthetic_frames(hours: float, seed: int = 7) -> list:
@@ -55,7 +60,9 @@ def synthetic_frames(hours: float, seed: int = 7) -> list:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--hours", type=float, default=1.0)
+    parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
+    runs = args.runs
     frames = synthetic_frames(args.hours)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "long.blf"
@@ -63,21 +70,16 @@ def main() -> None:
         write_stream(frames, path, "blf")
         t_write = time.perf_counter() - t0
         size = path.stat().st_size
-        open_stream(path)  # warm caches (DBC parse, generated decoders)
+        assert open_stream(path).frames == frames, "decode differs from the frames written"
 
-        t0 = time.perf_counter()
-        rec = open_stream(path)
-        t_decode = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        table = frames_table(rec.frames)
-        t_table = time.perf_counter() - t0
-        assert rec.frames == frames, "decode differs from the frames written"
+        t_decode = in_process(lambda: open_stream(path), runs)
+        t_table = in_process(lambda: columns_table(open_stream(path).columns), runs)
+        whole = whole_process(str(path), len(frames), runs)
 
-        del rec, table
         tracemalloc.start()
         rec = open_stream(path)
         decoded_peak = tracemalloc.get_traced_memory()
-        table = frames_table(rec.frames)
+        table = columns_table(rec.columns)
         table_mem = table.memory_usage(deep=True).sum()
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
@@ -86,12 +88,13 @@ def main() -> None:
     n_msgs = n_frames + sum(1 for f in frames if isinstance(f, Housekeeping)) * 2 + sum(
         1 for f in frames if isinstance(f, ClockCorrelation)) + 1
     print(f"recording: {args.hours:g} h, {n_frames} frames, {n_msgs} CAN messages, "
-          f"BLF {size / 1e6:.1f} MB (written in {t_write:.1f} s)")
-    print(f"decode BLF -> frames:        {t_decode:6.2f} s  {n_frames / t_decode:9.0f} frames/s"
-          f"  {n_msgs / t_decode:9.0f} CAN messages/s")
-    print(f"decode BLF -> frame table:   {t_decode + t_table:6.2f} s  "
-          f"{n_frames / (t_decode + t_table):9.0f} frames/s  (table {t_table:.2f} s)")
-    print(f"peak traced memory: decode {decoded_peak[1] / 1e6:.0f} MB (frames kept "
+          f"BLF {size / 1e6:.1f} MB (written in {t_write:.1f} s); {runs} runs each")
+    print(rate("decode BLF -> columns:", n_frames, *t_decode)
+          + f"  ({n_msgs / min(t_decode[1]):.0f} CAN messages/s CPU)")
+    print(rate("decode BLF -> frame table:", n_frames, *t_table))
+    print(rate("whole process open_stream:", n_frames, whole[0], whole[1])
+          + f", peak RSS {min(whole[2]):.0f}..{max(whole[2]):.0f} MB")
+    print(f"peak traced memory: decode {decoded_peak[1] / 1e6:.0f} MB (columns kept "
           f"{decoded_peak[0] / 1e6:.0f} MB), decode + table {peak / 1e6:.0f} MB "
           f"(table itself {table_mem / 1e6:.0f} MB, BLF file {size / 1e6:.1f} MB)")
 

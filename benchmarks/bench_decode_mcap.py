@@ -1,13 +1,16 @@
 """MCAP codec throughput: write then decode a one-hour 20 Hz recording (~170k frames).
 
-Prints frames/s for ``write_mcap``, for ``read_mcap`` (file -> Recording.frames) and for
-``read_mcap`` + ``frames_table`` (file -> the pandas frame table),
-the library baseline (mcap ``iter_messages`` + one ``json.loads`` per message) for comparison,
-and the reader's memory: peak traced allocation during the read minus what the decoded table
-itself keeps, for a short and the full recording (the difference is the chunk-at-a-time working
-set and must not grow with the recording length), and the process peak RSS.
+Prints frames/s as ranges over several runs, wall and CPU (the machine is shared: CPU time is
+the steadier figure), for ``write_mcap``; ``read_mcap`` (file -> ``Recording.columns``);
+``open_stream`` (columns + the sequence checks); + ``columns_table`` (the pandas frame table);
+building the compatibility ``Recording.frames``; a whole process that imports and
+``open_stream``s the file (wall, CPU, peak RSS); the library baseline (mcap ``iter_messages`` +
+one ``json.loads`` per message); and the reader's memory: peak traced allocation during the read
+minus what the decoded columns keep, for a short and the full recording (the difference is the
+chunk-at-a-time working set and must not grow with the recording length).
+Target (issue 11): >= 400k frames/s into the columnar table.
 
-    .venv/bin/python benchmarks/bench_decode_mcap.py [--minutes 60]
+    .venv/bin/python benchmarks/bench_decode_mcap.py [--minutes 60] [--runs 3]
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import time
 import tracemalloc
 from pathlib import Path
 
+from decode_timing import in_process, rate, whole_process
 from mcap.reader import make_reader
 
 from sdanc_ground.telemetry.contract import on_grid
@@ -34,7 +38,8 @@ from sdanc_ground.telemetry.frames import (
 )
 from sdanc_ground.telemetry.mcap_reader import read_mcap
 from sdanc_ground.telemetry.mcap_writer import write_mcap
-from sdanc_ground.telemetry.table import frames_table
+from sdanc_ground.telemetry.stream import open_stream
+from sdanc_ground.telemetry.table import columns_table
 from telemetry_schemas import dbc_text
 
 CYCLE_MS = 50
@@ -105,7 +110,9 @@ def read_memory(path: Path) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=60.0)
+    parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
+    runs = args.runs
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mcap"
         frames = one_run(args.minutes)
@@ -114,21 +121,16 @@ def main() -> None:
         write_mcap(path, frames, metadata={"scenario_name": "bench"}, dbc_text=dbc_text())
         t_write = time.perf_counter() - t0
         size = path.stat().st_size
-        del frames
+        rec = read_mcap(path)  # warm caches (schema files)
+        assert rec.frames == frames and not rec.report.issues, "decode differs from the frames"
+        del frames, rec
         gc.collect()
 
-        read_mcap(path)  # warm caches (schema files)
-        t_read, t_table = [], []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            rec = read_mcap(path)
-            t_read.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            table = frames_table(rec.frames)
-            t_table.append(time.perf_counter() - t0)
-            assert len(rec.frames) == n == len(table) and not rec.report.issues
-            del rec, table
-            gc.collect()
+        t_read = in_process(lambda: read_mcap(path), runs)
+        t_open = in_process(lambda: open_stream(path), runs)
+        t_table = in_process(lambda: columns_table(read_mcap(path).columns), runs)
+        t_frames = in_process(lambda: read_mcap(path).frames, runs)
+        whole = whole_process(str(path), n, runs)
         baseline = library_baseline(path)
 
         short = Path(tmp) / "short.mcap"
@@ -141,20 +143,20 @@ def main() -> None:
         mem_short = read_memory(short)
         mem_full = read_memory(path)
 
-    print(f"recording: {args.minutes:g} min, {n} frames, {size / 1e6:.1f} MB on disk")
-    print(f"write_mcap:               {n / t_write:10.0f} frames/s  ({t_write:.2f} s)")
-    best = min(t_read)
-    print(f"read_mcap -> frames:      {n / best:10.0f} frames/s  ({best:.2f} s, best of 3)")
-    both = min(r + t for r, t in zip(t_read, t_table, strict=True))
-    print(
-        f"read_mcap -> frame table: {n / both:10.0f} frames/s  ({both:.2f} s, of which "
-        f"frames_table {min(t_table):.2f} s)"
-    )
+    print(f"recording: {args.minutes:g} min, {n} frames, {size / 1e6:.1f} MB on disk; "
+          f"{runs} runs each")
+    print(f"write_mcap:                        {n / t_write:9.0f} frames/s  ({t_write:.2f} s)")
+    print(rate("read_mcap -> columns:", n, *t_read))
+    print(rate("open_stream (+ sequence checks):", n, *t_open))
+    print(rate("read_mcap -> frame table:", n, *t_table))
+    print(rate("read_mcap -> Recording.frames:", n, *t_frames))
+    print(rate("whole process open_stream:", n, whole[0], whole[1])
+          + f", peak RSS {min(whole[2]):.0f}..{max(whole[2]):.0f} MB")
     print(f"library iter_messages + json.loads per message: {baseline:10.0f} messages/s")
     for label, (peak, held) in (("1/8 length", mem_short), ("full length", mem_full)):
         print(
-            f"read memory, {label:11s}: peak {peak:7.1f} MB traced, table {held:7.1f} MB, "
-            f"working set beyond the table {peak - held:6.1f} MB"
+            f"read memory, {label:11s}: peak {peak:7.1f} MB traced, columns {held:7.1f} MB, "
+            f"working set beyond them {peak - held:6.1f} MB"
         )
     print(f"process peak RSS: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3:.0f} MB")
 
