@@ -117,8 +117,7 @@ def columns_from_frames(frames: Iterable[Frame],
     fields: dict[str, dict[str, np.ndarray]] = {}
     for cls in FRAME_TYPES:
         kind = cls.KIND
-        idx = np.flatnonzero(kinds == code[cls]).tolist()
-        items = list(map(frames.__getitem__, idx))
+        items = list(map(frames.__getitem__, np.flatnonzero(kinds == code[cls]).tolist()))
         fields[kind] = {name: np.fromiter(map(attrgetter(name), items), DTYPES[kind][name],
                                           len(items))
                         for name in FIELDS[kind]}

@@ -161,7 +161,8 @@ def _read_can(src: Input, fmt: str, limits: InputLimits) -> Recording:
         counts = report.counts()
         why = ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) or "no CAN messages"
         raise InputUnreadableError(f"{src.path}: no frame could be decoded as {fmt} ({why})")
-    columns = columns_from_frames(asm.frames, asm.log_times_ns)
+    with _gc_paused():
+        columns = columns_from_frames(asm.frames, asm.log_times_ns)
     del asm
     return Recording.of_columns(columns, report, {}, fmt)
 
