@@ -28,8 +28,10 @@ def main() -> None:
         best = min(best, time.perf_counter() - t0)
     # the controller alone, fed the inputs of the same run
     from sdanc_ground.ground.cycles import assemble
+    from sdanc_ground.telemetry.columns import columns_from_frames
 
-    cycles = assemble(result.frames, scenario.controller_params().acc_counter_bits)
+    cycles = assemble(columns_from_frames(result.frames),
+                      scenario.controller_params().acc_counter_bits)
     inputs = cycles.inputs()
     ctrl = Sdanc(scenario.controller_params())
     t0 = time.perf_counter()

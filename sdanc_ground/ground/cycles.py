@@ -17,25 +17,11 @@ import numpy as np
 
 from ..errors import InputUnreadableError
 from ..sdanc.controller import MODE_SPIN_ON
-from ..sdanc.interfaces import CycleInput, SunPulseEdge, pulse_due
+from ..sdanc.interfaces import CycleInput, SunPulseEdge
+from ..telemetry.columns import FrameColumns
 from ..telemetry.contract import wire
-from ..telemetry.frames import (
-    AccSample,
-    AxialCommand,
-    ClockCorrelation,
-    Frame,
-    Housekeeping,
-    SpinThrusterState,
-    SunPulse,
-)
-from ..telemetry.timeline import (
-    DEFAULT_CYCLE_MS,
-    Discontinuity,
-    TimelineSettings,
-    infer_cycle_ms,
-    place_samples,
-    unwrap_near,
-)
+from ..telemetry.sequence import acc_before, place
+from ..telemetry.timeline import Discontinuity, Placement, TimelineSettings
 from .events import runs
 
 
@@ -123,133 +109,84 @@ def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
     return np.concatenate(([int(raw[0])], int(raw[0]) + np.cumsum(d)))
 
 
-def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
-             settings: TimelineSettings | None = None) -> PassCycles:
-    """Rebuild the control-cycle grid from decoded frames (in arrival order) on the pass
-    timeline (``timeline.place_samples``): every frame kind is put on the continuous clock of
-    the segment it arrived in; duplicates keep the first."""
-    acc: list[AccSample] = []
-    others: list[tuple[int, Frame]] = []  # (accelerometer samples before it, frame)
-    for f in frames:
-        if isinstance(f, AccSample):
-            acc.append(f)
-        else:
-            others.append((len(acc), f))
-    if len(acc) < 2:
+def _first_per(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct values of ``key`` (ascending) and the position of the first of each."""
+    values, first = np.unique(key, return_index=True)
+    return values, first
+
+
+def assemble(columns: FrameColumns, counter_bits: int, source: str = "input",
+             settings: TimelineSettings | None = None,
+             placement: Placement | None = None) -> PassCycles:
+    """Rebuild the control-cycle grid from decoded frames (columns, arrival order) on the pass
+    timeline (``timeline.place_samples``; ``placement`` when the decode stage has it): every
+    frame kind is put on the continuous clock of the segment it arrived in; duplicates keep
+    the first to arrive."""
+    acc = columns.fields["acc_sample"]
+    if len(acc["seq"]) < 2:
         raise InputUnreadableError(
             f"{source}: fewer than two accelerometer samples decoded; nothing to replay"
         )
-    contract = wire()
-    sclk_modulus = contract.sclk_wrap_ms
-    cycle_ms = infer_cycle_ms(acc, contract.seq_modulus, DEFAULT_CYCLE_MS)
-    pl = place_samples(acc, cycle_ms, contract.seq_modulus, sclk_modulus,
-                       settings or TimelineSettings())
+    sclk_modulus = wire().sclk_wrap_ms
+    pl = placement if placement is not None and settings is None else place(columns,
+                                                                            settings=settings)
+    cycle_ms = pl.cycle_ms
     n = pl.n_cycles
     clock = pl.clock0_ms + np.arange(n, dtype=np.int64) * cycle_ms
     sclk = clock + pl.offsets()
 
-    def cont_ms(before: int, value: int) -> int:
-        """The continuous clock of an SCLK value read after ``before`` samples, ms."""
-        j = max(before - 1, 0)
-        return unwrap_near(value, int(pl.ref_after[j]), sclk_modulus) - int(pl.offset_after[j])
+    def cont(kind: str, name: str = "sclk_ms", scale: int = 1) -> np.ndarray:
+        return pl.continuous(columns.fields[kind][name], acc_before(columns, kind), scale,
+                             sclk_modulus)
 
-    def cycle_of(c: int) -> int | None:
-        k, r = divmod(c - pl.clock0_ms, cycle_ms)
-        return k if r == 0 and 0 <= k < n else None
-
-    hk: dict[int, Housekeeping] = {}
-    axial: dict[int, AxialCommand] = {}
-    spin_changes: dict[int, bool] = {}
-    pulses: dict[int, SunPulse] = {}
-    corr: list[tuple[int, ClockCorrelation]] = []
-    for before, f in others:
-        if isinstance(f, SunPulse):
-            j = max(before - 1, 0)
-            edge = unwrap_near(f.edge_us, int(pl.ref_after[j]) * 1000, sclk_modulus * 1000) \
-                - int(pl.offset_after[j]) * 1000
-            pulses.setdefault(edge, SunPulse(edge, f.width_us))
-            continue
-        c = cont_ms(before, f.sclk_ms)
-        if isinstance(f, SpinThrusterState):
-            spin_changes.setdefault(c, f.on)
-        elif isinstance(f, ClockCorrelation):
-            corr.append((c, f))
-        else:
-            k = cycle_of(c)
-            if k is None:
-                continue
-            if isinstance(f, Housekeeping):
-                hk.setdefault(k, f)
-            elif isinstance(f, AxialCommand):
-                axial.setdefault(k, f)
+    def cycle_of(kind: str) -> tuple[np.ndarray, np.ndarray]:
+        """(cycle, position among the kind's frames) of the first frame of ``kind`` on each
+        cycle of the grid (frames off the grid are dropped)."""
+        k, r = np.divmod(cont(kind) - pl.clock0_ms, cycle_ms)
+        on = np.flatnonzero((r == 0) & (k >= 0) & (k < n))
+        rows, first = _first_per(k[on])
+        return rows, on[first]
 
     idx = pl.index
     present = pl.present
     raw = np.zeros((n, 2), dtype=np.int64)
-    healthy = np.ones((n, 2), dtype=bool)
-    samples = pl.samples
     period = 1 << counter_bits
     for col, name in enumerate(("acc1", "acc2")):
-        values = np.array([getattr(s, name) for s in samples], dtype=np.int64)
-        cont = _unwrap(values, counter_bits)
-        filled_cont = np.interp(np.arange(n), idx, cont)
+        values = acc[name][pl.arrival]
+        filled_cont = np.interp(np.arange(n), idx, _unwrap(values, counter_bits))
         raw[:, col] = np.rint(filled_cont).astype(np.int64) % period
         raw[idx, col] = values
-    healthy[idx, 0] = [s.healthy1 for s in samples]
-    healthy[idx, 1] = [s.healthy2 for s in samples]
-    for j in np.flatnonzero(~present):  # a filled cycle keeps the last known health
-        healthy[j] = healthy[j - 1]
+    # a filled cycle keeps the last known health (cycle 0 always has a sample)
+    last_kept = np.searchsorted(idx, np.arange(n), side="right") - 1
+    healthy = np.column_stack((acc["healthy1"][pl.arrival][last_kept],
+                               acc["healthy2"][pl.arrival][last_kept]))
 
-    pulse_list = sorted(pulses.values(), key=lambda p: p.edge_us)
-    edges = [SunPulseEdge(p.edge_us, p.width_us) for p in pulse_list]
-    due: list[tuple[SunPulseEdge, ...]] = []
-    start = 0
-    for s in clock.tolist():
-        stop = start
-        while stop < len(edges) and pulse_due(edges[stop], s):
-            stop += 1
-        due.append(tuple(edges[start:stop]))
-        start = stop
+    sun = columns.fields["sun_pulse"]
+    edges_all, first = _first_per(cont("sun_pulse", "edge_us", 1000))
+    widths = sun["width_us"][first]
+    due = _due_pulses(edges_all, widths, clock)
 
     hk_table = np.full((n, len(HK_FIELDS)), np.nan)
-    if hk:
-        rows = np.array(sorted(hk), dtype=np.int64)
-        values = [[getattr(hk[int(k)], f) for f in HK_FIELDS] for k in rows]
-        hk_table[rows] = np.array(values, dtype=float).reshape(-1, len(HK_FIELDS))
+    rows, at = cycle_of("housekeeping")
+    hk = columns.fields["housekeeping"]
+    for col, name in enumerate(HK_FIELDS):
+        hk_table[rows, col] = hk[name][at]
     onboard = OnboardTrack(*(hk_table[:, k].copy() for k in range(len(HK_FIELDS))))
 
     thruster = np.zeros(n, dtype=np.int64)
     on_ms = np.zeros(n, dtype=np.int64)
-    for k, cmd in axial.items():
-        thruster[k] = cmd.thruster
-        on_ms[k] = cmd.on_ms
-    spin_on = np.zeros(n, dtype=bool)
-    # the state is sent on change only: before the first change frame of the recording, take
-    # the housekeeping mode's "spin-down thrusters on" bit (2) of the first cycle that has one
-    modes = onboard.mode
-    first = np.flatnonzero(np.isfinite(modes))
-    state = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
-    changes = sorted(spin_changes.items())
-    # a change frame lost in a telemetry gap: after each gap, the mode bit of the first
-    # housekeeping takes over again
-    reseed = set()
-    for _, j in runs(~present):
-        after = first[np.searchsorted(first, j):]
-        if len(after):
-            reseed.add(int(after[0]))
-    ci = 0
-    for j, s in enumerate(clock.tolist()):
-        if j in reseed:
-            state = bool(int(modes[j]) & MODE_SPIN_ON)
-        while ci < len(changes) and changes[ci][0] <= s:
-            state = changes[ci][1]
-            ci += 1
-        spin_on[j] = state
+    rows, at = cycle_of("axial_command")
+    thruster[rows] = columns.fields["axial_command"]["thruster"][at]
+    on_ms[rows] = columns.fields["axial_command"]["on_ms"][at]
+    spin_on = _spin_state(onboard.mode, present, clock,
+                          *_first_per(cont("spin_thrusters")),
+                          columns.fields["spin_thrusters"]["on"])
 
     utc0 = None
-    if corr:
-        c, c0 = corr[0]
-        utc0 = c0.utc_ns + (int(clock[0]) - c) * 1_000_000
+    corr = columns.fields["clock_correlation"]
+    if len(corr["sclk_ms"]):
+        c = int(cont("clock_correlation")[0])
+        utc0 = int(corr["utc_ns"][0]) + (int(clock[0]) - c) * 1_000_000
     return PassCycles(
         sclk_ms=sclk,
         clock_ms=clock,
@@ -258,9 +195,9 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
         acc_raw=raw,
         healthy=healthy,
         filled=~present,
-        pulses=tuple(due),
-        sun_edges_us=np.array([p.edge_us for p in pulse_list], dtype=np.int64),
-        sun_widths_us=np.array([p.width_us for p in pulse_list], dtype=np.int64),
+        pulses=due,
+        sun_edges_us=edges_all,
+        sun_widths_us=widths,
         onboard=onboard,
         axial_thruster=thruster,
         axial_on_ms=on_ms,
@@ -268,3 +205,52 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
         utc0_ns=utc0,
         events=pl.events,
     )
+
+
+def _due_pulses(edges_us: np.ndarray, widths_us: np.ndarray, clock_ms: np.ndarray
+                ) -> tuple[tuple[SunPulseEdge, ...], ...]:
+    """The pulses each cycle consumes, by ``interfaces.pulse_due`` over the pulses in edge
+    order: a cycle takes the pulses whose trailing edge it has passed, stopping at the first
+    that is not yet due, so the pulses taken by cycle s are those before the first whose
+    running maximum of trailing edges lies after s."""
+    stops = np.searchsorted(np.maximum.accumulate(edges_us + widths_us), clock_ms * 1000,
+                            side="right") if len(edges_us) else np.zeros(len(clock_ms), int)
+    due: list[tuple[SunPulseEdge, ...]] = [()] * len(clock_ms)
+    starts = np.concatenate(([0], stops[:-1]))
+    edges, widths = edges_us.tolist(), widths_us.tolist()
+    for j in np.flatnonzero(stops > starts).tolist():
+        due[j] = tuple(SunPulseEdge(edges[p], widths[p])
+                       for p in range(int(starts[j]), int(stops[j])))
+    return tuple(due)
+
+
+def _spin_state(modes: np.ndarray, present: np.ndarray, clock_ms: np.ndarray,
+                change_ms: np.ndarray, change_first: np.ndarray, change_on: np.ndarray
+                ) -> np.ndarray:
+    """The onboard spin-thruster state of every cycle. The state is sent on change only
+    (``change_ms``: the distinct continuous clocks of the change frames, ascending, the first
+    of each at ``change_first`` in ``change_on``): a change applies from the first cycle at or
+    after it. Before the first change, and again from the first housekeeping after each
+    telemetry gap (a change frame may be lost in it), the housekeeping mode's "spin-down
+    thrusters on" bit of that cycle holds."""
+    n = len(clock_ms)
+    first = np.flatnonzero(np.isfinite(modes))
+    state0 = bool(int(modes[first[0]]) & MODE_SPIN_ON) if len(first) else False
+    reseed = set()
+    for _, j in runs(~present):
+        after = first[np.searchsorted(first, j):]
+        if len(after):
+            reseed.add(int(after[0]))
+    seeds = np.array(sorted(reseed), dtype=np.int64)
+    seed_on = np.array([bool(int(modes[j]) & MODE_SPIN_ON) for j in seeds.tolist()], bool)
+    # every event in the order the cycles apply them: (cycle, reseed before change, order)
+    at = np.searchsorted(clock_ms, change_ms, side="left")
+    cycles = np.concatenate((seeds, at))
+    kind = np.concatenate((np.zeros(len(seeds), int), np.ones(len(at), int)))
+    value = np.concatenate((seed_on, change_on[change_first].astype(bool)))
+    if not len(cycles):
+        return np.full(n, state0)
+    order = np.lexsort((np.arange(len(cycles)), kind, cycles))
+    cycles, value = cycles[order], value[order]
+    latest = np.searchsorted(cycles, np.arange(n), side="right") - 1
+    return np.where(latest >= 0, value[np.maximum(latest, 0)], state0)

@@ -155,7 +155,8 @@ def replay(
     recording = open_stream(input_path, max_chunk_mb=max_chunk_mb)
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
-    cycles = assemble(recording.frames, params.acc_counter_bits, str(input_path))
+    cycles = assemble(recording.columns, params.acc_counter_bits, str(input_path),
+                      placement=recording.placement)
     recording.report.loss_by_kind = {
         k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
     timings["decoding"] = time.perf_counter() - t0

@@ -13,18 +13,19 @@ DecodeReport and never change the frames.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import numpy as np
 
+from .columns import FIELDS, KIND_CODE, FrameColumns
 from .contract import wire
-from .frames import AccSample, Frame, SunPulse
+from .frames import AccSample, SunPulse
 from .report import DecodeReport
 from .timeline import (
     DEFAULT_CYCLE_MS,
     Discontinuity,
     Placement,
+    TimelineSettings,
     infer_cycle_ms,
     place_samples,
-    unwrap_near,
 )
 
 ISSUE_OF = {
@@ -38,21 +39,36 @@ ISSUE_OF = {
 """DecodeReport issue kind of each timeline discontinuity."""
 
 
-def check_sequence(frames: Sequence[Frame], report: DecodeReport,
-                   cycle_ms: int | None = None) -> Placement | None:
-    """Add one issue per discontinuity of ``frames`` to ``report``; returns the placement of the
-    accelerometer samples (None with fewer than two). ``cycle_ms``: the control cycle, ms
-    (inferred from the samples when None)."""
+def place(columns: FrameColumns, cycle_ms: int | None = None,
+          settings: TimelineSettings | None = None) -> Placement | None:
+    """The pass timeline of the accelerometer samples of ``columns`` (None with fewer than two).
+    ``cycle_ms``: the control cycle, ms (inferred from the samples when None); ``settings``: the
+    timeline's bounds (default ``TimelineSettings()``)."""
     contract = wire()
-    acc_at = [i for i, f in enumerate(frames) if isinstance(f, AccSample)]
-    acc = [frames[i] for i in acc_at]
-    placement = None
-    if len(acc) >= 2:
-        cycle = cycle_ms or infer_cycle_ms(acc, contract.seq_modulus, DEFAULT_CYCLE_MS)
-        placement = place_samples(acc, cycle, contract.seq_modulus, contract.sclk_wrap_ms)
+    acc = columns.fields[AccSample.KIND]
+    if len(acc["seq"]) < 2:
+        return None
+    cycle = cycle_ms or infer_cycle_ms(acc["seq"], acc["sclk_ms"], contract.seq_modulus,
+                                       DEFAULT_CYCLE_MS)
+    return place_samples(acc, cycle, contract.seq_modulus, contract.sclk_wrap_ms, settings)
+
+
+def check_sequence(columns: FrameColumns, report: DecodeReport,
+                   cycle_ms: int | None = None) -> Placement | None:
+    """Add one issue per discontinuity of the frames of ``columns`` to ``report``; returns the
+    placement of the accelerometer samples (``place``)."""
+    placement = place(columns, cycle_ms)
+    if placement is not None:
+        acc_at = columns.positions(AccSample.KIND)
         for ev in placement.events:
             _add(report, ev, f"frame {acc_at[ev.frame]}")
-    _check_others(frames, placement, report, contract.sclk_wrap_ms)
+    found: list[tuple[int, str, str, int | None]] = []
+    for kind in FIELDS:
+        if kind != AccSample.KIND:
+            found += _check_kind(columns, kind, placement, wire().sclk_wrap_ms)
+    found.sort(key=lambda f: f[0])
+    for i, issue, detail, sclk in found:
+        report.add(issue, f"frame {i}", detail, 0, sclk)
     return placement
 
 
@@ -61,40 +77,65 @@ def _add(report: DecodeReport, ev: Discontinuity, where: str) -> None:
     report.add(ISSUE_OF[ev.kind], where, ev.detail, lost, ev.sclk_ms)
 
 
-def _check_others(frames: Sequence[Frame], placement: Placement | None, report: DecodeReport,
-                  sclk_modulus: int) -> None:
-    """Duplicates and order of the frames other than accelerometer samples, per kind, on the
-    continuous clock in force when each arrived (ms; sun-pulse edges in us)."""
-    seen: dict[type, set[int]] = {}
-    newest: dict[type, int] = {}
-    last_raw: dict[type, int] = {}
-    first: dict[tuple[type, int], Frame] = {}
-    n_acc = 0
-    for i, frame in enumerate(frames):
-        cls = type(frame)
-        if cls is AccSample:
-            n_acc += 1
-            continue
-        scale = 1000 if cls is SunPulse else 1
-        raw = frame.edge_us if cls is SunPulse else frame.sclk_ms
-        ref, offset = last_raw.get(cls, raw), 0
-        if placement is not None and n_acc:
-            ref = int(placement.ref_after[n_acc - 1]) * scale
-            offset = int(placement.offset_after[n_acc - 1]) * scale
-        u = unwrap_near(raw, ref, sclk_modulus * scale)
-        last_raw[cls] = u
-        clock = u - offset
-        kind_seen = seen.setdefault(cls, set())
-        sclk = getattr(frame, "sclk_ms", None)
-        if clock in kind_seen:
-            same = first[cls, clock] == frame
-            report.add("duplicate", f"frame {i}", f"{frame.KIND} repeated" if same else
-                       f"{frame.KIND} with the same clock {raw} and different content", 0, sclk)
-            continue
-        kind_seen.add(clock)
-        first[cls, clock] = frame
-        if clock < newest.get(cls, clock):
-            report.add("out_of_order", f"frame {i}",
-                       f"{frame.KIND} at {raw} after one at a later clock", 0, sclk)
-            continue
-        newest[cls] = clock
+def acc_before(columns: FrameColumns, kind: str) -> np.ndarray:
+    """For every frame of ``kind`` (stream order): the accelerometer samples before it."""
+    return np.cumsum(columns.kinds == KIND_CODE[AccSample.KIND])[columns.positions(kind)]
+
+
+def _continuous_clock(columns: FrameColumns, kind: str, placement: Placement | None,
+                      sclk_modulus: int) -> np.ndarray:
+    """The clock of every frame of ``kind`` (stream order) on the continuous clock of the
+    segment it arrived in (``Placement.continuous``; a sun pulse's edge in us); a frame before
+    any sample is unwrapped near the one of its kind before it."""
+    cols = columns.fields[kind]
+    scale = 1000 if kind == SunPulse.KIND else 1
+    raw = cols["edge_us" if kind == SunPulse.KIND else "sclk_ms"]
+    modulus = sclk_modulus * scale
+    before = acc_before(columns, kind)
+    if placement is None:
+        before = np.zeros_like(before)
+    head = int(np.count_nonzero(before == 0))  # a prefix: the count never falls
+    out = np.empty(len(raw), dtype=np.int64)
+    if head:
+        half = modulus // 2
+        steps = (np.diff(raw[:head]) + half) % modulus - half
+        out[:head] = raw[0] + np.concatenate(([0], np.cumsum(steps)))
+    if head < len(raw):
+        out[head:] = placement.continuous(raw[head:], before[head:], scale, sclk_modulus)
+    return out
+
+
+def _check_kind(columns: FrameColumns, kind: str, placement: Placement | None,
+                sclk_modulus: int) -> list[tuple[int, str, str, int | None]]:
+    """Duplicates (a clock seen before: the first kept) and frames older than the newest of
+    their kind, on the continuous clock: (stream index, issue, detail, SCLK) of each."""
+    cols = columns.fields[kind]
+    if len(cols[FIELDS[kind][0]]) < 2:
+        return []
+    clock = _continuous_clock(columns, kind, placement, sclk_modulus)
+    _, first, inverse = np.unique(clock, return_index=True, return_inverse=True)
+    first_of = first[inverse]
+    order = np.arange(len(clock))
+    dup = first_of != order
+    newest = np.maximum.accumulate(clock)
+    late = np.zeros(len(clock), dtype=bool)
+    late[1:] = ~dup[1:] & (clock[1:] < newest[:-1])
+    flagged = np.flatnonzero(dup | late)
+    if not len(flagged):
+        return []
+    at = columns.positions(kind)
+    raw = cols["edge_us" if kind == SunPulse.KIND else "sclk_ms"]
+    sclk = cols.get("sclk_ms")
+    out = []
+    for k in flagged.tolist():
+        value = None if sclk is None else int(sclk[k])
+        if dup[k]:
+            a = int(first_of[k])
+            same = all(col[a] == col[k] for col in cols.values())
+            detail = (f"{kind} repeated" if same else
+                      f"{kind} with the same clock {int(raw[k])} and different content")
+            out.append((int(at[k]), "duplicate", detail, value))
+        else:
+            out.append((int(at[k]), "out_of_order",
+                        f"{kind} at {int(raw[k])} after one at a later clock", value))
+    return out

@@ -11,7 +11,7 @@ from __future__ import annotations
 import gc
 import re
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -23,7 +23,8 @@ from .blf_reader import BLF_MAGIC, iter_blf
 from .can_codec import CanFrameAssembler, default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
-from .frames import ClockCorrelation, Frame, frame_sclk_ms
+from .columns import ColumnsBuilder, FrameColumns, columns_from_frames
+from .frames import ClockCorrelation, Frame, SunPulse
 from .inputs import Input, InputLimits, open_input
 from .mcap_reader import MAGIC as MCAP_MAGIC
 from .mcap_reader import read_mcap
@@ -110,8 +111,7 @@ def open_stream(path: str | Path, *, max_chunk_mb: float | None = None,
         rec = _read_mcap(src, limits) if fmt == "mcap" else _read_can(src, fmt, limits)
     finally:
         src.close()
-    with _gc_paused():
-        check_sequence_stream(iter(rec.frames), rec.report)
+    rec.placement = check_sequence(rec.columns, rec.report)
     return rec
 
 
@@ -146,15 +146,32 @@ def _gc_paused():
             gc.enable()
 
 
-def _read_can(src: Input, fmt: str, limits: InputLimits) -> Recording:
-    report = DecodeReport(str(src.path), fmt)
+def _read_can(src: Input, fmt: str, limits: InputLimits,
+              report: DecodeReport | None = None) -> Recording:
+    report = report if report is not None else DecodeReport(str(src.path), fmt)
     asm = CanFrameAssembler(default_codec(), report)
     with _gc_paused(), _reading(src.path):
-        for _ in _decode_can(src, fmt, limits, asm, report):
-            pass
-    _finish_can(src, fmt, asm, report, len(asm.frames))
-    report.frames_by_kind = dict(Counter(f.KIND for f in asm.frames))
-    return Recording(asm.frames, report, {}, list(asm.log_times_ns), fmt)
+        columns = _can_columns(_decode_can(src, fmt, limits, asm, report), asm)
+        _finish_can(src, fmt, asm, report, len(columns))
+    report.frames_by_kind = columns.counts()
+    return Recording.of_columns(columns, report, {}, fmt)
+
+
+def _can_columns(decoding: Iterator[None], asm: CanFrameAssembler) -> FrameColumns:
+    """The frames ``asm`` assembles while ``decoding`` runs, as columns: each batch is turned
+    into columns as soon as it is taken, so the frame objects alive stay one batch."""
+    builder = ColumnsBuilder()
+
+    def take() -> None:
+        batch, times = asm.frames, asm.log_times_ns
+        asm.frames, asm.log_times_ns = [], []
+        if batch:
+            builder.add_columns(columns_from_frames(batch, times))
+
+    for _ in decoding:
+        take()
+    take()
+    return builder.build()
 
 
 def _decode_can(src: Input, fmt: str, limits: InputLimits, asm: CanFrameAssembler,
@@ -234,81 +251,49 @@ class _BoundedReport(DecodeReport):
                             dict(self.frames_by_kind), list(self.issues))
 
 
-class _Tally:
-    """Counts, SCLK span and first clock correlation of frames passing through."""
+def _span(columns: FrameColumns) -> tuple[int, int]:
+    """The smallest and largest frame SCLK of ``columns``, ms (a sun pulse's edge floored)."""
+    lows, highs = [], []
+    for kind, cols in columns.fields.items():
+        clock = cols["edge_us"] // 1000 if kind == SunPulse.KIND else cols["sclk_ms"]
+        if len(clock):
+            lows.append(int(clock.min()))
+            highs.append(int(clock.max()))
+    return min(lows), max(highs)
 
-    def __init__(self) -> None:
-        self.kinds: Counter[str] = Counter()
-        self.first: int | None = None
-        self.last: int | None = None
-        self.clock: ClockCorrelation | None = None
 
-    def passing(self, frames: Iterable[Frame]) -> Iterator[Frame]:
-        kinds = self.kinds
-        for frame in frames:
-            kinds[frame.KIND] += 1
-            sclk = frame_sclk_ms(frame)
-            if self.first is None:
-                self.first = self.last = sclk
-            elif sclk < self.first:
-                self.first = sclk
-            elif sclk > self.last:
-                self.last = sclk
-            if self.clock is None and type(frame) is ClockCorrelation:
-                self.clock = frame
-            yield frame
-
-    def scan(self, report: DecodeReport, metadata: dict[str, str], fmt: str) -> Scan:
-        report.frames_by_kind = dict(self.kinds)
-        return Scan(report, metadata, fmt, self.first, self.last, self.clock)
+def _first_clock(columns: FrameColumns) -> ClockCorrelation | None:
+    corr = columns.fields[ClockCorrelation.KIND]
+    if not len(corr["sclk_ms"]):
+        return None
+    return ClockCorrelation(int(corr["sclk_ms"][0]), int(corr["utc_ns"][0]))
 
 
 def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
                 limits: InputLimits | None = None) -> Scan:
-    """The facts ``open_stream`` would give (report, SCLK span, first clock correlation) with
-    memory flat in the length of a CAN log: its frames are counted and checked as they are
-    decoded, then dropped, and the report lists at most ``MAX_ISSUES_PER_KIND`` issues of a kind
-    (the sequence checks' for an MCAP, which is decoded whole as ``open_stream`` does). Same
-    arguments and errors as ``open_stream``."""
+    """The facts ``open_stream`` would give (report, SCLK span, first clock correlation), with
+    the frames held only as columns (tens of bytes a frame) and a report that lists at most
+    ``MAX_ISSUES_PER_KIND`` issues of a kind, so that a file where every frame is damaged stays
+    bounded. Same arguments and errors as ``open_stream``."""
     limits = _limits(max_chunk_mb, limits)
-    tally = _Tally()
     src = open_input(path, limits)
     try:
         fmt = _format(src)
         if fmt == "mcap":
             rec = _read_mcap(src, limits)
-            seq_report = _BoundedReport(rec.report.source, fmt)
-            with _gc_paused():
-                check_sequence_stream(tally.passing(rec.frames), seq_report)
-            rec.report.issues.extend(seq_report.fold().issues)
-            return tally.scan(rec.report, rec.metadata, fmt)
-        report = _BoundedReport(str(src.path), fmt)
-        asm = CanFrameAssembler(default_codec(), report)
-        seq_report = _BoundedReport(report.source, fmt)
-
-        def frames() -> Iterator[Frame]:
-            for _ in _decode_can(src, fmt, limits, asm, report):
-                batch = asm.frames
-                asm.frames, asm.log_times_ns = [], []
-                yield from batch
-                del batch
-            yield from asm.frames
-
-        with _gc_paused(), _reading(src.path):
-            check_sequence_stream(tally.passing(frames()), seq_report)
-            _finish_can(src, fmt, asm, report, sum(tally.kinds.values()))
-        plain = report.fold()
-        plain.issues.extend(seq_report.fold().issues)
+            report = rec.report
+        else:
+            bounded = _BoundedReport(str(src.path), fmt)
+            rec = _read_can(src, fmt, limits, bounded)
+            report = bounded.fold()
     finally:
         src.close()
-    return tally.scan(plain, {}, fmt)
-
-
-def check_sequence_stream(frames: Iterator[Frame], report: DecodeReport) -> None:
-    """``check_sequence`` over ``frames``. The pass timeline places every accelerometer sample
-    against its neighbours on both sides, so the frames are held while it runs (their payload
-    only: about 100 bytes a frame)."""
-    check_sequence(list(frames), report)
+    seq_report = _BoundedReport(report.source, fmt)
+    check_sequence(rec.columns, seq_report)
+    report.issues.extend(seq_report.fold().issues)
+    report.frames_by_kind = rec.columns.counts()
+    first, last = _span(rec.columns)
+    return Scan(report, rec.metadata, fmt, first, last, _first_clock(rec.columns))
 
 
 @contextmanager

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sdanc_ground.ground.replay import replay
+from sdanc_ground.telemetry.columns import columns_from_frames
 from sdanc_ground.telemetry.frames import AccSample, frame_sclk_ms
 from sdanc_ground.telemetry.sequence import ISSUE_OF
 from sdanc_ground.telemetry.stream import open_stream, write_stream
@@ -92,7 +93,7 @@ def test_flipped_high_bit_allocates_nothing():
     s = _samples(40)
     s[20] = AccSample(s[20].seq, s[20].sclk_ms ^ (1 << 31), 0, 0, True, True)
     s[30] = AccSample(s[30].seq, s[30].sclk_ms ^ (1 << 30), 0, 0, True, True)
-    pl = place_samples(s, 50, 256, 1 << 32)
+    pl = place_samples(columns_from_frames(s).fields["acc_sample"], 50, 256, 1 << 32)
     assert pl.n_cycles <= 40
     assert [e.kind for e in pl.events] == ["corrupt_field", "corrupt_field"]
 
@@ -102,7 +103,7 @@ def test_wrap_and_long_gap_bounded():
         AccSample((10 + 72_000 * 3) % 256, ((1 << 32) - 200 + (10 + 72_000 * 3) * 50) % (1 << 32),
                   0, 0, True, True)]
     s.append(AccSample((s[-1].seq + 1) % 256, (s[-1].sclk_ms + 50) % (1 << 32), 0, 0, True, True))
-    pl = place_samples(s, 50, 256, 1 << 32)
+    pl = place_samples(columns_from_frames(s).fields["acc_sample"], 50, 256, 1 << 32)
     assert pl.n_cycles < 100  # longer than max_gap_s: a break of the grid, not an allocation
     assert [e.kind for e in pl.events] == ["telemetry_gap"]
     assert pl.events[0].cycles_missing == 72_000 * 3

@@ -303,9 +303,10 @@ def _peak_bytes(fn) -> int:
 
 @pytest.mark.parametrize("fmt", ["log", "blf"])
 def test_scan_memory_is_bounded_per_frame(tmp_path, fmt, monkeypatch) -> None:
-    # The pass timeline places every accelerometer sample against both neighbours, so a scan
-    # holds the frames' payloads while it checks the sequence (what the replay needs anyway);
-    # the reader's own buffers (hand-over batches, made small here) stay flat.
+    # The pass timeline places every accelerometer sample against both neighbours, so scanning
+    # and opening hold the frames' payloads as columns while they check the sequence (what the
+    # replay needs anyway); the reader's own buffers (hand-over batches, made small here) and the
+    # frame objects of one batch stay flat.
     monkeypatch.setattr(can_text, "PAUSE_FRAMES", 500)
     monkeypatch.setattr(blf_reader, "PAUSE_FRAMES", 500)
     one = tmp_path / f"one.{fmt}"
@@ -315,7 +316,8 @@ def test_scan_memory_is_bounded_per_frame(tmp_path, fmt, monkeypatch) -> None:
     small, large = _peak_bytes(lambda: scan_stream(one)), _peak_bytes(lambda: scan_stream(many))
     per_frame = (large - small) / 38_000
     assert per_frame < 600, per_frame  # bytes a frame: payload and placement, nothing more
-    assert _peak_bytes(lambda: open_stream(many)) > large  # open_stream keeps the frames too
+    opened = (_peak_bytes(lambda: open_stream(many)) - _peak_bytes(lambda: open_stream(one)))
+    assert opened / 38_000 < 600, opened / 38_000  # columns, not one object a frame
 
 
 def test_a_line_too_long_and_blank_lines_are_bounded(tmp_path) -> None:

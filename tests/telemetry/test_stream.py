@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 
 from sdanc_ground.errors import InputUnreadableError, UsageError
 from sdanc_ground.telemetry.can_formats import RECEIVE_LATENCY_NS
+from sdanc_ground.telemetry.columns import columns_from_frames
 from sdanc_ground.telemetry.contract import on_grid, receive_times_ns
 from sdanc_ground.telemetry.frames import AccSample, ClockCorrelation, Housekeeping, SunPulse
 from sdanc_ground.telemetry.report import DecodeReport
@@ -163,7 +164,7 @@ def _acc(seq: int, sclk: int) -> AccSample:
 
 def _check(frames) -> DecodeReport:
     report = DecodeReport("mem", "test")
-    check_sequence(frames, report, cycle_ms=50)
+    check_sequence(columns_from_frames(frames), report, cycle_ms=50)
     return report
 
 
