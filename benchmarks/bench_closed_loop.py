@@ -32,7 +32,7 @@ def main() -> None:
 
     cycles = assemble(columns_from_frames(result.frames),
                       scenario.controller_params().acc_counter_bits)
-    inputs = cycles.inputs()
+    inputs = list(cycles.inputs())
     ctrl = Sdanc(scenario.controller_params())
     t0 = time.perf_counter()
     for inp in inputs:

@@ -11,6 +11,7 @@ and the row is flagged ``filled``; everything computed on a filled cycle is trea
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -23,6 +24,9 @@ from ..telemetry.contract import wire
 from ..telemetry.sequence import acc_before, place
 from ..telemetry.timeline import Discontinuity, Placement, TimelineSettings
 from .events import runs
+
+INPUT_BLOCK = 4096
+"""Cycles whose ``CycleInput`` are built at a time (bounds the objects alive in a rerun)."""
 
 
 @dataclass(frozen=True)
@@ -89,14 +93,16 @@ class PassCycles:
         """The commanded axial impulse of each cycle about body y, N*m*s (signed)."""
         return self.axial_thruster * (self.axial_on_ms / 1000.0) * torque_nm
 
-    def inputs(self) -> list[CycleInput]:
-        """The CycleInput of every cycle, as the onboard SDANC saw them."""
-        raw = self.acc_raw.tolist()
-        ok = self.healthy.tolist()
-        return [
-            CycleInput(int(s), (r[0], r[1]), (h[0], h[1]), p)
-            for s, r, h, p in zip(self.clock_ms.tolist(), raw, ok, self.pulses, strict=True)
-        ]
+    def inputs(self, block: int = INPUT_BLOCK) -> Iterator[CycleInput]:
+        """The CycleInput of every cycle, as the onboard SDANC saw them, built ``block`` cycles
+        at a time while iterated (never all held)."""
+        for lo in range(0, self.n, block):
+            hi = min(lo + block, self.n)
+            raw = self.acc_raw[lo:hi].tolist()
+            ok = self.healthy[lo:hi].tolist()
+            for s, r, h, p in zip(self.clock_ms[lo:hi].tolist(), raw, ok, self.pulses[lo:hi],
+                                  strict=True):
+                yield CycleInput(s, (r[0], r[1]), (h[0], h[1]), p)
 
 
 

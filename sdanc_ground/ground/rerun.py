@@ -54,6 +54,12 @@ class RerunTrack:
 
 RERUN_COLUMNS = tuple(f.name for f in fields(RerunTrack))[:-1]
 """The per-cycle values the controller gives (every field but ``filled``)."""
+_DTYPE = {"mode": np.int64, "axial_thruster": np.int64, "axial_on_ms": np.int64,
+          "spin_thrusters_on": bool, "zcd_count": np.int64, "sun_count": np.int64,
+          "acc_source": np.int64}
+"""The integer and boolean columns (the rest are float64)."""
+ROW_BLOCK = 4096
+"""Cycles of rows held as Python tuples before they become one float64 block."""
 
 
 def resync_state(cycles: PassCycles, k: int) -> CycleOutput | None:
@@ -78,10 +84,14 @@ def rerun(cycles: PassCycles, params: ControllerParams,
     cycle of ``resync_at`` (which must have housekeeping), restart from its telemetered state:
     that cycle's row is the telemetered state."""
     controller = Sdanc(params, tunables=tunables)
-    rows = []
+    rows: list[tuple] = []
     append = rows.append
+    blocks: list[np.ndarray] = []
     resync = set(resync_at)
     for k, inp in enumerate(cycles.inputs()):
+        if len(rows) == ROW_BLOCK:  # every value fits a float64 exactly (bools, counts, ms)
+            blocks.append(np.array(rows, dtype=np.float64))
+            rows.clear()
         out, debug = controller.step(inp)
         if k in resync:
             state = resync_state(cycles, k)
@@ -95,7 +105,8 @@ def rerun(cycles: PassCycles, params: ControllerParams,
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
             debug.residual, debug.acc_source,
         ))
-    columns = list(zip(*rows, strict=True)) if rows else [()] * len(RERUN_COLUMNS)
-    arrays = {name: np.asarray(col) for name, col in zip(RERUN_COLUMNS, columns, strict=True)}
-    arrays["spin_thrusters_on"] = arrays["spin_thrusters_on"].astype(bool)
+    blocks.append(np.array(rows, dtype=np.float64).reshape(-1, len(RERUN_COLUMNS)))
+    table = np.concatenate(blocks)
+    arrays = {name: table[:, j].astype(_DTYPE.get(name, np.float64))
+              for j, name in enumerate(RERUN_COLUMNS)}
     return RerunTrack(**arrays, filled=np.asarray(cycles.filled))

@@ -85,11 +85,16 @@ class FrameView:
         return len(self.columns)
 
     def __iter__(self) -> Iterator[Frame]:
+        for block in self.blocks():
+            yield from block
+
+    def blocks(self, size: int = VIEW_BLOCK) -> Iterator[list[Frame]]:
+        """The frames, ``size`` at a time (stream order), each block a new list."""
         cols = self.columns
         kinds = cols.kinds
         start = {kind: 0 for kind in FIELDS}
-        for lo in range(0, len(kinds), VIEW_BLOCK):
-            block = kinds[lo:lo + VIEW_BLOCK]
+        for lo in range(0, len(kinds), size):
+            block = kinds[lo:lo + size]
             nexts = []
             for cls in FRAME_TYPES:
                 n = int(np.count_nonzero(block == KIND_CODE[cls.KIND]))
@@ -101,8 +106,7 @@ class FrameView:
                 values = [cols.fields[cls.KIND][name][a:a + n].tolist()
                           for name in FIELDS[cls.KIND]]
                 nexts.append(map(cls, *values).__next__)
-            for k in block.tolist():
-                yield nexts[k]()
+            yield [nexts[k]() for k in block.tolist()]
 
 
 def columns_from_frames(frames: Iterable[Frame],

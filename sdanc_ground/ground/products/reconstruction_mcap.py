@@ -43,7 +43,7 @@ from telemetry_schemas import dbc_text
 
 from ... import __version__
 from ...telemetry.mcap_channels import METADATA_NAME, topic_of
-from ...telemetry.mcap_writer import write_mcap
+from ...telemetry.mcap_writer import McapWriter
 from ...telemetry.recording import Recording
 from ..events import Anomaly
 from . import mcap_records as mr
@@ -96,8 +96,7 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
         source = input_path
         if not copied:
             source = Path(tmp) / "telemetry.mcap"
-            write_mcap(source, recording.frames, metadata={}, dbc_text=dbc_text(),
-                       log_times_ns=recording.log_times_ns)
+            _rewrite(source, recording)
         with open(source, "rb") as f:
             schemas, channels, clock = _scan(f)
         cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
@@ -287,3 +286,19 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
         yield _Block(channel[order], sequence[order], log_times[order],
                      [data[i] for i in order.tolist()])
         done = upto
+
+
+def _rewrite(path: Path, recording: Recording) -> None:
+    """The decoded recording as an MCAP at ``path``, written a block of frames at a time (the
+    frame objects alive stay one block)."""
+    writer = McapWriter(path, metadata={}, dbc_text=dbc_text())
+    times = recording.columns.log_times_ns
+    at = 0
+    try:
+        for block in recording.columns.view().blocks():
+            writer.write(block, None if times is None else times[at:at + len(block)].tolist())
+            at += len(block)
+    except BaseException:
+        writer.abort()
+        raise
+    writer.close()
