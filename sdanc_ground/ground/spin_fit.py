@@ -64,17 +64,15 @@ def _antiderivative_basis(t: np.ndarray, knots: np.ndarray) -> np.ndarray:
     return out
 
 
-def _basis(t: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """Matrix of the hat functions' values at t (linear interpolation weights)."""
+def _hats(t: np.ndarray, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The two hat functions nonzero at each t: the segment ``seg`` holding it and the weights
+    of knots seg and seg + 1 (linear interpolation; t clipped to the knots). The basis matrix
+    has these two entries a row, so it is never built (a day-long pass has 10^6 rows)."""
     n = len(knots)
     t = np.clip(t, knots[0], knots[-1])
     seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, n - 2)
     w = (t - knots[seg]) / (knots[seg + 1] - knots[seg])
-    out = np.zeros((len(t), n))
-    rows = np.arange(len(t))
-    out[rows, seg] = 1.0 - w
-    out[rows, seg + 1] = w
-    return out
+    return seg, 1.0 - w, w
 
 
 def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
@@ -266,11 +264,8 @@ def fit_spin(
         if np.array_equal(new_keep, keep) and np.allclose(new_inflate, inflate, rtol=0.05):
             break
         keep, inflate = new_keep, new_inflate
-    basis = _basis(t, knots)
-    spin = basis @ coef
-    seg = np.clip(np.searchsorted(knots, np.clip(t, knots[0], knots[-1]), side="right") - 1,
-                  0, n - 2)
-    w0, w1 = basis[np.arange(len(t)), seg], basis[np.arange(len(t)), seg + 1]
+    seg, w0, w1 = _hats(t, knots)
+    spin = w0 * coef[seg] + w1 * coef[seg + 1]
     var = (w0 * w0 * cov[seg, seg] + 2 * w0 * w1 * cov[seg, seg + 1]
            + w1 * w1 * cov[seg + 1, seg + 1])
     # systematic floors: what the scatter cannot show (the firing phase jumps left in the

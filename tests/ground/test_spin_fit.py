@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from sdanc_ground.ground.spin_fit import _antiderivative_basis, _basis, fit_spin, make_knots
+from sdanc_ground.ground.spin_fit import _antiderivative_basis, _hats, fit_spin, make_knots
 from sdanc_ground.params import Inertia
 
 INERTIA = Inertia(5000.0, 5000.0, 3000.0)
@@ -15,7 +15,8 @@ def test_antiderivative_basis_integrates_the_hats():
     coef = np.array([1.0, 2.0, -1.0, 0.5])
     t = np.linspace(0, 4, 41)
     fine = np.linspace(0, 4, 40001)
-    vals = _basis(fine, knots) @ coef
+    seg, w0, w1 = _hats(fine, knots)
+    vals = w0 * coef[seg] + w1 * coef[seg + 1]
     ref = np.concatenate(([0.0], np.cumsum(0.5 * (vals[1:] + vals[:-1]) * np.diff(fine))))
     got = _antiderivative_basis(t, knots) @ coef
     assert np.allclose(got, np.interp(t, fine, ref), atol=1e-6)
