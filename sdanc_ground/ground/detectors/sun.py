@@ -39,8 +39,9 @@ def detect(view: DetectionView) -> list[Anomaly]:
     extra pulse among them), checked against the best spin estimate. An interval of about n
     periods has n - 1 pulses missing; a pulse that splits one period into two short intervals is
     spurious. Pulses stop at eclipse entry and at the end of the pass: a last gap longer than
-    ``final_gap_periods`` is reported as a dropout too. Pulses missing where telemetry is
-    missing too are info (they may have been lost with it).
+    ``final_gap_periods`` (of the period at the end of the pass) is reported as a dropout too,
+    counted from the end of the last telemetry gap after the last pulse. Pulses missing where
+    telemetry is missing too are info (they may have been lost with it).
     """
     cyc, t, cfg = view.cycles, view.t, view.configs.sun
     edges = (cyc.sun_edges_us - cyc.sclk_ms[0] * 1000) / 1e6
@@ -94,13 +95,21 @@ def detect(view: DetectionView) -> list[Anomaly]:
                                "gap_s": round(float(good[j] - good[i]), 6)},
         span=lambda i, j: (float(good[i]), float(good[j])),
     )
-    last = t[-1] - good[-1]
-    final = np.array([good[-1], t[-1]])
+    # the pulses after a telemetry gap that follows the last one may have been lost with it: the
+    # final stretch starts at the end of the last such gap; the period at the pass's end is the
+    # one the spin there gives, when longer than the last measured one (the spin-down goes on)
+    since = good[-1]
+    filled_after = np.flatnonzero(cyc.filled & (t >= good[-1]))
+    if len(filled_after):
+        since = float(t[filled_after[-1]])
+    end_period = max(float(g_per[-1]), 2.0 * math.pi / max(float(best_spin[-1]), 1e-9))
+    last = t[-1] - since
+    final = np.array([since, t[-1]])
     out += events_from_state(
-        final, np.full(2, last > cfg.final_gap_periods * g_per[-1]), kind=kind,
+        final, np.full(2, last > cfg.final_gap_periods * end_period), kind=kind,
         severity=severity(kind), persistence_s=0.0,
         summary=lambda i, j: f"no sun pulse in the last {last:.1f} s of the pass",
-        evidence=lambda i, j: {"pulses_missing": int(last // g_per[-1]),
-                               "expected_period_s": round(float(g_per[-1]), 6)},
+        evidence=lambda i, j: {"pulses_missing": int(last // end_period),
+                               "expected_period_s": round(end_period, 6)},
     )
     return out
