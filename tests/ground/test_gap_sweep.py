@@ -1,0 +1,82 @@
+"""A real telemetry gap of any length at any spin rate raises exactly one telemetry_gap and
+nothing else above info (issue 9): gaps of 1 s to 5 min cut with the mcap library (and one with
+python-can and cantools in a BLF) early at high spin, mid-pass, and over the end of the
+spin-down where the spin thrusters stop inside the gap at 1-5 rpm."""
+
+from __future__ import annotations
+
+import pytest
+
+from sdanc_ground.ground.replay import replay
+from sdanc_ground.telemetry.stream import open_stream, write_stream
+
+from . import recording_edits as E
+
+T0 = 1_000_000  # the first SCLK of every built-in scenario, ms
+SCENARIOS = {
+    # 70 rpm in the sun for 380 s (the spin-down goes on to about 38 rpm)
+    "high": ("nominal", ("duration_s=380", "sun.eclipse_exit_s=0")),
+    # 16 rpm in the sun: the spin thrusters stop at 182.45 s at 1 rpm, the pass ends at 340 s
+    "end": ("nominal", ("initial.spin_rpm=16", "sun.eclipse_exit_s=0", "duration_s=340")),
+    # the nominal pass's start: 70 rpm in eclipse (the SRE on zero crossings)
+    "eclipse": ("nominal", ("duration_s=200",)),
+}
+STOP_S = 182.45  # the spin-down's end in "end", s
+APPROXIMATE_RESYNC = pytest.mark.xfail(
+    strict=True, reason="resync from schema-1.0.0 housekeeping is approximate: the rerun's "
+    "estimates (deadband schedule, ZCD chain) drift past resync_grid_steps after it and "
+    "onboard_ground_mismatch follows; exact with the SDANC state snapshots (helper wirestate)")
+CASES = [
+    # (scenario, gap start s, gap length s)
+    pytest.param("high", 20.0, 1.0, marks=APPROXIMATE_RESYNC),
+    ("high", 20.0, 20.0),
+    ("high", 20.0, 60.0),
+    pytest.param("high", 20.0, 120.0, marks=pytest.mark.slow),
+    pytest.param("high", 20.0, 300.0, marks=pytest.mark.slow),
+    ("high", 160.0, 60.0),
+    ("end", 100.0, 20.0),
+    ("end", STOP_S - 0.5, 1.0),
+    ("end", STOP_S - 10.0, 20.0),
+    ("end", STOP_S - 30.0, 60.0),
+    ("end", STOP_S - 60.0, 120.0),
+    pytest.param("end", 30.0, 300.0, marks=pytest.mark.slow),
+    pytest.param("eclipse", 20.0, 20.0, marks=APPROXIMATE_RESYNC),
+    ("eclipse", 100.0, 60.0),
+]
+
+
+def _source(passes, name, fmt):
+    scenario, overrides = SCENARIOS[name]
+    mcap = passes.sim(f"sweep-{name}", scenario, overrides) / "telemetry.mcap"
+    if fmt == "mcap":
+        return mcap
+    blf = mcap.with_suffix(".blf")
+    if not blf.exists():  # the CAN log as the spacecraft's CAN logger would have written it
+        rec = open_stream(mcap)
+        write_stream(list(rec.frames), blf, "blf", rec.metadata)
+    return blf
+
+
+def _only_the_gap(passes, tmp_path, name, start_s, length_s, fmt="mcap"):
+    lo, hi = T0 + int(start_s * 1000), T0 + int((start_s + length_s) * 1000)
+    rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
+    path = rewrite(_source(passes, name, fmt), tmp_path / f"gap.{fmt}", E.drop_span(lo, hi))
+    result = replay(path, tmp_path / "out")
+    loud = [a for a in result.anomalies if a.severity != "info"]
+    assert [a.kind for a in loud] == ["telemetry_gap"], \
+        [(a.kind, a.severity, round(a.t_start, 2), a.summary) for a in loud]
+    assert loud[0].t_end == pytest.approx(start_s + length_s, abs=0.06)
+    assert loud[0].evidence["cycles_missing"] == int(length_s * 20)  # 50 ms cycles
+    return result
+
+
+@pytest.mark.parametrize(("name", "start_s", "length_s"), CASES)
+def test_one_telemetry_gap_only(passes, tmp_path, name, start_s, length_s):
+    _only_the_gap(passes, tmp_path, name, start_s, length_s)
+
+
+def test_blf_gap_over_the_end_of_the_spin_down(passes, tmp_path):
+    """The same in the CAN log, cut with python-can and cantools: the stop inside the gap is
+    judged from the telemetered state after it (1 rpm: on target), not flagged."""
+    result = _only_the_gap(passes, tmp_path, "end", STOP_S - 60.0, 120.0, "blf")
+    assert "spin_down_termination" not in {a.kind for a in result.anomalies}
