@@ -187,10 +187,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     model = smoother_model(params, smoother)
     spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
-    # knots where the spin acceleration may change: the spin-thruster switches, and both edges
-    # of every telemetry gap (the thrusters may have switched unseen inside it)
-    edges = np.diff(cycles.spin_on.astype(np.int8)) | np.diff(cycles.filled.astype(np.int8))
-    switches = t[np.flatnonzero(edges) + 1]
+    switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
     for _ in range(smoother.iterations):

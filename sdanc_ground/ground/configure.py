@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
 
 from ..errors import UsageError
@@ -38,8 +39,12 @@ from ..scenario import (
     read_toml,
 )
 from ..scenario_schema import check_value
+from ..telemetry.contract import grid
 from ..telemetry.recording import Recording
 
+MAX_LOAD_DECIMALS = 6
+"""Most decimals tried when recovering a load's rpm value from the wire grid (a grid cell of
+1e-5 rad/s is about 1e-4 rpm wide: five decimals always land in it, six is a margin)."""
 V1_SCENARIO_KEY = "scenario"
 """Metadata key under which a v1 recording carries its whole (truth-bearing) scenario."""
 TUNABLE_TABLES = ("detectors", "smoother", "spin_fit", "worker", "sdanc")
@@ -168,12 +173,25 @@ def _recording_load(recording: Recording,
 
 
 def _default_spin_rpm(recording: Recording) -> float:
-    """The initial spin estimate when no load gives one: the first telemetered onboard estimate
-    (where the onboard software started from), else the scenario default initial spin."""
+    """The initial spin estimate when no load gives one (a CAN log): the first telemetered
+    onboard estimate (where the onboard software started from), else the scenario default
+    initial spin.
+
+    The wire carries that estimate on its grid (1e-5 rad/s): 60 rpm arrives as 6.28319 rad/s,
+    60.00003 rpm, and a rerun started there rounds one grid step off the onboard on some cycles.
+    The load states the rate in decimal rpm, so the shortest decimal rpm that the wire puts on
+    the same grid value is taken (60 rpm exactly).
+    """
     first = next((f for f in recording.frames if f.KIND == "housekeeping"), None)
-    if first is not None:
-        return abs(first.spin_rate_hat) / RPM
-    return SCHEMA["initial"]["spin_rpm"].default
+    if first is None:
+        return SCHEMA["initial"]["spin_rpm"].default
+    telemetered = abs(first.spin_rate_hat)
+    rpm = telemetered / RPM
+    for digits in range(MAX_LOAD_DECIMALS + 1):
+        candidate = round(rpm, digits)
+        if float(grid("housekeeping", "spin_rate_hat", np.array(candidate * RPM))) == telemetered:
+            return candidate
+    return rpm
 
 
 def _table(doc: Mapping[str, Any], name: str, where: str) -> dict[str, Any]:

@@ -79,9 +79,7 @@ def test_gap_rerun_back_in_step(source, tmp_path):
 
 def test_blf_gap(source, tmp_path):
     result = _replay(source, tmp_path, "gap60", "blf")
-    kinds = [a.kind for a in _loud(result)]
-    assert kinds.count("telemetry_gap") == 1
-    assert "estimator_divergence" not in kinds and "missed_zero_crossing" not in kinds
+    assert [a.kind for a in _loud(result)] == ["telemetry_gap"]
 
 
 def _samples(n, cycle=50, start=1000):
@@ -168,12 +166,13 @@ def test_long_gap_on_the_spin_down(passes, tmp_path, name):
     assert 0 <= inside["sun_pulse"] - loss["sun_pulse"]["lost"] <= 3
 
 
-@pytest.fixture(scope="module")
-def blf_base(source, tmp_path_factory):
-    """What the unedited CAN log raises (its own one-grid-step estimate differences)."""
-    out = tmp_path_factory.mktemp("blf-base")
-    path = E.rewrite_blf(_blf(source), out / "base.blf", E.shift_all(0))
-    return {(a.kind, round(a.t_start, 1)) for a in _loud(replay(path, out / "replay"))}
+def test_blf_unedited_is_exact(source, tmp_path):
+    """The CAN log carries no parameter load: the rerun starts from the first telemetered spin
+    estimate, recovered exactly from its wire grid, and equals the onboard SDANC (nothing
+    raised, not even a one-grid-step estimate difference)."""
+    path = E.rewrite_blf(_blf(source), tmp_path / "base.blf", E.shift_all(0))
+    result = replay(path, tmp_path / "replay")
+    assert result.anomalies == [], [(a.kind, a.t_start, a.summary) for a in result.anomalies]
 
 
 def _blf(source):
@@ -185,12 +184,12 @@ def _blf(source):
 
 
 @pytest.mark.parametrize("name", ["step+2", "step-2", "seq"])
-def test_blf_clock_steps(source, blf_base, tmp_path, name):
-    """The CAN log edited with python-can and cantools: the same one kind at the step besides
-    what the unedited log raises, and nothing lost."""
+def test_blf_clock_steps(source, tmp_path, name):
+    """The CAN log edited with python-can and cantools: the same one kind at the step, nothing
+    else, and nothing lost."""
     result = _replay(source, tmp_path, name, "blf")
     _, kind, at = EDITS[name]
-    loud = [a for a in _loud(result) if (a.kind, round(a.t_start, 1)) not in blf_base]
+    loud = _loud(result)
     assert [a.kind for a in loud] == [kind], [(a.kind, a.t_start, a.summary) for a in loud]
     assert loud[0].t_end == pytest.approx(at, abs=0.06)
     loss = result.recording.report.loss_by_kind
