@@ -115,7 +115,8 @@ def decode_cmd(input_path: Path, out_path: Path, max_chunk_mb: float | None) -> 
     """Decode INPUT into a table, one row per frame in engineering units.
 
     Columns: kind, sclk_ms, sclk_s, utc, then every signal (rad/s, rad/s^2, rad, mrad, us, ms,
-    raw counts); empty where a frame kind has no such signal.
+    raw counts); empty where a frame kind has no such signal. Prints the decode summary and the
+    loss per frame kind (kept, lost, sent, or unknown) on stderr.
     """
     from ..telemetry.table import frames_table
 
@@ -134,6 +135,30 @@ def decode_cmd(input_path: Path, out_path: Path, max_chunk_mb: float | None) -> 
     rep = rec.report
     click.echo(f"{out_path}: {len(table)} frames from {input_path} ({rec.format}); "
                f"{len(rep.issues)} decode issues, {rep.frames_lost} frames lost", err=True)
+    for line in loss_lines(rec, str(input_path)):
+        click.echo(line, err=True)
+
+
+def loss_lines(rec: Recording, source: str) -> list[str]:
+    """The loss per frame kind, one line each (kept, lost, sent; "unknown" where not inferable),
+    from the pass timeline as the replay counts it; ``rec.report.loss_by_kind`` is set too.
+    Without a timeline (fewer than two accelerometer samples) every loss is unknown: one line."""
+    from ..errors import InputUnreadableError
+    from ..ground.cycles import assemble
+    from ..ground.loss import loss_by_kind
+    from ..telemetry.contract import wire
+
+    try:
+        cycles = assemble(rec.frames, wire().acc_counter_bits, source)
+    except InputUnreadableError as exc:  # no timeline to count against
+        return [f"loss per kind unknown: {exc}"]
+    rec.report.loss_by_kind = {k.kind: k.to_dict()
+                               for k in loss_by_kind(cycles, rec.report.frames_by_kind)}
+    lines = [f"  {'frame kind':<18}{'kept':>9}{'lost':>9}{'sent':>9}  inferred from"]
+    for kind, v in rec.report.loss_by_kind.items():
+        lines.append(f"  {kind:<18}{v['kept']:>9}{v['lost']:>9}{v['sent']:>9}  "
+                     f"{v['inferred_from']}")
+    return lines
 
 
 @click.command("convert")
