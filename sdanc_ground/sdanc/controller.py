@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 from ..params import RPM, ControllerParams
 from . import acc_read as ar
+from . import snapshot as _snap
 from .acc_read import AccRead
 from .event_chain import SRE_SUN, SRE_ZCD, SpinEvents
 from .gain_comp import GainSchedule, axial_acceleration
@@ -145,6 +146,7 @@ class Sdanc:
         self.spin = SpinDown(p.final_spin_rpm * RPM, p.spin_down_enabled)
         # explicit cycle state
         self.t0_ms: int | None = None
+        self.last_sclk_ms = 0
         self.t_prev = 0.0
         self.y_prev = 0.0
         self.cmd_thruster = 0
@@ -244,6 +246,20 @@ class Sdanc:
         self.cmd_thruster = state.axial_thruster
         self.cmd_on_ms = state.axial_on_ms
 
+    # -- snapshot / restore (exact resynchronisation) -----------------------------------------
+
+    def snapshot(self) -> tuple[float, ...]:
+        """The whole internal state after the last stepped cycle, as doubles
+        (``snapshot.snapshot``): restoring it gives a bit-identical continuation."""
+        return _snap.snapshot(self, self.last_sclk_ms)
+
+    def restore(self, values, sclk_ms: int) -> None:
+        """Continue from a ``snapshot``; ``sclk_ms``: the snapshot's cycle on the clock this
+        controller is stepped with (ms; it may differ from the one the snapshot was taken on).
+        Raises ValueError for a snapshot of another layout or a damaged one."""
+        _snap.restore(self, values, sclk_ms)
+        self.last_sclk_ms = int(sclk_ms)
+
     # -- the cycle --------------------------------------------------------------------------
 
     def step(self, inp: CycleInput, *, debug: bool = True
@@ -256,6 +272,7 @@ class Sdanc:
         if first:
             self.t0_ms = inp.sclk_ms
         t = (inp.sclk_ms - self.t0_ms) / 1000.0
+        self.last_sclk_ms = inp.sclk_ms
         dt = t - self.t_prev
         sre = self.sre
         tre = self.tre
