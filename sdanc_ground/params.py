@@ -216,6 +216,16 @@ class ControllerParams:
                                 unit="s", lo=0.0, hi=1e4)
 
 
+@dataclass(frozen=True)
+class StateTelemetry:
+    """How often the onboard software telemeters its whole SDANC state (``sdanc_state``, wire
+    contract 1.1.0): the ground restarts an exact rerun from the first snapshot after a gap."""
+
+    state_period_s: float = setting(
+        10.0, "a 60 s gap costs at most 10 s of inexact rerun; a snapshot (669 words) every "
+        "200 cycles adds about 3 CAN messages per cycle on average", unit="s", lo=0.05, hi=3600.0)
+
+
 REFERENCE_RATIONALE = """\
 Inertias 4980 / 5020 / 3000 kg*m^2: Iz/It = 0.6 makes A = -B = 0.40 (to 1%), which is what eq. 30
 (1.069 at -7.5 deg for k1 = 4.69, k2 = 3.40, 50 rpm assumed, 60 rpm actual) pins; Ix != Iy by 0.8%

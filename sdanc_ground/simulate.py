@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import __version__
-from .params import RPM
+from .params import RPM, StateTelemetry
 from .plant import plant_from_scenario
 from .scenario import ONBOARD_LOAD_KEY, Scenario
 from .sdanc.controller import Sdanc
@@ -36,6 +36,7 @@ from .telemetry.frames import (
     SpinThrusterState,
     SunPulse,
 )
+from .telemetry.state_words import state_frames
 from .telemetry.stream_writer import open_frame_writer
 
 if TYPE_CHECKING:
@@ -167,6 +168,7 @@ def _blocks(
     epoch_ms = tel["sclk_epoch_ms"]
     utc0 = utc_epoch_ns(tel["utc_epoch"])
     corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
+    state_every = max(1, int(round(StateTelemetry().state_period_s / cycle_s)))
     progress_every = max(1, n_cycles // 100)
     block_cycles = max(1, int(block_cycles))
 
@@ -211,6 +213,8 @@ def _blocks(
             out.misalignment_hat, deadband_mrad, out.mode, out.zcd_count,
             out.sun_count,
         ))
+        if k % state_every == 0:
+            frames.extend(state_frames(sclk, controller.snapshot()))
 
         truth = plant.truth()
         wx, wy, wz = truth.omega

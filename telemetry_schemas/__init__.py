@@ -24,7 +24,7 @@ import cantools
 
 SCHEMA_DIR = Path(__file__).resolve().parent
 DBC_PATH = SCHEMA_DIR / "sdanc.dbc"
-SCHEMA_VERSION = "1.0.0"
+SCHEMA_VERSION = "1.1.0"
 """Version of the wire contract; equals the DBC's ``SchemaVersion`` attribute (checked by tests)."""
 
 SIGNAL_ROLES = ("value", "part", "key")

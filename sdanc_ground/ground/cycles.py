@@ -11,7 +11,7 @@ and the row is flagged ``filled``; everything computed on a filled cycle is trea
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -25,9 +25,11 @@ from ..telemetry.frames import (
     ClockCorrelation,
     Frame,
     Housekeeping,
+    SdancState,
     SpinThrusterState,
     SunPulse,
 )
+from ..telemetry.state_words import reassemble
 from ..telemetry.timeline import (
     DEFAULT_CYCLE_MS,
     Discontinuity,
@@ -94,6 +96,8 @@ class PassCycles:
     spin_on: np.ndarray
     utc0_ns: int | None
     events: tuple[Discontinuity, ...] = ()
+    snapshots: tuple[tuple[int, tuple[float, ...]], ...] = ()
+    snapshots_incomplete: int = 0
 
     @property
     def n(self) -> int:
@@ -121,6 +125,14 @@ def _unwrap(raw: np.ndarray, bits: int) -> np.ndarray:
     d = np.diff(raw.astype(np.int64))
     d = (d + period // 2) % period - period // 2
     return np.concatenate(([int(raw[0])], int(raw[0]) + np.cumsum(d)))
+
+
+def _snapshots(words: list[SdancState]) -> tuple[tuple[tuple[int, tuple[float, ...]], ...], int]:
+    """Complete snapshots by cycle from the state words (their ``sclk_ms`` replaced by the
+    cycle, -1 where the clock is on no cycle), and the count of incomplete ones."""
+    snaps = reassemble(words)
+    complete = tuple(sorted((k, v) for k, v in snaps.complete.items() if k >= 0))
+    return complete, len(snaps.incomplete) + (-1 in snaps.complete)
 
 
 def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
@@ -162,6 +174,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
     spin_changes: dict[int, bool] = {}
     pulses: dict[int, SunPulse] = {}
     corr: list[tuple[int, ClockCorrelation]] = []
+    words: list[SdancState] = []
     for before, f in others:
         if isinstance(f, SunPulse):
             j = max(before - 1, 0)
@@ -176,9 +189,11 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
             corr.append((c, f))
         else:
             k = cycle_of(c)
-            if k is None:
+            if isinstance(f, SdancState):
+                words.append(replace(f, sclk_ms=-1 if k is None else k))
+            elif k is None:
                 continue
-            if isinstance(f, Housekeeping):
+            elif isinstance(f, Housekeeping):
                 hk.setdefault(k, f)
             elif isinstance(f, AxialCommand):
                 axial.setdefault(k, f)
@@ -246,6 +261,7 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
             ci += 1
         spin_on[j] = state
 
+    snapshots, incomplete = _snapshots(words)
     utc0 = None
     if corr:
         c, c0 = corr[0]
@@ -267,4 +283,6 @@ def assemble(frames: list[Frame], counter_bits: int, source: str = "input",
         spin_on=spin_on,
         utc0_ns=utc0,
         events=pl.events,
+        snapshots=snapshots,
+        snapshots_incomplete=incomplete,
     )

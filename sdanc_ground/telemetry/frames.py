@@ -87,12 +87,34 @@ class ClockCorrelation:
     utc_ns: int
 
 
-Frame = AccSample | SunPulse | AxialCommand | SpinThrusterState | Housekeeping | ClockCorrelation
+@dataclass(frozen=True, slots=True)
+class SdancState:
+    """One word of a snapshot of the onboard SDANC's whole state (schema 1.1.0 and later).
+
+    sclk_ms: the control cycle the snapshot was taken after, ms. index: the word's place in the
+    snapshot. word: its bits (``state_words`` says how doubles become words).
+    """
+
+    KIND = "sdanc_state"
+    sclk_ms: int
+    index: int
+    word: int
+
+
+Frame = (AccSample | SunPulse | AxialCommand | SpinThrusterState | Housekeeping
+         | ClockCorrelation | SdancState)
 FRAME_TYPES: tuple[type, ...] = (
     AccSample, SunPulse, AxialCommand, SpinThrusterState, Housekeeping, ClockCorrelation,
+    SdancState,
 )
 FRAME_BY_KIND: dict[str, type] = {cls.KIND: cls for cls in FRAME_TYPES}
 """Frame class of each frame kind name."""
+
+
+def frame_slot(frame: Frame) -> int:
+    """Where a frame stands among the frames of its kind at one clock: 0, but a snapshot word's
+    index (the many words of one ``SdancState`` snapshot share their clock)."""
+    return frame.index if isinstance(frame, SdancState) else 0
 
 
 def frame_sclk_ms(frame: Frame) -> int:

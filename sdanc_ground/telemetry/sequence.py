@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from .contract import wire
-from .frames import AccSample, Frame, SunPulse
+from .frames import AccSample, Frame, SunPulse, frame_slot
 from .report import DecodeReport
 from .timeline import (
     DEFAULT_CYCLE_MS,
@@ -65,10 +65,10 @@ def _check_others(frames: Sequence[Frame], placement: Placement | None, report: 
                   sclk_modulus: int) -> None:
     """Duplicates and order of the frames other than accelerometer samples, per kind, on the
     continuous clock in force when each arrived (ms; sun-pulse edges in us)."""
-    seen: dict[type, set[int]] = {}
+    seen: dict[type, set[tuple[int, int]]] = {}
     newest: dict[type, int] = {}
     last_raw: dict[type, int] = {}
-    first: dict[tuple[type, int], Frame] = {}
+    first: dict[tuple[type, tuple[int, int]], Frame] = {}
     n_acc = 0
     for i, frame in enumerate(frames):
         cls = type(frame)
@@ -86,13 +86,14 @@ def _check_others(frames: Sequence[Frame], placement: Placement | None, report: 
         clock = u - offset
         kind_seen = seen.setdefault(cls, set())
         sclk = getattr(frame, "sclk_ms", None)
-        if clock in kind_seen:
-            same = first[cls, clock] == frame
+        slot = (clock, frame_slot(frame))
+        if slot in kind_seen:
+            same = first[cls, slot] == frame
             report.add("duplicate", f"frame {i}", f"{frame.KIND} repeated" if same else
                        f"{frame.KIND} with the same clock {raw} and different content", 0, sclk)
             continue
-        kind_seen.add(clock)
-        first[cls, clock] = frame
+        kind_seen.add(slot)
+        first[cls, slot] = frame
         if clock < newest.get(cls, clock):
             report.add("out_of_order", f"frame {i}",
                        f"{frame.KIND} at {raw} after one at a later clock", 0, sclk)

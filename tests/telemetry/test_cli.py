@@ -21,7 +21,7 @@ def test_inspect_text() -> None:
     result = _run("inspect", str(GOLDEN / "run.blf"))
     assert result.exit_code == 0, result.output
     out = result.output
-    assert "format          blf  (schema 1.0.0)" in out
+    assert "format          blf  (schema 1.1.0)" in out
     assert "1989-10-18T18:00:00.000Z" in out and "acc_sample" in out and "housekeeping" in out
 
 
@@ -29,7 +29,7 @@ def test_inspect_json_of_damaged_file() -> None:
     result = _run("inspect", str(DAMAGED / "truncated.blf"), "--json")
     assert result.exit_code == 0
     info = json.loads(result.output)
-    assert info["format"] == "blf" and info["schema_version"] == "1.0.0"
+    assert info["format"] == "blf" and info["schema_version"] == "1.1.0"
     assert info["decode"]["issue_counts"]["truncated"] >= 1
     assert info["span"]["sclk_first_ms"] <= info["span"]["sclk_last_ms"]
     assert sum(info["frames_by_kind"].values()) == info["decode"]["frames_kept"]

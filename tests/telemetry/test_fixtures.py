@@ -96,7 +96,7 @@ def _independent_frames(fmt: str) -> list:
         signals = message.decode(bytes(msg.data), decode_choices=False)
         if kind == "schema_version":
             assert (signals["schema_major"], signals["schema_minor"],
-                    signals["schema_patch"]) == (1, 0, 0)
+                    signals["schema_patch"]) == (1, 1, 0)
             continue
         collected = pending.setdefault(kind, {}) if part else pending.__setitem__(kind, {}) or \
             pending[kind]

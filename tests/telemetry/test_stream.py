@@ -60,7 +60,7 @@ def test_all_formats_decode_to_identical_frames(tmp_path) -> None:
         write_stream(frames, path, fmt, {"scenario_name": "t"})
         rec = open_stream(path)
         decoded[fmt] = rec
-        assert rec.report.schema_version == "1.0.0"
+        assert rec.report.schema_version == "1.1.0"
         assert rec.report.frames_by_kind == {"acc_sample": 600, "housekeeping": 600,
                                              "sun_pulse": 60, "clock_correlation": 1}
         assert rec.report.counts() == {}
