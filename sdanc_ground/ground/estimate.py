@@ -22,6 +22,7 @@ from .rerun import RerunTrack, rerun
 from .resync import (
     ResyncWindow,
     command_differs,
+    exact_restarts,
     resettling,
     restart_again,
     resync_plan,
@@ -49,9 +50,10 @@ class Estimates:
 
 
 def _timed_rerun(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
-                 resync_at: tuple[int, ...]) -> tuple[RerunTrack, float]:
+                 resync_at: tuple[int, ...], restore_at: tuple[int, ...] = ()
+                 ) -> tuple[RerunTrack, float]:
     t0 = time.perf_counter()
-    return rerun(cycles, params, tunables, resync_at), time.perf_counter() - t0
+    return rerun(cycles, params, tunables, resync_at, restore_at), time.perf_counter() - t0
 
 
 def estimate(cycles: PassCycles, params: ControllerParams,
@@ -65,10 +67,15 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     stalls past ``settings.worker`` is killed and the rerun done here, with the same result).
     Where the rerun fell back to one accelerometer the pass is smoothed again on what it
     trusted. After each gap or clock step the rerun restarts from the telemetered state
-    (``resync.resync_plan``) and is resettling until it matches again.
+    (``resync.resync_plan``) and is resettling until it matches again; where the recording
+    has an onboard state snapshot after the discontinuity (schema 1.1.0), the rerun continues
+    from the first one exactly and the window ends there (``resync.exact_restarts``).
     """
     resync = settings.resync
-    plan = resync_plan(cycles, resync)
+    planned = exact_restarts(cycles, resync_plan(cycles, resync), settings.sdanc, resync)
+    exact = [w for w in planned if w.exact]
+    snap_at = tuple(sorted(w.resync for w in exact))
+    plan = [w for w in planned if not w.exact]
     # a gap always loses the state; the rerun runs on the continuous clock, so after a clock
     # step it restarts only where it no longer matches the onboard (the onboard saw the step)
     at = tuple(w.resync for w in plan if w.resync is not None and w.cause.kind != "clock_jump")
@@ -84,14 +91,15 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         return best, time.perf_counter() - t0
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
-    job = beside(_timed_rerun, cycles, params, settings.sdanc, at, timeout_s=timeout_s) \
+    job = beside(_timed_rerun, cycles, params, settings.sdanc, at, snap_at,
+                 timeout_s=timeout_s) \
         if telemetered else None
     if job is not None:
         best, smoothing_s = smooth_from(
             np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
         track, rerun_s = job.result()
     else:
-        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at)
+        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at, snap_at)
         prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
             else track.spin_rate
         best, smoothing_s = smooth_from(prior, y)
@@ -101,7 +109,7 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         lost = tuple(w.resync for w in checked if w.end is not None and w.end > w.resync)
         if lost:
             track, again_s = _timed_rerun(cycles, params, settings.sdanc,
-                                          tuple(sorted(at + lost)))
+                                          tuple(sorted(at + lost)), snap_at)
             rerun_s += again_s
         plan = [w for w in plan if w.cause.kind != "clock_jump" or w.resync in lost]
     for _ in range(resync.again_max):
@@ -116,7 +124,7 @@ def estimate(cycles: PassCycles, params: ControllerParams,
             break
         plan = sorted(plan + again, key=lambda w: w.start)
         at = tuple(sorted({w.resync for w in plan if w.resync is not None}))
-        track, again_s = _timed_rerun(cycles, params, settings.sdanc, at)
+        track, again_s = _timed_rerun(cycles, params, settings.sdanc, at, snap_at)
         rerun_s += again_s
     if np.any(track.acc_source != 0):
         y, common = measurement(cycles, params, track.acc_source)
@@ -124,4 +132,7 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         smoothing_s += again_s
     state, windows = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
                                 track.axial_thruster, plan, resync)
+    for w in exact:
+        state[max(w.start, 0):w.resync] = True
+    windows = sorted(windows + exact, key=lambda w: w.start)
     return Estimates(track, best, y, common, rerun_s, smoothing_s, state, tuple(windows))

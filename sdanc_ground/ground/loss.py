@@ -12,6 +12,10 @@ For every kind ``kept + lost = sent`` where the loss can be inferred, and ``lost
   across each gap, minus the pulses received between the same two housekeeping frames;
 * ``zero_crossing`` (not a frame: the onboard ZCD events): the telemetered ``zcd_count`` over
   the pass; lost are those it counted across the gaps;
+* ``sdanc_state`` (schema 1.1.0; counted in snapshots, not words): on its own cadence of cycles
+  (the most common step between complete snapshots); lost are the slots of that cadence without
+  a complete one (in gaps, or incomplete), unknown across a break of the grid or with fewer than
+  two complete snapshots (none in a schema-1.0.0 recording: nothing sent);
 * every other kind (sent on change or on command): nothing lost without a gap, else unknown.
 
 A discontinuity that loses nothing (a clock step, a counter jump, a repaired field, a duplicate)
@@ -89,6 +93,19 @@ def _counter_loss(cycles: PassCycles, field: str, gaps: list[tuple[int, int]],
     return int(count[-1]), lost
 
 
+def _cadence_loss(kind: str, at: np.ndarray, n: int, broken: bool, incomplete: int = 0
+                  ) -> KindLoss:
+    """Loss of a kind sent on a cadence of cycles, kept at cycles ``at`` of a pass of ``n``
+    cycles; ``incomplete``: received but unusable (a ``sent`` without a cadence)."""
+    if len(at) < 2:
+        lost = 0 if not len(at) and not incomplete else None
+        return KindLoss(kind, len(at), lost, "fewer than two frames")
+    period = Counter(np.diff(at).tolist()).most_common(1)[0][0]
+    slots = len(range(int(at[0]) % period, n, period))
+    return KindLoss(kind, len(at), None if broken else max(slots - len(at), 0),
+                    f"its cadence of {period} cycles")
+
+
 def loss_by_kind(cycles: PassCycles, kept_by_kind: dict[str, int]) -> tuple[KindLoss, ...]:
     """The loss of every frame kind of a pass. ``kept_by_kind``: frames decoded per kind (for
     the kinds whose loss is not inferred)."""
@@ -116,6 +133,9 @@ def loss_by_kind(cycles: PassCycles, kept_by_kind: dict[str, int]) -> tuple[Kind
     zcd = _counter_loss(cycles, "zcd_count", gaps, None) if not breaks else None
     out.append(KindLoss("zero_crossing", 0 if zcd is None else zcd[0] - zcd[1],
                         None if zcd is None else zcd[1], "the telemetered zcd_count"))
+    snaps = np.array([k for k, _ in cycles.snapshots], dtype=np.int64)
+    out.append(_cadence_loss("sdanc_state", snaps, cycles.n, bool(breaks),
+                             cycles.snapshots_incomplete))
     for kind in OTHER_KINDS:
         out.append(KindLoss(kind, int(kept_by_kind.get(kind, 0)),
                             None if gaps or breaks else 0, "no loss without a gap"))

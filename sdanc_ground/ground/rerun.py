@@ -72,18 +72,28 @@ def resync_state(cycles: PassCycles, k: int) -> CycleOutput | None:
 
 
 def rerun(cycles: PassCycles, params: ControllerParams,
-          tunables: SdancTunables = SdancTunables(), resync_at: tuple[int, ...] = ()
-          ) -> RerunTrack:
+          tunables: SdancTunables = SdancTunables(), resync_at: tuple[int, ...] = (),
+          restore_at: tuple[int, ...] = ()) -> RerunTrack:
     """Step the SDANC through every cycle, as the onboard software did; after stepping each
     cycle of ``resync_at`` (which must have housekeeping), restart from its telemetered state:
-    that cycle's row is the telemetered state."""
+    that cycle's row is the telemetered state. After each cycle of ``restore_at`` (which must
+    have a complete snapshot, ``cycles.snapshots``) continue exactly from the onboard state:
+    that row and every later one equal the onboard's bit for bit (until the next discontinuity).
+    A snapshot this controller cannot take (another tunables layout) raises ValueError."""
     controller = Sdanc(params, tunables=tunables)
     rows = []
     append = rows.append
     resync = set(resync_at)
+    snapshots = dict(cycles.snapshots)
+    restore = {k: snapshots[k] for k in restore_at}
     for k, inp in enumerate(cycles.inputs()):
         out, debug = controller.step(inp)
-        if k in resync:
+        if k in restore:
+            controller.restore(restore[k], inp.sclk_ms)
+            out = controller.output()
+            debug = replace(debug, residual=controller.tre.residual,
+                            acc_source=controller.acc.source)
+        elif k in resync:
             state = resync_state(cycles, k)
             if state is None:
                 raise ValueError(f"resync at cycle {k}, which has no housekeeping")

@@ -6,14 +6,19 @@ state. ``resync_plan`` picks, for each, the first cycle after it with telemetere
 (the rerun restarts there), or says that there is none (the rerun cannot be resynchronised).
 ``resettling`` marks, once the rerun ran, the cycles from the discontinuity until the rerun
 matches the onboard again; onboard/ground comparisons are suspended over them.
+Where the recording carries onboard state snapshots (``sdanc_state``, schema 1.1.0),
+``exact_restarts`` moves each window's restart to the first complete snapshot after its
+discontinuity: the rerun continues from it bit for bit, and the window ends there.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..sdanc.snapshot import snapshot_length
+from ..sdanc.tunables import SdancTunables
 from ..telemetry.timeline import Discontinuity
 from .cycles import PassCycles
 from .estimator_settings import ResyncSettings
@@ -26,12 +31,14 @@ RESYNC_KINDS = ("telemetry_gap", "clock_jump")
 class ResyncWindow:
     """One discontinuity seen by the rerun: the cycle where it lost the onboard state
     (``start``), the cycle it restarted from (``resync``, None when it could not), and the
-    first cycle it matched again (``end``, set by ``resettling``; the pass length if never)."""
+    first cycle it matched again (``end``, set by ``resettling``; the pass length if never).
+    exact: the restart is from an onboard state snapshot (the window ends at it)."""
 
     cause: Discontinuity
     start: int
     resync: int | None
     end: int | None = None
+    exact: bool = False
 
 
 def resync_plan(cycles: PassCycles, settings: ResyncSettings) -> list[ResyncWindow]:
@@ -47,6 +54,30 @@ def resync_plan(cycles: PassCycles, settings: ResyncSettings) -> list[ResyncWind
         j = int(np.searchsorted(ok, ev.cycle))
         resync = int(ok[j]) if j < len(ok) and ok[j] - ev.cycle <= limit else None
         out.append(ResyncWindow(ev, start, resync))
+    return out
+
+
+def exact_restarts(cycles: PassCycles, windows: list[ResyncWindow], tunables: SdancTunables,
+                   settings: ResyncSettings) -> list[ResyncWindow]:
+    """``windows`` with the restart moved to the first complete onboard snapshot at or after
+    each discontinuity's cycle (within ``settings.search_s`` and before the next window), the
+    window then exact and ending there; the others unchanged. Snapshots of another layout than
+    ``tunables`` make (a what-if rerun with another common-mode window) are not used."""
+    n_values = snapshot_length(tunables.acc_disagree_window)
+    at = np.array([k for k, v in cycles.snapshots
+                   if len(v) == n_values and not cycles.filled[k]], dtype=np.int64)
+    limit = int(round(settings.search_s * 1000 / cycles.cycle_ms))
+    starts = sorted(w.cause.cycle for w in windows)
+    out = []
+    for w in windows:
+        later = [s for s in starts if s > w.cause.cycle]
+        stop = min([cycles.n, w.cause.cycle + limit + 1] + later[:1])
+        j = int(np.searchsorted(at, w.cause.cycle))
+        if j < len(at) and at[j] < stop:
+            k = int(at[j])
+            out.append(replace(w, resync=k, end=k, exact=True))
+        else:
+            out.append(w)
     return out
 
 

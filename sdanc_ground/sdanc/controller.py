@@ -260,6 +260,20 @@ class Sdanc:
         _snap.restore(self, values, sclk_ms)
         self.last_sclk_ms = int(sclk_ms)
 
+    def output(self) -> CycleOutput:
+        """The commands and housekeeping of the last stepped (or restored) cycle, from the
+        state (what ``step`` returned for it)."""
+        p = self.params
+        t = self.t_prev
+        return CycleOutput(
+            axial_thruster=self.cmd_thruster, axial_on_ms=self.cmd_on_ms,
+            spin_thrusters_on=self.spin.on, omega_x_hat=self.tre.x1, omega_y_hat=self.tre.x2,
+            spin_rate_hat=self.sre.rate(t), alpha_z_hat=self.sre.alpha,
+            misalignment_hat=-self.tre.x4 * self.km / p.acc_radius_m, deadband_rad=self.ncl.db,
+            mode=self._mode(t, self.spin.on, self.acc.source) & MODE_WIRE_MASK,
+            zcd_count=self.zcd_count, sun_count=self.events.sun_count,
+        )
+
     # -- the cycle --------------------------------------------------------------------------
 
     def step(self, inp: CycleInput, *, debug: bool = True

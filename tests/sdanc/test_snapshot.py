@@ -55,6 +55,7 @@ def _continues(params, inputs, ks, sclk_shift_ms=0):
                            tuple(type(p)(p.edge_us + 1000 * sclk_shift_ms, p.width_us)
                                  for p in i.sun_pulses)) for i in inputs]
         other.restore(values, shifted[k].sclk_ms)
+        assert other.output() == outs[k][0]
         assert other.snapshot()[1:] == values[1:]
         got = [other.step(inp) for inp in shifted[k + 1:]]
         assert got == outs[k + 1:], f"restore at cycle {k} diverged"
