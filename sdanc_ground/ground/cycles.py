@@ -22,6 +22,7 @@ from ..sdanc.interfaces import CycleInput, SunPulseEdge
 from ..telemetry.columns import FrameColumns
 from ..telemetry.contract import wire
 from ..telemetry.sequence import acc_before, place
+from ..telemetry.state_words import reassemble
 from ..telemetry.timeline import Discontinuity, Placement, TimelineSettings
 from .events import runs
 
@@ -66,6 +67,8 @@ class PassCycles:
     axial_thruster / axial_on_ms: (n,) onboard axial commands (0 where none).
     spin_on: (n,) onboard spin-thruster state; utc0_ns: UTC of the first cycle or None.
     sun_edges_us are on the continuous clock. events: the discontinuities of the timeline.
+    snapshots: (cycle, doubles) of every complete onboard SDANC snapshot (schema 1.1.0), by
+    cycle; snapshots_incomplete: the snapshots with a word missing or in conflict (not used).
     """
 
     sclk_ms: np.ndarray
@@ -84,6 +87,8 @@ class PassCycles:
     spin_on: np.ndarray
     utc0_ns: int | None
     events: tuple[Discontinuity, ...] = ()
+    snapshots: tuple[tuple[int, tuple[float, ...]], ...] = ()
+    snapshots_incomplete: int = 0
 
     @property
     def n(self) -> int:
@@ -188,6 +193,12 @@ def assemble(columns: FrameColumns, counter_bits: int, source: str = "input",
                           *_first_per(cont("spin_thrusters")),
                           columns.fields["spin_thrusters"]["on"])
 
+    words = columns.fields["sdanc_state"]
+    k, r = np.divmod(cont("sdanc_state") - pl.clock0_ms, cycle_ms)
+    snaps = reassemble(np.where((r == 0) & (k >= 0) & (k < n), k, -1), words["index"],
+                       words["word"])
+    snapshots = tuple(sorted((k, v) for k, v in snaps.complete.items() if k >= 0))
+
     utc0 = None
     corr = columns.fields["clock_correlation"]
     if len(corr["sclk_ms"]):
@@ -210,6 +221,8 @@ def assemble(columns: FrameColumns, counter_bits: int, source: str = "input",
         spin_on=spin_on,
         utc0_ns=utc0,
         events=pl.events,
+        snapshots=snapshots,
+        snapshots_incomplete=len(snaps.incomplete) + (-1 in snaps.complete),
     )
 
 

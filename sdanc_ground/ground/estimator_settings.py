@@ -81,7 +81,7 @@ class WorkerSettings:
     """The forked worker that runs the rerun beside the smoother (``--set worker.<field>``).
 
     A worker that delivers nothing within floor_s + per_cycle_s * cycles is killed and the rerun
-    done in-process, with the same result."""
+    done in-process, with the same result; so is the worker that draws the report (report_s)."""
 
     floor_s: float = setting(
         60.0, "a short pass may still wait for a loaded machine: never time out sooner",
@@ -89,6 +89,10 @@ class WorkerSettings:
     per_cycle_s: float = setting(
         2e-3, "the rerun costs 20-50 us a cycle on the 2-core reference machine: 40x margin",
         unit="s", lo=0.0)
+    report_s: float = setting(
+        600.0, "the report's figures take seconds whatever the pass length: a drawing worker "
+        "silent this long has stalled (it is killed and the report drawn in-process)",
+        unit="s", lo=0.1)
 
 
 @dataclass(frozen=True)

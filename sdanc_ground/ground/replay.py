@@ -177,7 +177,7 @@ def replay(
     summary = summary_rows(input_path, recording, rec, anomalies, est.best)
     products = write(out_dir, reconstruction=rec, anomalies=anomalies, decode=recording.report,
                      recording=recording, metadata=metadata, input_path=input_path,
-                     summary=summary)
+                     summary=summary, report_timeout_s=estimators.worker.report_s)
     report_path = products.report
     timings["report"] = time.perf_counter() - t0
     write_seconds = products.seconds

@@ -87,12 +87,33 @@ class ClockCorrelation:
     utc_ns: int
 
 
-Frame = AccSample | SunPulse | AxialCommand | SpinThrusterState | Housekeeping | ClockCorrelation
+@dataclass(frozen=True, slots=True)
+class SdancState:
+    """One word of a snapshot of the onboard SDANC's whole state (schema 1.1.0 and later).
+
+    sclk_ms: the control cycle the snapshot was taken after, ms. index: the word's place in the
+    snapshot. word: its bits (``state_words`` says how doubles become words).
+    """
+
+    KIND = "sdanc_state"
+    sclk_ms: int
+    index: int
+    word: int
+
+
+Frame = (AccSample | SunPulse | AxialCommand | SpinThrusterState | Housekeeping
+         | ClockCorrelation | SdancState)
 FRAME_TYPES: tuple[type, ...] = (
     AccSample, SunPulse, AxialCommand, SpinThrusterState, Housekeeping, ClockCorrelation,
+    SdancState,
 )
 FRAME_BY_KIND: dict[str, type] = {cls.KIND: cls for cls in FRAME_TYPES}
 """Frame class of each frame kind name."""
+
+
+SLOT_FIELD: dict[str, str] = {SdancState.KIND: "index"}
+"""The field that tells apart the frames of a kind that share one clock (the many words of one
+``SdancState`` snapshot); the other kinds have one frame a clock."""
 
 
 def frame_sclk_ms(frame: Frame) -> int:

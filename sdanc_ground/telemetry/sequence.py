@@ -17,7 +17,7 @@ import numpy as np
 
 from .columns import FIELDS, KIND_CODE, FrameColumns
 from .contract import wire
-from .frames import AccSample, SunPulse
+from .frames import SLOT_FIELD, AccSample, SunPulse
 from .report import DecodeReport
 from .timeline import (
     DEFAULT_CYCLE_MS,
@@ -113,8 +113,13 @@ def _check_kind(columns: FrameColumns, kind: str, placement: Placement | None,
     if len(cols[FIELDS[kind][0]]) < 2:
         return []
     clock = _continuous_clock(columns, kind, placement, sclk_modulus)
-    _, first, inverse = np.unique(clock, return_index=True, return_inverse=True)
-    first_of = first[inverse]
+    # a frame's place at its clock: its slot (``frames.SLOT_FIELD``: a snapshot's many words
+    # share one clock), else the clock alone
+    slot = cols.get(SLOT_FIELD.get(kind, ""))
+    key = clock if slot is None else np.column_stack((clock, slot))
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True,
+                                  axis=None if slot is None else 0)
+    first_of = first[inverse.reshape(-1)]
     order = np.arange(len(clock))
     dup = first_of != order
     newest = np.maximum.accumulate(clock)

@@ -10,14 +10,18 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
+from ...parallel import beside
 from ...telemetry.recording import Recording
 from ...telemetry.report import DecodeReport
+from ..estimator_settings import WorkerSettings
 from ..events import Anomaly
 from .anomalies_json import write_anomalies_json
 from .reconstruction_mcap import write_reconstruction_mcap
@@ -48,6 +52,7 @@ def write(
     metadata: Mapping[str, str],
     input_path: Path,
     summary: Sequence[tuple[str, str]],
+    report_timeout_s: float = WorkerSettings().report_s,
 ) -> Products:
     """Write every product of one replay into ``out_dir`` (created if missing).
 
@@ -55,32 +60,40 @@ def write(
     detectors' events; decode: the recording's DecodeReport; recording: the decoded input (its
     format and frames); metadata: the recording's metadata fit to show (the configure stage's:
     a v1 recording's scenario cut to its onboard part); input_path: the file replayed;
-    summary: (label, text) rows shown at the top of the report.
+    summary: (label, text) rows shown at the top of the report. report_timeout_s: the longest
+    the worker drawing the report may take before it is killed and the report drawn here, s.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
-    t0 = time.perf_counter()
-    csv, parquet = write_tables(reconstruction, out_dir)
-    t0 = _lap(seconds, "tables", t0)
-    doc = write_anomalies_json(out_dir, input_path, decode, anomalies)
-    t0 = _lap(seconds, "anomalies_json", t0)
-    report = write_report(
-        out_dir, title=input_path.name, rec=reconstruction, anomalies=anomalies,
-        decode=decode.to_dict(), metadata=dict(metadata), summary=summary,
-    )
-    t0 = _lap(seconds, "report", t0)
-    mcap = write_reconstruction_mcap(out_dir, rec=reconstruction, anomalies=anomalies,
-                                     recording=recording, metadata=metadata,
-                                     input_path=input_path)
-    _lap(seconds, "reconstruction_mcap", t0)
+    doc = _timed(seconds, "anomalies_json", write_anomalies_json, out_dir, input_path, decode,
+                 anomalies)
+    # the figures and the page are drawn in a worker while the tables and the MCAP are written
+    # here (on one core, or if the worker stalls past ``report_timeout_s``, drawn here after)
+    draw = partial(_timed_report, out_dir, title=input_path.name, rec=reconstruction,
+                   anomalies=anomalies, decode=decode.to_dict(), metadata=dict(metadata),
+                   summary=summary)
+    job = beside(draw, timeout_s=report_timeout_s)
+    csv, parquet = _timed(seconds, "tables", write_tables, reconstruction, out_dir)
+    mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
+                  rec=reconstruction, anomalies=anomalies, recording=recording,
+                  metadata=metadata, input_path=input_path)
+    report, seconds["report"] = job.result() if job is not None else draw()
     return Products(csv, parquet, doc, report, mcap, seconds)
 
 
-def _lap(seconds: dict[str, float], name: str, t0: float) -> float:
-    """Record the seconds since ``t0`` under ``name``; return now."""
-    now = time.perf_counter()
-    seconds[name] = now - t0
-    return now
+def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: Any,
+           **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)``, its wall seconds recorded under ``name``."""
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    seconds[name] = time.perf_counter() - t0
+    return out
+
+
+def _timed_report(*args: Any, **kwargs: Any) -> tuple[Path, float]:
+    """``write_report`` and its wall seconds (measured where it runs)."""
+    t0 = time.perf_counter()
+    return write_report(*args, **kwargs), time.perf_counter() - t0
 
 
 __all__ = ["Products", "write"]

@@ -17,7 +17,6 @@ import pandas as pd
 from jinja2 import Environment, select_autoescape
 
 from ..events import SEVERITIES, Anomaly
-from .figures import make_figures
 
 NORMAL_ISSUE_KINDS = ("sequence_wrap",)
 """Decode irregularities that are normal operation, counted apart from the issues."""
@@ -160,6 +159,10 @@ def write_report(
 
     decode: ``DecodeReport.to_dict()``. metadata: the recording's string key/values.
     """
+    # matplotlib is imported here, by the process that draws (the write stage draws in a worker
+    # beside the other products: the replay itself never loads it)
+    from .figures import make_figures
+
     figures = make_figures(rec, anomalies, out_dir)
     order = {s: i for i, s in enumerate(reversed(SEVERITIES))}
     rows = sorted(anomalies, key=lambda a: (order[a.severity], a.t_start))
