@@ -219,11 +219,18 @@ class ControllerParams:
 @dataclass(frozen=True)
 class StateTelemetry:
     """How often the onboard software telemeters its whole SDANC state (``sdanc_state``, wire
-    contract 1.1.0): the ground restarts an exact rerun from the first snapshot after a gap."""
+    contract 1.1.0), and how fast: the ground restarts an exact rerun from the first complete
+    snapshot after a gap."""
 
     state_period_s: float = setting(
-        10.0, "a 60 s gap costs at most 10 s of inexact rerun; a snapshot (669 words) every "
-        "200 cycles adds about 3 CAN messages per cycle on average", unit="s", lo=0.05, hi=3600.0)
+        30.0, "the rerun is exact again within 30 s of the end of any gap (issue 9's bound); a "
+        "snapshot (669 words) every 600 cycles adds about 1.1 CAN messages a cycle on average "
+        "(the regular telemetry is about 5)", unit="s", lo=0.05, hi=3600.0)
+    words_per_cycle: int = setting(
+        48, "a snapshot's words are spread over the cycles after it (each word carries the "
+        "snapshot's clock): classic CAN at 1 Mbit/s carries about 400 frames in a 50 ms cycle, "
+        "so 48 words plus the regular ~5 keep the bus under 15 % (669 words in 14 cycles)",
+        lo=1, hi=4096)
 
 
 REFERENCE_RATIONALE = """\

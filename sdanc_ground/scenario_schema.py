@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import ScenarioError
-from .params import DEG, ControllerParams, PlantParams
+from .params import DEG, ControllerParams, PlantParams, StateTelemetry
 
 _NUM = (int, float)
 SHOWN_CHARS = 40
@@ -195,6 +195,8 @@ SCHEMA: dict[str, Any] = {
         "sclk_epoch_ms": Key(1_000_000, int, 0, 2**31),
         "utc_epoch": Key("1989-10-18T18:00:00Z", str, doc="UTC of SCLK epoch (correlation)"),
         "formats": Key(["mcap"], str, choices=("mcap", "blf", "asc", "log", "csv", "trc")),
+        "state_period_s": param(StateTelemetry, "state_period_s"),
+        "state_words_per_cycle": param(StateTelemetry, "words_per_cycle"),
     },
     "dispersion": {
         "spin_rate_frac": Key(0.0, _NUM, 0.0, 0.2, doc="initial spin drawn within +-this fraction"),

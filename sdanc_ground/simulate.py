@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import gc
 import math
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from datetime import datetime
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import __version__
-from .params import RPM, StateTelemetry
+from .params import RPM
 from .plant import plant_from_scenario
 from .scenario import ONBOARD_LOAD_KEY, Scenario
 from .sdanc.controller import Sdanc
@@ -33,6 +34,7 @@ from .telemetry.frames import (
     ClockCorrelation,
     Frame,
     Housekeeping,
+    SdancState,
     SpinThrusterState,
     SunPulse,
 )
@@ -168,7 +170,9 @@ def _blocks(
     epoch_ms = tel["sclk_epoch_ms"]
     utc0 = utc_epoch_ns(tel["utc_epoch"])
     corr_every = max(1, int(round(CLOCK_CORRELATION_PERIOD_S / cycle_s)))
-    state_every = max(1, int(round(StateTelemetry().state_period_s / cycle_s)))
+    state_every = max(1, int(round(tel["state_period_s"] / cycle_s)))
+    words_per_cycle = tel["state_words_per_cycle"]
+    state_words: deque[SdancState] = deque()  # words of the latest snapshot not yet sent
     progress_every = max(1, n_cycles // 100)
     block_cycles = max(1, int(block_cycles))
 
@@ -214,7 +218,9 @@ def _blocks(
             out.sun_count,
         ))
         if k % state_every == 0:
-            frames.extend(state_frames(sclk, controller.snapshot()))
+            state_words.extend(state_frames(sclk, controller.snapshot()))
+        for _ in range(min(words_per_cycle, len(state_words))):
+            frames.append(state_words.popleft())
 
         truth = plant.truth()
         wx, wy, wz = truth.omega

@@ -68,7 +68,8 @@ class PassCycles:
     spin_on: (n,) onboard spin-thruster state; utc0_ns: UTC of the first cycle or None.
     sun_edges_us are on the continuous clock. events: the discontinuities of the timeline.
     snapshots: (cycle, doubles) of every complete onboard SDANC snapshot (schema 1.1.0), by
-    cycle; snapshots_incomplete: the snapshots with a word missing or in conflict (not used).
+    cycle; snapshots_incomplete: the snapshots with a word missing or in conflict (not used);
+    snapshot_send_cycles: the cycles a snapshot's words took to arrive (they follow its cycle).
     """
 
     sclk_ms: np.ndarray
@@ -89,6 +90,7 @@ class PassCycles:
     events: tuple[Discontinuity, ...] = ()
     snapshots: tuple[tuple[int, tuple[float, ...]], ...] = ()
     snapshots_incomplete: int = 0
+    snapshot_send_cycles: int = 0
 
     @property
     def n(self) -> int:
@@ -195,9 +197,10 @@ def assemble(columns: FrameColumns, counter_bits: int, source: str = "input",
 
     words = columns.fields["sdanc_state"]
     k, r = np.divmod(cont("sdanc_state") - pl.clock0_ms, cycle_ms)
-    snaps = reassemble(np.where((r == 0) & (k >= 0) & (k < n), k, -1), words["index"],
-                       words["word"])
-    snapshots = tuple(sorted((k, v) for k, v in snaps.complete.items() if k >= 0))
+    k = np.where((r == 0) & (k >= 0) & (k < n), k, -1)
+    snaps = reassemble(k, words["index"], words["word"])
+    snapshots = tuple(sorted((c, v) for c, v in snaps.complete.items() if c >= 0))
+    send_cycles = _send_cycles(columns, pl, k, [c for c, _ in snapshots])
 
     utc0 = None
     corr = columns.fields["clock_correlation"]
@@ -223,7 +226,24 @@ def assemble(columns: FrameColumns, counter_bits: int, source: str = "input",
         events=pl.events,
         snapshots=snapshots,
         snapshots_incomplete=len(snaps.incomplete) + (-1 in snaps.complete),
+        snapshot_send_cycles=send_cycles,
     )
+
+
+def _send_cycles(columns: FrameColumns, pl: Placement, word_cycle: np.ndarray,
+                 complete: list[int]) -> int:
+    """The cycles the onboard took to send a snapshot: the most, over the complete snapshots,
+    from a snapshot's own cycle (``word_cycle`` of each word) to the cycle of the latest
+    accelerometer sample before its last word (0 without a complete snapshot)."""
+    if not complete:
+        return 0
+    j = np.maximum(acc_before(columns, "sdanc_state") - 1, 0)
+    arrived = (pl.ref_after[j] - pl.offset_after[j] - pl.clock0_ms) // pl.cycle_ms
+    mine = np.isin(word_cycle, complete)
+    order = np.argsort(word_cycle[mine], kind="stable")
+    cyc, got = word_cycle[mine][order], arrived[mine][order]
+    starts = np.flatnonzero(np.r_[True, cyc[1:] != cyc[:-1]])
+    return int(np.max(np.maximum.reduceat(got, starts) - cyc[starts]))
 
 
 def _due_pulses(edges_us: np.ndarray, widths_us: np.ndarray, clock_ms: np.ndarray

@@ -93,15 +93,17 @@ def _counter_loss(cycles: PassCycles, field: str, gaps: list[tuple[int, int]],
     return int(count[-1]), lost
 
 
-def _cadence_loss(kind: str, at: np.ndarray, n: int, broken: bool, incomplete: int = 0
-                  ) -> KindLoss:
+def _cadence_loss(kind: str, at: np.ndarray, n: int, broken: bool, incomplete: int = 0,
+                  send_cycles: int = 0) -> KindLoss:
     """Loss of a kind sent on a cadence of cycles, kept at cycles ``at`` of a pass of ``n``
-    cycles; ``incomplete``: received but unusable (a ``sent`` without a cadence)."""
+    cycles; ``incomplete``: received but unusable (a ``sent`` without a cadence);
+    ``send_cycles``: the cycles one takes to arrive after its own (a slot later than that
+    before the end was still being sent when the recording ended: not counted)."""
     if len(at) < 2:
         lost = 0 if not len(at) and not incomplete else None
         return KindLoss(kind, len(at), lost, "fewer than two frames")
     period = Counter(np.diff(at).tolist()).most_common(1)[0][0]
-    slots = len(range(int(at[0]) % period, n, period))
+    slots = len(range(int(at[0]) % period, n - send_cycles, period))
     return KindLoss(kind, len(at), None if broken else max(slots - len(at), 0),
                     f"its cadence of {period} cycles")
 
@@ -135,7 +137,7 @@ def loss_by_kind(cycles: PassCycles, kept_by_kind: dict[str, int]) -> tuple[Kind
                         None if zcd is None else zcd[1], "the telemetered zcd_count"))
     snaps = np.array([k for k, _ in cycles.snapshots], dtype=np.int64)
     out.append(_cadence_loss("sdanc_state", snaps, cycles.n, bool(breaks),
-                             cycles.snapshots_incomplete))
+                             cycles.snapshots_incomplete, cycles.snapshot_send_cycles))
     for kind in OTHER_KINDS:
         out.append(KindLoss(kind, int(kept_by_kind.get(kind, 0)),
                             None if gaps or breaks else 0, "no loss without a gap"))

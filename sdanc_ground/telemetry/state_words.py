@@ -79,9 +79,11 @@ def reassemble(clock: np.ndarray, index: np.ndarray, word: np.ndarray) -> Snapsh
     repeat[1:] = (c[1:] == c[:-1]) & (i[1:] == i[:-1])
     conflicted = set(c[repeat & np.r_[False, w[1:] != w[:-1]]].tolist())
     c, i, w = c[~repeat], i[~repeat], w[~repeat]
+    if not len(c):
+        return Snapshots({}, ())
     per = words_per_double()
-    starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]]) if len(c) else np.zeros(0, int)
-    ends = np.r_[starts[1:], len(c)].astype(int)
+    starts = np.flatnonzero(np.r_[True, c[1:] != c[:-1]])
+    ends = np.r_[starts[1:], len(c)]
     complete: dict[int, tuple[float, ...]] = {}
     incomplete = []
     for a, b in zip(starts.tolist(), ends.tolist(), strict=True):

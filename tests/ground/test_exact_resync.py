@@ -21,7 +21,7 @@ from . import recording_edits as E
 
 T0 = 1_000_000  # the fixture scenario's first SCLK, ms
 GAP = (T0 + 40_000, T0 + 100_000)
-SNAPSHOT_AFTER_S = 100.0  # the first snapshot past the gap (one every state_period_s from 0 s)
+SNAPSHOT_AFTER_S = 120.0  # the first snapshot past the gap (one every state_period_s from 0 s)
 COLUMNS = ("spin_rpm", "omega_x", "omega_y", "alpha_z", "misalignment", "deadband_mrad",
            "axial_thruster", "axial_on_ms", "spin_thrusters_on", "mode")
 
