@@ -17,8 +17,10 @@ import struct
 from collections.abc import Callable, Iterator
 from typing import BinaryIO
 
+import numpy as np
 from can.io import blf as _blf
 
+from .can_batch import BatchDecoder
 from .can_codec import CanFrameAssembler
 from .inflate import InflateError, inflate
 from .report import DecodeReport
@@ -76,15 +78,27 @@ _FH_START_TIME = slice(14, 22)
 _COMPRESSION = {_blf.ZLIB_DEFLATE: "zlib", _blf.NO_COMPRESSION: ""}
 
 
+_CAN_DTYPE = np.dtype([
+    ("sig", "S4"), ("hsize", "<u2"), ("hver", "<u2"), ("osize", "<u4"), ("otype", "<u4"),
+    ("flags", "<u4"), ("client", "<u2"), ("objver", "<u2"), ("ts", "<u8"), ("channel", "<u2"),
+    ("mflags", "u1"), ("dlc", "u1"), ("can_id", "<u4"), ("data", "<u8"),
+])
+"""``_CAN_OBJ`` as a numpy record: a container of plain CAN messages read as one array."""
+assert _CAN_DTYPE.itemsize == CAN_OBJ_SIZE
+_DATA_AT = _CAN_DTYPE.fields["data"][1]
+"""Offset of the 8 data bytes in a CAN object."""
+
+
 class _BlfWalker:
     def __init__(self, asm: CanFrameAssembler, report: DecodeReport,
-                 max_container_bytes: int) -> None:
+                 max_container_bytes: int, batch: bool = True) -> None:
         self.asm = asm
         self.max_container = max_container_bytes
         self.report = report
         self.start_ns = 0
         self.objects = 0  # CAN objects read
         self.feed: Callable = asm.feed
+        self.batch = BatchDecoder(asm) if batch else None
 
     def locate(self, where) -> str:
         if isinstance(where, str):
@@ -102,10 +116,56 @@ class _BlfWalker:
         else:  # DLC above 8: a length the contract never has
             self.asm.feed(can_id, data8 + bytes(dlc - CLASSIC_DLC_MAX), where, None)
 
+    def batched(self, buf: bytes, base: int) -> int:
+        """Decode the container's data at once when it is plain CAN messages (``can_batch``):
+        the messages that finish frames pending from the container before (and a leading
+        message the batch does not know), and those that start frames the next container
+        finishes, go one by one; the run between them as one batch. Returns the bytes consumed (0: none, the walk takes them one by one)."""
+        n = len(buf) // CAN_OBJ_SIZE
+        if self.batch is None or not n:
+            return 0
+        obj = np.frombuffer(buf, dtype=_CAN_DTYPE, count=n)
+        if not (np.all(obj["sig"] == OBJ_SIGNATURE) and np.all(obj["osize"] == CAN_OBJ_SIZE)
+                and np.all(obj["otype"] == _blf.CAN_MESSAGE)
+                and np.all(obj["hver"] == OBJ_HEADER_V1)
+                and not np.any(obj["can_id"] & CAN_ID_EXTENDED)
+                and not np.any(obj["mflags"] & REMOTE_FLAG)
+                and np.all(obj["dlc"] <= CLASSIC_DLC_MAX)):
+            return 0
+        ids = obj["can_id"].astype(np.int64)
+        dlc = obj["dlc"].astype(np.int64)
+        ts = obj["ts"].astype(np.int64)
+        times = self.start_ns + np.where(obj["flags"] == _blf.TIME_TEN_MICS,
+                                         ts * TIME_TEN_MICS_NS, ts)
+
+        def one_by_one(lo: int, hi: int) -> None:
+            for i in range(lo, hi):
+                at = i * CAN_OBJ_SIZE
+                self.feed(int(ids[i]), buf[at + _DATA_AT: at + _DATA_AT + int(dlc[i])],
+                          base + at, int(times[i]))
+
+        lo = 0  # frames pending from before, and the schema-version message, go one by one
+        while lo < n and (self.asm.pending() or not self.batch.knows(int(ids[lo]))):
+            one_by_one(lo, lo + 1)
+            lo += 1
+        hi = lo + self.batch.complete_prefix(ids[lo:])
+        bits = np.minimum(dlc[lo:hi] * 8, 63).astype(np.uint64)
+        keep = np.where(dlc[lo:hi] >= CLASSIC_DLC_MAX, np.uint64(~np.uint64(0)),
+                        (np.uint64(1) << bits) - np.uint64(1))
+        piece = self.batch.decode(ids[lo:hi], dlc[lo:hi], obj["data"][lo:hi] & keep,
+                                  times[lo:hi]) if hi > lo else None
+        if piece is None:
+            one_by_one(lo, n)
+        else:
+            self.asm.add_columns(piece)
+            one_by_one(hi, n)
+        self.objects += n
+        return n * CAN_OBJ_SIZE
+
     def inner(self, buf: bytes, where: str, container: int = 0) -> bytes:
         """Parse the objects of one container's data; returns an incomplete trailing object."""
         base = container << _WHERE_SHIFT
-        pos = 0
+        pos = self.batched(buf, base)
         n = len(buf)
         unpack_can = _CAN_OBJ.unpack_from
         feed = self.feed
@@ -321,12 +381,14 @@ def read_blf(data: bytes | BinaryIO, asm: CanFrameAssembler, report: DecodeRepor
 
 
 def iter_blf(file: BinaryIO, asm: CanFrameAssembler, report: DecodeReport,
-             max_container_bytes: int) -> Iterator[None]:
+             max_container_bytes: int, batch: bool = True) -> Iterator[None]:
     """``read_blf`` as a generator that pauses whenever ``asm.frames`` holds ``PAUSE_FRAMES``
     frames (the caller may take them). The file is read a container at a time.
 
     max_container_bytes: a container that would inflate to more is skipped (``oversized``).
+    batch: decode containers of plain CAN messages at once (``can_batch``; False: message by
+    message, the reference the batch path is tested against).
     """
-    walker = _BlfWalker(asm, report, max_container_bytes)
+    walker = _BlfWalker(asm, report, max_container_bytes, batch)
     asm.locate = walker.locate
     yield from walker.walk(_Source(file))

@@ -26,6 +26,7 @@ import cantools
 import telemetry_schemas as ts
 
 from . import contract
+from .columns import FrameColumns, columns_from_frames
 from .contract import WireRangeError
 from .frames import FRAME_BY_KIND, Frame
 from .report import DecodeReport
@@ -402,6 +403,27 @@ class CanFrameAssembler:
         }
         self._other = 0
         self.version_seen = False
+        self.pieces: list[FrameColumns] = []
+
+    def pending(self) -> bool:
+        """A multi-message frame is waiting for more of its messages."""
+        return bool(self._pending)
+
+    def add_columns(self, piece: FrameColumns) -> None:
+        """Frames decoded elsewhere (``can_batch``), after those assembled so far."""
+        self._flush()
+        self.pieces.append(piece)
+
+    def take_columns(self) -> list[FrameColumns]:
+        """Every frame kept since the last call, as columns in stream order (handed over)."""
+        self._flush()
+        out, self.pieces = self.pieces, []
+        return out
+
+    def _flush(self) -> None:
+        if self.frames:
+            self.pieces.append(columns_from_frames(self.frames, self.log_times_ns))
+            self.frames, self.log_times_ns = [], []
 
     @property
     def messages_seen(self) -> int:

@@ -23,7 +23,7 @@ from .blf_reader import BLF_MAGIC, iter_blf
 from .can_codec import CanFrameAssembler, default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
-from .columns import ColumnsBuilder, FrameColumns, columns_from_frames
+from .columns import ColumnsBuilder, FrameColumns
 from .frames import ClockCorrelation, Frame, SunPulse
 from .inputs import Input, InputLimits, open_input
 from .mcap_reader import MAGIC as MCAP_MAGIC
@@ -158,19 +158,14 @@ def _read_can(src: Input, fmt: str, limits: InputLimits,
 
 
 def _can_columns(decoding: Iterator[None], asm: CanFrameAssembler) -> FrameColumns:
-    """The frames ``asm`` assembles while ``decoding`` runs, as columns: each batch is turned
-    into columns as soon as it is taken, so the frame objects alive stay one batch."""
+    """The frames ``asm`` assembles while ``decoding`` runs, as columns: they are taken at each
+    pause, so the frame objects alive stay one batch."""
     builder = ColumnsBuilder()
-
-    def take() -> None:
-        batch, times = asm.frames, asm.log_times_ns
-        asm.frames, asm.log_times_ns = [], []
-        if batch:
-            builder.add_columns(columns_from_frames(batch, times))
-
     for _ in decoding:
-        take()
-    take()
+        for piece in asm.take_columns():
+            builder.add_columns(piece)
+    for piece in asm.take_columns():
+        builder.add_columns(piece)
     return builder.build()
 
 
