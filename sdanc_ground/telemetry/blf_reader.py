@@ -120,7 +120,8 @@ class _BlfWalker:
         """Decode the container's data at once when it is plain CAN messages (``can_batch``):
         the messages that finish frames pending from the container before (and a leading
         message the batch does not know), and those that start frames the next container
-        finishes, go one by one; the run between them as one batch. Returns the bytes consumed (0: none, the walk takes them one by one)."""
+        finishes, go one by one; the run between them as one batch. Returns the bytes consumed
+        (0: none, the walk takes them one by one)."""
         n = len(buf) // CAN_OBJ_SIZE
         if self.batch is None or not n:
             return 0
