@@ -32,6 +32,8 @@ DTYPES: dict[str, dict[str, type]] = {
     cls.KIND: {f.name: {"int": np.int64, "float": np.float64, "bool": np.bool_}[str(f.type)]
                for f in dataclasses.fields(cls)} for cls in FRAME_TYPES}
 """The numpy dtype of each field of each kind."""
+Spans = dict[str, tuple[int, int]]
+"""Per kind, the (start, stop) of a block's frames in that kind's columns."""
 VIEW_BLOCK = 65_536
 """Frames a ``FrameView`` builds at a time: bounds the objects alive while it is walked."""
 
@@ -65,6 +67,20 @@ class FrameColumns:
         """Stream index of every frame of ``kind`` (its arrival order)."""
         return np.flatnonzero(self.kinds == KIND_CODE[kind])
 
+    def spans(self, size: int = VIEW_BLOCK) -> Iterator[tuple[np.ndarray, Spans]]:
+        """The stream ``size`` frames at a time: the block's kind codes and, per kind, the
+        (start, stop) of its frames in that kind's columns."""
+        start = dict.fromkeys(FIELDS, 0)
+        for lo in range(0, len(self.kinds), size):
+            block = self.kinds[lo:lo + size]
+            counts = np.bincount(block, minlength=len(FRAME_TYPES))
+            spans = {}
+            for cls in FRAME_TYPES:
+                a = start[cls.KIND]
+                start[cls.KIND] = a + int(counts[KIND_CODE[cls.KIND]])
+                spans[cls.KIND] = (a, start[cls.KIND])
+            yield block, spans
+
     def view(self) -> FrameView:
         """The frames as objects, built block by block while iterated."""
         return FrameView(self)
@@ -91,20 +107,14 @@ class FrameView:
     def blocks(self, size: int = VIEW_BLOCK) -> Iterator[list[Frame]]:
         """The frames, ``size`` at a time (stream order), each block a new list."""
         cols = self.columns
-        kinds = cols.kinds
-        start = {kind: 0 for kind in FIELDS}
-        for lo in range(0, len(kinds), size):
-            block = kinds[lo:lo + size]
+        for block, spans in cols.spans(size):
             nexts = []
             for cls in FRAME_TYPES:
-                n = int(np.count_nonzero(block == KIND_CODE[cls.KIND]))
-                a = start[cls.KIND]
-                start[cls.KIND] = a + n
-                if not n:
+                a, b = spans[cls.KIND]
+                if a == b:
                     nexts.append(None)
                     continue
-                values = [cols.fields[cls.KIND][name][a:a + n].tolist()
-                          for name in FIELDS[cls.KIND]]
+                values = [cols.fields[cls.KIND][name][a:b].tolist() for name in FIELDS[cls.KIND]]
                 nexts.append(map(cls, *values).__next__)
             yield [nexts[k]() for k in block.tolist()]
 

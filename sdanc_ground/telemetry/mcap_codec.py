@@ -69,15 +69,20 @@ def encode_texts(frames: Sequence[Frame], kinds: list[int],
 
 
 def _encode_kind(spec: ChannelSpec, group: list[Frame]) -> list[bytes]:
+    getter = attrgetter(*spec.fields)
+    rows = list(map(getter, group)) if len(spec.fields) > 1 else [(v,) for v in map(getter, group)]
+    return encode_fields(spec, [list(col) for col in zip(*rows, strict=True)])
+
+
+def encode_fields(spec: ChannelSpec, columns: list[list]) -> list[bytes]:
+    """The JSON texts of the frames of one kind given as columns (Python values, one list per
+    field of ``spec.fields``), checked as ``encode_texts`` checks them."""
     template = "{" + ",".join(
         f'"{name}":' + ("%r" if t == "number" else "%s" if t == "boolean" else "%d")
         for name, t in zip(spec.fields, spec.json_types, strict=True)
     ) + "}"
-    getter = attrgetter(*spec.fields)
-    rows = list(map(getter, group)) if len(spec.fields) > 1 else [(v,) for v in map(getter, group)]
-    columns = [list(col) for col in zip(*rows, strict=True)]
-    for i, (name, jtype) in enumerate(zip(spec.fields, spec.json_types, strict=True)):
-        columns[i] = _check_column(spec.kind, name, jtype, columns[i])
+    columns = [_check_column(spec.kind, name, jtype, col)
+               for name, jtype, col in zip(spec.fields, spec.json_types, columns, strict=True)]
     return [(template % row).encode() for row in zip(*columns, strict=True)]
 
 

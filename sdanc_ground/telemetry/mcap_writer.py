@@ -43,7 +43,8 @@ from telemetry_schemas import SCHEMA_VERSION
 
 from .. import __version__
 from . import contract
-from .frames import Frame
+from .columns import FrameColumns
+from .frames import FRAME_TYPES, Frame
 from .mcap_channels import (
     DBC_ATTACHMENT_NAME,
     DBC_MEDIA_TYPE,
@@ -53,7 +54,7 @@ from .mcap_channels import (
     SEQUENCE_NOTE,
     channel_specs,
 )
-from .mcap_codec import encode_texts
+from .mcap_codec import encode_fields, encode_texts
 from .mcap_output import MAGIC, RecordOutput
 
 DEFAULT_CHUNK_SIZE = 1 << 20
@@ -161,6 +162,28 @@ class McapWriter(RecordOutput):
             frames, times = self.clock.push(frames)
         self._write(frames, times)
 
+    def write_columns(self, columns: FrameColumns) -> None:
+        """Append a whole stream given as columns with its receive times (``columns`` must
+        have them), a block at a time: the file equals ``write`` of the same frames."""
+        if columns.log_times_ns is None:
+            raise ValueError("write_mcap: columns without receive times: write the frames")
+        spec_of = [self.kind_of[cls] for cls in FRAME_TYPES]
+        at = 0
+        for block, spans in columns.spans():
+            texts_by_kind = []
+            for cls, spec in zip(FRAME_TYPES, (self.specs[i] for i in spec_of), strict=True):
+                a, b = spans[cls.KIND]
+                cols = columns.fields[cls.KIND]
+                texts_by_kind.append(iter(encode_fields(
+                    spec, [cols[name][a:b].tolist() for name in spec.fields])).__next__
+                    if b > a else None)
+            codes = block.tolist()
+            kinds = [spec_of[k] for k in codes]
+            texts = [texts_by_kind[k]() for k in codes]
+            times = columns.log_times_ns[at:at + len(codes)].tolist()
+            at += len(codes)
+            self._write_texts(kinds, texts, times)
+
     def close(self) -> None:
         """Write the frames still waiting for a clock, the last chunk, the summary and the
         footer, and close the file."""
@@ -186,7 +209,9 @@ class McapWriter(RecordOutput):
 
     def _write(self, frames: Sequence[Frame], times: list[int]) -> None:
         kinds = self._kinds(frames)
-        texts = encode_texts(frames, kinds, self.specs)
+        self._write_texts(kinds, encode_texts(frames, kinds, self.specs), times)
+
+    def _write_texts(self, kinds: list[int], texts: list[bytes], times: list[int]) -> None:
         times = self._monotonic_per_channel(times, kinds)
         if not texts:
             return

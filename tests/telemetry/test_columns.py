@@ -104,3 +104,23 @@ def test_first_by_clock_is_assembles_dedup() -> None:
     assert got["acc1"].tolist() == [by_clock[k].acc1 for k in sorted(by_clock)]
     pulses = first_by_clock(cols, "sun_pulse", "edge_us")
     assert len(pulses["edge_us"]) == len({f.edge_us for f in frames if type(f) is SunPulse})
+
+
+def test_mcap_from_columns_equals_mcap_from_frames(tmp_path) -> None:
+    """``McapWriter.write_columns`` writes the file ``write`` writes of the same frames, byte for
+    byte (the reconstruction of a CAN input is written from columns)."""
+    from sdanc_ground.telemetry.mcap_writer import McapWriter
+    from sdanc_ground.telemetry.stream import open_stream
+    from telemetry_schemas import dbc_text
+
+    rec = open_stream(GOLDEN / "run.blf")
+    times = rec.columns.log_times_ns
+    assert times is not None
+    a, b = tmp_path / "frames.mcap", tmp_path / "columns.mcap"
+    by_frames = McapWriter(a, metadata={}, dbc_text=dbc_text())
+    by_frames.write(rec.frames, times.tolist())
+    by_frames.close()
+    by_columns = McapWriter(b, metadata={}, dbc_text=dbc_text())
+    by_columns.write_columns(rec.columns)
+    by_columns.close()
+    assert a.read_bytes() == b.read_bytes()

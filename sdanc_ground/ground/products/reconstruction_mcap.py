@@ -289,15 +289,15 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
 
 
 def _rewrite(path: Path, recording: Recording) -> None:
-    """The decoded recording as an MCAP at ``path``, written a block of frames at a time (the
-    frame objects alive stay one block)."""
+    """The decoded recording as an MCAP at ``path``, written from its columns a block at a time
+    (frame objects only for a log without receive times, a block of them at a time)."""
     writer = McapWriter(path, metadata={}, dbc_text=dbc_text())
-    times = recording.columns.log_times_ns
-    at = 0
     try:
-        for block in recording.columns.view().blocks():
-            writer.write(block, None if times is None else times[at:at + len(block)].tolist())
-            at += len(block)
+        if recording.columns.log_times_ns is not None:
+            writer.write_columns(recording.columns)
+        else:
+            for block in recording.columns.view().blocks():
+                writer.write(block)
     except BaseException:
         writer.abort()
         raise
