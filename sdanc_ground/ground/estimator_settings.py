@@ -103,6 +103,10 @@ class ResyncSettings:
     search_s: float = setting(
         10.0, "the first cycle with housekeeping after a discontinuity is looked for this long; "
         "none sooner and the rerun is said not to be resynchronised", unit="s", lo=0.0)
+    snapshot_search_s: float = setting(
+        60.0, "the first complete onboard snapshot after a discontinuity is looked for this long "
+        "(the onboard sends one every telemetry.state_period_s, 30 s: twice that)", unit="s",
+        lo=0.0)
     hold_s: float = setting(
         10.0, "the rerun matches again once its spin and axial commands agree with the onboard "
         "this long (the TRE settle time)", unit="s", lo=0.0)

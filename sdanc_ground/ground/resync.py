@@ -60,13 +60,14 @@ def resync_plan(cycles: PassCycles, settings: ResyncSettings) -> list[ResyncWind
 def exact_restarts(cycles: PassCycles, windows: list[ResyncWindow], tunables: SdancTunables,
                    settings: ResyncSettings) -> list[ResyncWindow]:
     """``windows`` with the restart moved to the first complete onboard snapshot at or after
-    each discontinuity's cycle (within ``settings.search_s`` and before the next window), the
-    window then exact and ending there; the others unchanged. Snapshots of another layout than
-    ``tunables`` make (a what-if rerun with another common-mode window) are not used."""
+    each discontinuity's cycle (within ``settings.snapshot_search_s`` and before the next
+    window), the window then exact and ending there; the others unchanged. Snapshots of another
+    layout than ``tunables`` make (a what-if rerun with another common-mode window) are not
+    used."""
     n_values = snapshot_length(tunables.acc_disagree_window)
     at = np.array([k for k, v in cycles.snapshots
                    if len(v) == n_values and not cycles.filled[k]], dtype=np.int64)
-    limit = int(round(settings.search_s * 1000 / cycles.cycle_ms))
+    limit = int(round(settings.snapshot_search_s * 1000 / cycles.cycle_ms))
     starts = sorted(w.cause.cycle for w in windows)
     out = []
     for w in windows:

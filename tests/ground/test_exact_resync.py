@@ -88,14 +88,15 @@ def test_comparisons_suspended_until_the_snapshot(source, tmp_path):
 def test_snapshot_loss_counted(source, tmp_path):
     loss = _gap(source, tmp_path, "mcap").recording.report.to_dict()["loss_by_kind"]
     state = loss["sdanc_state"]
-    # 0, 10, ... 150 s: 16 snapshots sent, the six at 40 .. 90 s lost in the gap
-    assert (state["kept"], state["lost"], state["sent"]) == (10, 6, 16)
+    # one every 30 s from 0 s: 0, 30 and 120 s kept, 60 and 90 s lost in the gap; the one at
+    # 150 s, the last cycle, was still being sent when the recording ended: not counted
+    assert (state["kept"], state["lost"], state["sent"]) == (3, 2, 5)
 
 
 def test_incomplete_snapshot_is_lost_not_used(source, unedited, tmp_path):
     def drop_one_word(msgs):
         hit = [m for m in msgs if m.kind == "sdanc_state"
-               and m.clock_ms() == T0 + 100_000 and m.data["index"] == 7]
+               and m.clock_ms() == T0 + 120_000 and m.data["index"] == 7]
         assert len(hit) == 1
         return [m for m in msgs if m is not hit[0]]
 
@@ -105,12 +106,14 @@ def test_incomplete_snapshot_is_lost_not_used(source, unedited, tmp_path):
     result = replay(E.rewrite_mcap(source / "telemetry.mcap", tmp_path / "g.mcap", edit),
                     tmp_path / "out")
     loss = result.recording.report.to_dict()["loss_by_kind"]["sdanc_state"]
-    assert (loss["kept"], loss["lost"]) == (9, 7)
+    assert (loss["kept"], loss["lost"]) == (2, 3)
+    # no complete snapshot after the gap: the restart is from the housekeeping, not exact
+    (window,) = result.view.resyncs
+    assert not window.exact
     rec = result.reconstruction
     t = rec.t.to_numpy()
-    at_110 = t >= 110.0 - 1e-9
-    # exact again only from the next complete snapshot, at 110 s
-    assert np.array_equal(rec.spin_rpm.to_numpy()[at_110], unedited.spin_rpm.to_numpy()[at_110])
+    assert not np.array_equal(rec.omega_x.to_numpy()[t >= SNAPSHOT_AFTER_S],
+                              unedited.omega_x.to_numpy()[t >= SNAPSHOT_AFTER_S])
 
 
 def test_schema_1_0_0_golden_replays_as_before(tmp_path):

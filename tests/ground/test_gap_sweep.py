@@ -22,13 +22,9 @@ SCENARIOS = {
     "eclipse": ("nominal", ("duration_s=200",)),
 }
 STOP_S = 182.45  # the spin-down's end in "end", s
-APPROXIMATE_RESYNC = pytest.mark.xfail(
-    strict=True, reason="resync from schema-1.0.0 housekeeping is approximate: the rerun's "
-    "estimates (deadband schedule, ZCD chain) drift past resync_grid_steps after it and "
-    "onboard_ground_mismatch follows; exact with the SDANC state snapshots (helper wirestate)")
 CASES = [
     # (scenario, gap start s, gap length s)
-    pytest.param("high", 20.0, 1.0, marks=APPROXIMATE_RESYNC),
+    ("high", 20.0, 1.0),  # a short gap at high spin: the exact restart from a snapshot
     ("high", 20.0, 20.0),
     ("high", 20.0, 60.0),
     pytest.param("high", 20.0, 120.0, marks=pytest.mark.slow),
@@ -40,7 +36,7 @@ CASES = [
     ("end", STOP_S - 30.0, 60.0),
     ("end", STOP_S - 60.0, 120.0),
     pytest.param("end", 30.0, 300.0, marks=pytest.mark.slow),
-    pytest.param("eclipse", 20.0, 20.0, marks=APPROXIMATE_RESYNC),
+    ("eclipse", 20.0, 20.0),
     ("eclipse", 100.0, 60.0),
 ]
 

@@ -83,9 +83,12 @@ def after_gap(t: np.ndarray, filled: np.ndarray, settle_s: float,
 
 def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
             params: ControllerParams, y: np.ndarray, configs: DetectorConfigs,
-            resettling: np.ndarray | None = None) -> PassAnalysis:
+            resettling: np.ndarray | None = None,
+            restarts: np.ndarray | None = None) -> PassAnalysis:
     """The shared analyses of one pass. ``y`` is the TRE measurement V/k_m (rad/s);
-    ``resettling`` (n,) bool where the rerun resettles after a discontinuity (None: nowhere)."""
+    ``resettling`` (n,) bool where the rerun resettles after a discontinuity (None: nowhere);
+    ``restarts``: the cycles where the rerun restarted from the telemetered state (its event
+    counters jump there to the onboard's: no crossing)."""
     suspended = cycles.filled.copy() if resettling is None else cycles.filled | resettling
     inertia = params.inertia
     wx = best.omega_x
@@ -105,10 +108,13 @@ def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
     impulse = cycles.axial_impulse(params.axial_torque_nm) * ratio
     windows = dissipation_windows(cycles.t, cycles.filled, wx, wy, ht2, hz, impulse, inertia,
                                   configs.dissipation)
+    zcd_steps = counter_steps(rerun.zcd_count, zcd_bits)
+    if restarts is not None:
+        zcd_steps[restarts] = 0
     return PassAnalysis(
         suspended=suspended,
         after_gap=after_gap(cycles.t, cycles.filled, configs.telemetry.gap_settle_s, suspended),
-        zcd_steps=counter_steps(rerun.zcd_count, zcd_bits),
+        zcd_steps=zcd_steps,
         onboard_zcd_steps=counter_steps(cycles.onboard.zcd_count, zcd_bits),
         acc_steps=acc_steps, ht2=ht2, hz=hz, firing=eff, broken=broken, effect_ratio=ratio,
         impulse=impulse, dissipation=windows,

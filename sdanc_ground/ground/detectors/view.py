@@ -59,5 +59,7 @@ def detection_view(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
     """Run the shared analyses (``analyse``) and assemble the view the detectors read.
     ``resettling``: (n,) bool, the rerun lost the onboard state and has not matched it again
     (None: only inside the gaps)."""
+    restarts = np.array([w.resync for w in resyncs if w.resync is not None], dtype=np.int64)
     return DetectionView(cycles, rerun, best, params, decode, y, common_mode, grid, configs,
-                         analyse(cycles, rerun, best, params, y, configs, resettling), resyncs)
+                         analyse(cycles, rerun, best, params, y, configs, resettling, restarts),
+                         resyncs)

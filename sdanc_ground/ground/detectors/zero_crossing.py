@@ -43,10 +43,14 @@ def detect(view: DetectionView) -> list[Anomaly]:
     crossed = an.zcd_steps > 0
     rr_wx = rr.omega_x
     omega_t = np.hypot(rr_wx, rr.omega_y)
-    late = _late(t, crossed, omega_t > p.zcd_threshold, half_period, cfg.late_factor)
+    gated = omega_t > p.zcd_threshold
     gap = an.after_gap
+    # outside the gaps the wait for a crossing starts again where the rerun is back in step
+    # (what it saw, or did not, while it had lost the state says nothing of the onboard ZCD)
+    late = _late(t, crossed, gated & ~gap, half_period, cfg.late_factor)
+    late_in_gap = _late(t, crossed, gated, half_period, cfg.late_factor) & gap
     out = []
-    for level, mask in ((sev, late & ~gap), ("info", late & gap)):
+    for level, mask in ((sev, late), ("info", late_in_gap)):
         out += events_from_state(
             t, mask, kind=kind, severity=level, persistence_s=0.0,
             summary=lambda i, j: "no zero crossing of omega_x for "
