@@ -38,6 +38,7 @@ from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_se
 from .events import Anomaly, severity_rank
 from .loss import loss_by_kind
 from .products import write
+from .products.reconstruction_mcap import copies_input
 from .rerun import RerunTrack
 
 
@@ -48,6 +49,8 @@ class ReplayResult:
     reconstruction: pd.DataFrame
     anomalies: list[Anomaly]
     recording: Recording
+    """The decoded input: report, metadata, format; its frames are released after assembly
+    when the products copy the input file (an intact MCAP)."""
     out_dir: Path
     report_path: Path
     summary: list[tuple[str, str]]
@@ -129,7 +132,9 @@ def reconstruction_table(cycles: PassCycles, rr: RerunTrack, best: BestEstimate,
         "onboard_spin_thrusters_on": cycles.spin_on,
         "filled": cycles.filled,
     }
-    return pd.DataFrame(table)
+    # the columns are the stages' own arrays, not copies (pandas copies on write: the table
+    # never changes them)
+    return pd.DataFrame(table, copy=False)
 
 
 def replay(
@@ -157,6 +162,8 @@ def replay(
                                                                overrides)
     cycles = assemble(recording.columns, params.acc_counter_bits, str(input_path),
                       placement=recording.placement)
+    if copies_input(recording) and input_path.is_file():
+        recording.release_frames()  # reconstruction.mcap copies the file: the frames are done
     recording.report.loss_by_kind = {
         k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
     timings["decoding"] = time.perf_counter() - t0

@@ -53,6 +53,13 @@ class Recording:
         rec.placement = None
         return rec
 
+    def release_frames(self) -> None:
+        """Drop the frames (columns, objects and placement) once nothing needs them: what the
+        file holds can be read again from it. The report, metadata and format stay."""
+        self.columns = columns_from_frames([])
+        self._frames = None
+        self.placement = None
+
     @property
     def frames(self) -> list[Frame]:
         """Every frame as an object, stream order (built on first use, then kept)."""
