@@ -118,14 +118,14 @@ def decode_cmd(input_path: Path, out_path: Path, max_chunk_mb: float | None) -> 
     raw counts); empty where a frame kind has no such signal. Prints the decode summary and the
     loss per frame kind (kept, lost, sent, or unknown) on stderr.
     """
-    from ..telemetry.table import frames_table
+    from ..telemetry.table import columns_table
 
     suffix = out_path.suffix.lower()
     if suffix not in (".csv", ".parquet"):
         raise UsageError(f"--out {out_path}: must end in .csv or .parquet")
     check_output_file(out_path, "--out")
     rec = read_input(input_path, max_chunk_mb)
-    table = frames_table(rec.frames)
+    table = columns_table(rec.columns)
     with writing(out_path, "--out"):
         out_path.parent.mkdir(parents=True, exist_ok=True)
         if suffix == ".csv":

@@ -188,14 +188,3 @@ class ColumnsBuilder:
         self._kinds, self._times, self._fields = [], [], {}
         return FrameColumns(kinds.astype(np.int8, copy=False), fields,
                             times.astype(np.uint64, copy=False) if self._timed else None)
-
-
-
-def first_by_clock(columns: FrameColumns, kind: str, clock: str = "sclk_ms"
-                   ) -> dict[str, np.ndarray]:
-    """The columns of ``kind`` with one frame per ``clock`` value, the first to arrive, sorted
-    by clock: the duplicates dropped and the order ``assemble`` uses (its ``setdefault`` maps
-    followed by ``sorted``), in one ``np.unique``."""
-    cols = columns.fields[kind]
-    _, first = np.unique(cols[clock], return_index=True)
-    return {name: col[first] for name, col in cols.items()}

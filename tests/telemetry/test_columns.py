@@ -10,7 +10,7 @@ import pytest
 
 from fixtures.regenerate import DAMAGED, GOLDEN
 from sdanc_ground.telemetry import columns as columns_mod
-from sdanc_ground.telemetry.columns import FrameView, columns_from_frames, first_by_clock
+from sdanc_ground.telemetry.columns import FrameView, columns_from_frames
 from sdanc_ground.telemetry.frames import (
     AccSample,
     AxialCommand,
@@ -90,20 +90,6 @@ def test_damaged_mcap_columns_are_the_frames_kept(path) -> None:
     rec = open_stream(path)
     assert len(rec.columns) == len(rec.log_times_ns) == rec.report.frames_kept
     assert columns_table(rec.columns).equals(frames_table(rec.frames))
-
-
-def test_first_by_clock_is_assembles_dedup() -> None:
-    frames = mixed_frames(3000) + mixed_frames(500, seed=4)  # repeated and out-of-order clocks
-    cols = columns_from_frames(frames)
-    by_clock: dict[int, AccSample] = {}
-    for f in frames:
-        if type(f) is AccSample:
-            by_clock.setdefault(f.sclk_ms, f)
-    got = first_by_clock(cols, "acc_sample")
-    assert got["sclk_ms"].tolist() == sorted(by_clock)
-    assert got["acc1"].tolist() == [by_clock[k].acc1 for k in sorted(by_clock)]
-    pulses = first_by_clock(cols, "sun_pulse", "edge_us")
-    assert len(pulses["edge_us"]) == len({f.edge_us for f in frames if type(f) is SunPulse})
 
 
 def test_mcap_from_columns_equals_mcap_from_frames(tmp_path) -> None:
