@@ -30,8 +30,8 @@ def _table(stderr: str) -> dict[str, list[str]]:
     return rows
 
 
-LOSS_KINDS = ("acc_sample", "housekeeping", "sun_pulse", "zero_crossing", "axial_command",
-              "spin_thrusters", "clock_correlation")
+LOSS_KINDS = ("acc_sample", "housekeeping", "sun_pulse", "zero_crossing", "sdanc_state",
+              "axial_command", "spin_thrusters", "clock_correlation")
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "blf"])

@@ -3,6 +3,7 @@ the BLF walker against python-can, sequence checks, unreadable inputs."""
 
 from __future__ import annotations
 
+import io
 import shutil
 import tempfile
 from pathlib import Path
@@ -103,7 +104,7 @@ def test_blf_walker_reads_what_python_can_reads(tmp_path) -> None:
     path = tmp_path / "x.blf"
     write_stream(run(1500), path, "blf")
     ref = [(m.arbitration_id, bytes(m.data)) for m in can.BLFReader(path)]
-    from sdanc_ground.telemetry.blf_reader import read_blf
+    from sdanc_ground.telemetry.blf_reader import iter_blf
     from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
     from sdanc_ground.telemetry.inputs import InputLimits
 
@@ -114,9 +115,13 @@ def test_blf_walker_reads_what_python_can_reads(tmp_path) -> None:
             seen.append((frame_id, bytes(data)))
             super().feed(frame_id, data, where, t)
 
+    # message by message (batch=False): the batch decode equals it (tests/telemetry/
+    # test_can_batch.py) and feeds the assembler only what falls off the batch
     report = DecodeReport(str(path), "blf")
-    read_blf(path.read_bytes(), Spy(default_codec(), report), report,
-             InputLimits().max_chunk_bytes)
+    asm = Spy(default_codec(), report)
+    for _ in iter_blf(io.BytesIO(path.read_bytes()), asm, report, InputLimits().max_chunk_bytes,
+                      batch=False):
+        pass
     assert seen == ref and not report.issues
 
 
