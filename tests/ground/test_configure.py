@@ -7,8 +7,6 @@ import os
 import tomllib
 from dataclasses import replace
 
-import numpy as np
-import pandas as pd
 import pytest
 
 from fixtures.regenerate import REPLAY, ROOT
@@ -20,6 +18,8 @@ from sdanc_ground.scenario import ONBOARD_LOAD_KEY, load_scenario
 from sdanc_ground.telemetry.recording import Recording
 from sdanc_ground.telemetry.report import DecodeReport
 from sdanc_ground.telemetry.stream import open_stream
+
+from .helpers import assert_same_reconstruction
 
 LEGACY = ROOT / "legacy" / "run.v1.mcap"
 GOLDEN = ROOT / "golden" / "run.mcap"
@@ -73,15 +73,8 @@ def test_v1_keys_feed_the_onboard_load():
 
 def test_legacy_recording_replays_as_the_fixture(tmp_path):
     replay(LEGACY, tmp_path)
-    got = pd.read_csv(tmp_path / "reconstruction.csv")
-    want = pd.read_csv(REPLAY / "run.mcap.reconstruction.csv")
-    assert list(got.columns) == list(want.columns)
-    for col in want.columns:
-        a, b = got[col].to_numpy(), want[col].to_numpy()
-        if a.dtype.kind == "f":
-            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), col
-        else:
-            assert (a == b).all(), col
+    assert_same_reconstruction(tmp_path / "reconstruction.csv",
+                               REPLAY / "run.mcap.reconstruction.csv")
     doc = json.loads((tmp_path / "anomalies.json").read_text())
     expected = json.loads((REPLAY / "run.mcap.anomalies.json").read_text())
     assert doc["anomalies"] == expected["anomalies"]

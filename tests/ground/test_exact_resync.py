@@ -10,14 +10,13 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.params import StateTelemetry
-from sdanc_ground.telemetry.stream import open_stream, write_stream
 
 from . import recording_edits as E
+from .helpers import assert_same_reconstruction, blf_beside
 
 T0 = 1_000_000  # the fixture scenario's first SCLK, ms
 GAP = (T0 + 40_000, T0 + 100_000)
@@ -37,16 +36,8 @@ def unedited(source, tmp_path_factory):
     return replay(source / "telemetry.mcap", tmp_path_factory.mktemp("unedited")).reconstruction
 
 
-def _blf(source):
-    src = source / "telemetry.blf"
-    if not src.exists():
-        rec = open_stream(source / "telemetry.mcap")
-        write_stream(list(rec.frames), src, "blf", rec.metadata)
-    return src
-
-
 def _gap(source, tmp_path, fmt):
-    src = source / "telemetry.mcap" if fmt == "mcap" else _blf(source)
+    src = source / "telemetry.mcap" if fmt == "mcap" else blf_beside(source)
     rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
     return replay(rewrite(src, tmp_path / f"gap.{fmt}", E.drop_span(*GAP)), tmp_path / "out")
 
@@ -120,15 +111,8 @@ def test_schema_1_0_0_golden_replays_as_before(tmp_path):
     root = E.Path(__file__).resolve().parents[2] / "fixtures" / "legacy"
     result = replay(root / "run.v1_0_0.mcap", tmp_path / "out")
     assert result.recording.report.schema_version == "1.0.0"
-    want = pd.read_csv(root / "run.v1_0_0.mcap.reconstruction.csv")
-    got = pd.read_csv(tmp_path / "out" / "reconstruction.csv")
-    assert list(got.columns) == list(want.columns)
-    for col in want.columns:
-        a, b = got[col].to_numpy(), want[col].to_numpy()
-        if a.dtype.kind == "f":
-            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), col
-        else:
-            assert (a == b).all(), col
+    assert_same_reconstruction(tmp_path / "out" / "reconstruction.csv",
+                               root / "run.v1_0_0.mcap.reconstruction.csv")
     doc = json.loads((tmp_path / "out" / "anomalies.json").read_text())
     expected = json.loads((root / "run.v1_0_0.mcap.anomalies.json").read_text())
     assert doc["anomalies"] == expected["anomalies"]

@@ -6,27 +6,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
 import pytest
 
 from fixtures.regenerate import REPLAY, REPLAYS, ROOT, _key
 from sdanc_ground.ground.replay import replay
+
+from .helpers import assert_same_reconstruction
 
 
 @pytest.mark.parametrize("name", sorted(REPLAYS))
 def test_replay_reproduces_the_fixture(name, tmp_path):
     params = REPLAY / "scenario.toml" if REPLAYS[name] else None
     replay(ROOT / name, tmp_path, params_file=params)
-    got = pd.read_csv(tmp_path / "reconstruction.csv")
-    want = pd.read_csv(REPLAY / f"{_key(name)}.reconstruction.csv")
-    assert list(got.columns) == list(want.columns)
-    for col in want.columns:
-        a, b = got[col].to_numpy(), want[col].to_numpy()
-        if a.dtype.kind == "f":
-            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), col
-        else:
-            assert (a == b).all(), col
+    assert_same_reconstruction(tmp_path / "reconstruction.csv",
+                               REPLAY / f"{_key(name)}.reconstruction.csv")
     doc = json.loads((tmp_path / "anomalies.json").read_text())
     expected = json.loads((REPLAY / f"{_key(name)}.anomalies.json").read_text())
     doc["input"] = expected["input"]

@@ -12,10 +12,11 @@ from sdanc_ground.ground.replay import replay
 from sdanc_ground.telemetry.columns import columns_from_frames
 from sdanc_ground.telemetry.frames import AccSample, frame_sclk_ms
 from sdanc_ground.telemetry.sequence import ISSUE_OF
-from sdanc_ground.telemetry.stream import open_stream, write_stream
+from sdanc_ground.telemetry.stream import open_stream
 from sdanc_ground.telemetry.timeline import place_samples
 
 from . import recording_edits as E
+from .helpers import blf_beside
 
 T0 = 1_000_000  # the fixture scenario's first SCLK, ms
 EDITS = {
@@ -41,7 +42,7 @@ def source(passes):
 def _replay(source, tmp_path, name, fmt="mcap"):
     edit = EDITS[name][0]
     # the CAN log as the spacecraft's CAN logger would have written it
-    src = source / "telemetry.mcap" if fmt == "mcap" else _blf(source)
+    src = source / "telemetry.mcap" if fmt == "mcap" else blf_beside(source)
     rewrite = E.rewrite_mcap if fmt == "mcap" else E.rewrite_blf
     path = rewrite(src, tmp_path / f"{name}.{fmt}", edit)
     return replay(path, tmp_path / f"{name}-out")
@@ -171,17 +172,11 @@ def test_blf_unedited_is_exact(source, tmp_path):
     """The CAN log carries no parameter load: the rerun starts from the first telemetered spin
     estimate, recovered exactly from its wire grid, and equals the onboard SDANC (nothing
     raised, not even a one-grid-step estimate difference)."""
-    path = E.rewrite_blf(_blf(source), tmp_path / "base.blf", E.shift_all(0))
+    path = E.rewrite_blf(blf_beside(source), tmp_path / "base.blf", E.shift_all(0))
     result = replay(path, tmp_path / "replay")
     assert result.anomalies == [], [(a.kind, a.t_start, a.summary) for a in result.anomalies]
 
 
-def _blf(source):
-    src = source / "telemetry.blf"
-    if not src.exists():
-        rec = open_stream(source / "telemetry.mcap")
-        write_stream(list(rec.frames), src, "blf", rec.metadata)
-    return src
 
 
 @pytest.mark.parametrize("name", ["step+2", "step-2", "seq"])

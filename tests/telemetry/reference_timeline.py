@@ -2,27 +2,9 @@
 
 The package's columnar ``timeline.place_samples`` and ``sequence.check_sequence`` must give the
 same placements and issues on any stream (``test_timeline_reference.py``); this module is their
-oracle, kept in the tests only. What follows is the original module text.
-
-The pass timeline: every accelerometer sample placed on one control-cycle index.
-
-The onboard SDANC ran once per accelerometer sample, and each sample carries two clocks: the
-spacecraft clock ``sclk_ms`` (wraps at the contract's ``sclk_wrap_ms``) and the wrapping sequence
-counter ``seq`` (modulo ``seq_modulus``). ``place_samples`` reads the two together, in arrival
-order, and names every discontinuity once:
-
-* both advance by the same number of cycles n > 1: a **telemetry_gap** of n - 1 cycles;
-* the clock steps (forward or back) while the counter continues: a **clock_jump** at the step,
-  the step size in evidence; the index follows the counter;
-* the counter jumps while the clock continues: a **sequence_jump**, nothing lost;
-* one sample disagrees with both neighbours, which agree with each other: a **corrupt_field**
-  (its SCLK or seq repaired from the neighbours and kept, or dropped when both are wrong);
-* the same sample again: a **duplicate** (dropped); an older sample arriving late into an empty
-  slot: **out_of_order** (kept in its slot).
-
-Memory and time are bounded by the number of samples: a gap is filled only within a budget of
-cycles (``TimelineSettings``); a longer one is a break of the grid (the clock offset absorbs the
-rest), never an allocation sized by an SCLK value.
+oracle, kept in the tests only: the original per-sample loop and per-frame checks, on the
+package's own ``Discontinuity``, ``TimelineSettings`` and ``_gaps`` (the rules are documented in
+``sdanc_ground/telemetry/timeline.py``).
 """
 
 from __future__ import annotations
@@ -36,53 +18,14 @@ import numpy as np
 from sdanc_ground.telemetry.contract import wire
 from sdanc_ground.telemetry.frames import AccSample, Frame, SunPulse
 from sdanc_ground.telemetry.report import DecodeReport
-
-DEFAULT_CYCLE_MS = 50
-"""The control cycle when the recording has no two consecutive samples to measure it, ms."""
-
-DISCONTINUITY_KINDS = (
-    "telemetry_gap", "clock_jump", "sequence_jump", "corrupt_field", "duplicate", "out_of_order",
+from sdanc_ground.telemetry.sequence import ISSUE_OF
+from sdanc_ground.telemetry.timeline import (
+    DEFAULT_CYCLE_MS,
+    Discontinuity,
+    TimelineSettings,
+    _gaps,
+    unwrap_near,
 )
-
-
-@dataclass(frozen=True)
-class TimelineSettings:
-    """Bounds of the timeline.
-
-    max_gap_s: the longest gap filled with interpolated cycles, s (one hour: longer is a break,
-    so a flipped SCLK bit that happens to fit the counter cannot size the grid).
-    fill_cycles_per_sample: the filled cycles of a pass are at most this many per sample kept
-    plus one ``max_gap_s`` (bounds memory by the number of frames).
-    lookahead_cycles: a sample that breaks the pattern is an isolated corrupt value when the next
-    one continues from the sample before it within this many cycles.
-    """
-
-    max_gap_s: float = 3600.0
-    fill_cycles_per_sample: int = 4
-    lookahead_cycles: int = 4
-
-
-@dataclass(frozen=True)
-class Discontinuity:
-    """One named discontinuity of the pass timeline.
-
-    kind: one of ``DISCONTINUITY_KINDS``; cycle: the grid index where it shows (the first cycle
-    after it); sclk_ms: the telemetered (unwrapped) SCLK there; cycles_missing: cycles with no
-    sample because of it; clock_step_ms: the step of the clock beyond the cycles the counter
-    accounts for, ms; seq_step: the counter's step; frame: the arrival index of the sample that
-    showed it; detail: for people; field: for a corrupt_field, the one repaired (``sclk_ms``,
-    ``seq``) or ``both`` (the sample dropped), else empty.
-    """
-
-    kind: str
-    cycle: int
-    sclk_ms: int
-    cycles_missing: int
-    clock_step_ms: int
-    seq_step: int
-    frame: int
-    detail: str
-    field: str = ""
 
 
 @dataclass(frozen=True)
@@ -122,12 +65,6 @@ class Placement:
         off = self.sclk_ms - (self.clock0_ms + self.index * self.cycle_ms)
         pos = np.searchsorted(self.index, np.arange(self.n_cycles), side="right") - 1
         return off[np.maximum(pos, 0)]
-
-
-def unwrap_near(raw: int, ref: int, modulus: int) -> int:
-    """The value congruent to ``raw`` modulo ``modulus`` nearest to ``ref``."""
-    half = modulus // 2
-    return ref + (raw - ref + half) % modulus - half
 
 
 def infer_cycle_ms(samples: Sequence[AccSample], seq_modulus: int, default_ms: int) -> int:
@@ -288,24 +225,6 @@ def place_samples(samples: Sequence[AccSample], cycle_ms: int, seq_modulus: int,
                      u0, ref_after, off_after, tuple(events))
 
 
-def _gaps(present: np.ndarray, index: np.ndarray, sclk: np.ndarray, arrival: np.ndarray,
-          cycle_ms: int) -> list[Discontinuity]:
-    """A telemetry_gap per run of empty slots (after every late sample is in its slot), shown
-    by the sample after it."""
-    out = []
-    empty = np.flatnonzero(~present)
-    if not empty.size:
-        return out
-    starts = empty[np.concatenate(([True], np.diff(empty) > 1))]
-    ends = empty[np.concatenate((np.diff(empty) > 1, [True]))] + 1
-    pos = np.searchsorted(index, ends)
-    for a, b, p in zip(starts.tolist(), ends.tolist(), pos.tolist(), strict=True):
-        out.append(Discontinuity(
-            "telemetry_gap", b, int(sclk[p]), b - a, 0, 0, int(arrival[p]),
-            f"{b - a} control cycles missing ({(b - a) * cycle_ms} ms)"))
-    return out
-
-
 def _replace_sclk(s: AccSample, sclk_ms: int) -> AccSample:
     return AccSample(s.seq, sclk_ms, s.acc1, s.acc2, s.healthy1, s.healthy2)
 
@@ -315,17 +234,6 @@ def _replace_seq(s: AccSample, seq: int) -> AccSample:
 
 
 # -- the sequence checks (sequence.py as first written) --
-
-ISSUE_OF = {
-    "telemetry_gap": "sequence_gap",
-    "clock_jump": "clock_jump",
-    "sequence_jump": "sequence_jump",
-    "corrupt_field": "corrupt_field",
-    "duplicate": "duplicate",
-    "out_of_order": "out_of_order",
-}
-"""DecodeReport issue kind of each timeline discontinuity."""
-
 
 def check_sequence(frames: Sequence[Frame], report: DecodeReport,
                    cycle_ms: int | None = None) -> Placement | None:

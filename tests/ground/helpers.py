@@ -1,0 +1,34 @@
+"""Helpers shared by the ground tests: a BLF made beside a simulated MCAP, and the comparison of
+a replay's products with a golden fixture's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from sdanc_ground.telemetry.stream import open_stream, write_stream
+
+
+def blf_beside(source: Path) -> Path:
+    """``source/telemetry.blf``: the CAN log the spacecraft's CAN logger would have written of
+    ``source/telemetry.mcap`` (made once)."""
+    src = source / "telemetry.blf"
+    if not src.exists():
+        rec = open_stream(source / "telemetry.mcap")
+        write_stream(list(rec.frames), src, "blf", rec.metadata)
+    return src
+
+
+def assert_same_reconstruction(got: Path, want: Path) -> None:
+    """The two reconstruction.csv agree: the same columns, floats to 1e-12, the rest exactly."""
+    a_tab, b_tab = pd.read_csv(got), pd.read_csv(want)
+    assert list(a_tab.columns) == list(b_tab.columns)
+    for col in b_tab.columns:
+        a, b = a_tab[col].to_numpy(), b_tab[col].to_numpy()
+        if a.dtype.kind == "f":
+            assert np.allclose(a, b, rtol=1e-12, atol=1e-12, equal_nan=True), col
+        else:
+            assert (a == b).all(), col
+
