@@ -64,16 +64,24 @@ def test_golden_decodes_to_the_golden_table_and_report(fmt) -> None:
     assert report_json(path) == json.loads((GOLDEN / f"report.{fmt}.json").read_text())
 
 
+CLEAN = "sclk_wrap."
+"""The timeline case that is no damage: the pass crosses the 2^32 SCLK wrap, which the DBC
+documents (every frame kept, nothing to report)."""
+
+
 @pytest.mark.parametrize("name", DAMAGED_FILES)
 def test_damaged_copies_decode_as_recorded(name) -> None:
     path = DAMAGED / name
     assert table_csv(path) == (DAMAGED / f"{name}.frames.csv").read_text()
     expected = json.loads((DAMAGED / f"{name}.report.json").read_text())
     assert report_json(path) == expected
-    assert expected["issues"], "a damaged copy must report its damage"
+    if name.startswith(CLEAN):
+        assert not expected["issues"] and expected["frames_kept"] == len(simulated_frames())
+    else:
+        assert expected["issues"], "a damaged copy must report its damage"
 
 
-@pytest.mark.parametrize("name", DAMAGED_FILES)
+@pytest.mark.parametrize("name", [n for n in DAMAGED_FILES if not n.startswith(CLEAN)])
 def test_damaged_copies_keep_the_intact_head(frames, name) -> None:
     """Frames before the damage survive: the decoded frames start with the golden ones."""
     kept = open_stream(DAMAGED / name).frames
