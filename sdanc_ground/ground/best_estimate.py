@@ -110,17 +110,25 @@ def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: Contro
     return float(a), x2, float(c), x4
 
 
-def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
+def firing_phase(x: np.ndarray, u: np.ndarray, on_s: np.ndarray, lam: np.ndarray, h: float,
+                 inertia) -> np.ndarray:
     """Cumulative nutation phase added by the axial firings, rad, on the cycle grid.
 
     In the scaled coordinates (omega_x, omega_y sqrt(A/-B)) the free nutation is a rotation at
     lambda; an impulse u on omega_y moves the second coordinate and so jumps the phase. The jump
-    of the firing in cycle i is read off the smoothed state after it.
+    of the firing in cycle i is read off the smoothed state at sample i + 1. A firing starts
+    with its cycle and lasts on_s (s), so its impulse acts at on_s / 2 and the free rotation
+    after it, lam (h - on_s / 2), has turned the impulse's direction by sample i + 1: at
+    nutation angles where one firing nearly cancels the next, that turn is most of the net jump.
+    x: smoothed states (n, >= 2), rad/s; u: omega_y impulse per cycle, rad/s; on_s: on-time per
+    cycle, s; lam: nutation rate per cycle, rad/s; h: cycle, s.
     """
     scale = math.sqrt(inertia.a / -inertia.b)
     z2 = x[:, 1] * scale
     du = np.concatenate(([0.0], u[:-1])) * scale  # the firing of cycle i-1 shows at sample i
-    jump = np.arctan2(x[:, 0], z2) - np.arctan2(x[:, 0], z2 - du)
+    turn = np.concatenate(([0.0], (lam * (h - 0.5 * on_s))[:-1]))
+    jump = np.arctan2(x[:, 0], z2) - np.arctan2(x[:, 0] - du * np.sin(turn),
+                                                z2 - du * np.cos(turn))
     jump = np.mod(jump + math.pi, 2.0 * math.pi) - math.pi
     return np.cumsum(jump)
 
@@ -204,8 +212,9 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         jitter = smoother.sun_jitter_per_rad * np.arctan2(np.sqrt(ht2), hz)
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
-                       firing_phase=firing_phase(sm.x, u, inertia),
-                       coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
+                       firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
+                                                 spin * inertia.nutation_ratio(), h, inertia),
+                       sink_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
                                                   math.radians(smoother.sink_model_max_nutation_deg)),
                        settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)

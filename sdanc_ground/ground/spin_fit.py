@@ -13,7 +13,8 @@ exactly between switches. Each observation says how far the body turned between 
   omega_z is pi / sqrt(-A B) (p = 0.5 / sqrt(-A B) of eq. 36).
 
 The fit is weighted linear least squares on the knot values, regularised by the physics (the
-spin acceleration is constant while the thrust is, and zero while coasting);
+spin acceleration is the thrust's, constant between switches, plus the energy sink's, which
+follows the nutation);
 outliers (spurious or missing events) are rejected iteratively. The covariance of the knot values
 gives the one-sigma uncertainty of the spin at every sample.
 """
@@ -103,6 +104,11 @@ def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
     return np.asarray(knots)
 
 
+def _cumulative(t: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Integral of f over t from t[0] on the grid (trapezoids)."""
+    return np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
+
+
 def _merge_spans(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Union of the intervals [a_i, b_i] (sorted by a) as disjoint spans."""
     if len(a) == 0:
@@ -129,7 +135,7 @@ def fit_spin(
     sun_rate_offset: np.ndarray | None = None,
     sun_jitter_rad: np.ndarray | None = None,
     firing_phase: np.ndarray | None = None,
-    coast_alpha: np.ndarray | None = None,
+    sink_alpha: np.ndarray | None = None,
     settings: SpinFitSettings = SpinFitSettings(),
 ) -> SpinFit:
     """Fit omega_z(t) on the grid ``t`` (s) to sun edges and omega_x zero crossings (s).
@@ -141,9 +147,9 @@ def fit_spin(
     (rad/s); sun_jitter_rad: on the grid, one-sigma wobble of a pulse's spin phase from
     nutation (rad). firing_phase: on the grid, the cumulative nutation phase that the axial
     firings added (rad): between two crossings the nutation phase turns by pi, less what the
-    firings contributed, at lambda = omega_z sqrt(-A B). coast_alpha: on the grid, the spin
-    acceleration expected while the spin thrusters are off (the energy sink moves momentum from
-    the spin axis to the transverse plane), rad/s^2; None for zero. settings: the weights,
+    firings contributed, at lambda = omega_z sqrt(-A B). sink_alpha: on the grid, the spin
+    acceleration the energy sink causes (it moves momentum from the spin axis to the transverse
+    plane, at a rate that follows the nutation), rad/s^2, thrusting or not; None for zero. settings: the weights,
     floors, knot spacing and outlier rejection.
     """
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
@@ -172,8 +178,7 @@ def fit_spin(
         keep = revs == 1.0  # several revolutions: a dropout; none: a spurious pulse
         turn = np.full(len(a), 2.0 * math.pi)
         if sun_rate_offset is not None:
-            dt = np.diff(t, prepend=t[0])
-            area = np.cumsum(0.5 * (sun_rate_offset + np.roll(sun_rate_offset, 1)) * dt)
+            area = _cumulative(t, sun_rate_offset)
             turn -= np.interp(b, t, area) - np.interp(a, t, area)
         timing = np.abs(mean_prior) * settings.sun_timing_sigma_s
         jitter = np.interp(0.5 * (a + b), t, sun_jitter_rad) if sun_jitter_rad is not None \
@@ -203,31 +208,33 @@ def fit_spin(
 
     n = len(knots)
     # Regularisation from the physics: a weak prior (unconstrained stretches follow the onboard
-    # estimate); between switches the spin acceleration is constant, and zero while coasting.
+    # estimate); between switches the thrust's share of the spin acceleration is constant, and
+    # zero while coasting. The energy sink's share (sink_alpha) follows the nutation: it is the
+    # expected slope while coasting and the expected change of slope from knot to knot.
     prior_sigma = np.maximum(np.abs(prior_at) * 0.05, 1e-3)
     h = np.diff(knots)
+    mids = 0.5 * (knots[:-1] + knots[1:])
+    sink = np.zeros(n - 1)
+    if sink_alpha is not None:  # its mean over each knot interval
+        sink = np.diff(np.interp(knots, t, _cumulative(t, sink_alpha))) / h
     switch_set = set(np.round(switches_s, 9).tolist())
     reg_rows = [np.eye(n) / prior_sigma[:, None]]
     reg_y = [prior_at / prior_sigma]
     slope_rows = []
+    slope_rhs = []
     for i in range(1, n - 1):
         if round(float(knots[i]), 9) in switch_set:
             continue
         r = np.zeros(n)
         r[i - 1], r[i], r[i + 1] = 1.0 / h[i - 1], -1.0 / h[i - 1] - 1.0 / h[i], 1.0 / h[i]
         slope_rows.append(r / settings.alpha_change_sigma)
-    slope_rhs = [0.0] * len(slope_rows)
-    mids = 0.5 * (knots[:-1] + knots[1:])
+        slope_rhs.append((sink[i] - sink[i - 1]) / settings.alpha_change_sigma)
     mid_on = np.interp(mids, t, thrusting.astype(float)) > 0.5
     for i in np.flatnonzero(~mid_on):
         r = np.zeros(n)
         r[i], r[i + 1] = -1.0 / h[i], 1.0 / h[i]
         slope_rows.append(r / settings.alpha_change_sigma)
-        expected = 0.0
-        if coast_alpha is not None:  # what the energy sink takes from the spin while coasting
-            sel = (t >= knots[i]) & (t <= knots[i + 1])
-            expected = float(np.mean(coast_alpha[sel])) if sel.any() else 0.0
-        slope_rhs.append(expected / settings.alpha_change_sigma)
+        slope_rhs.append(sink[i] / settings.alpha_change_sigma)
     if slope_rows:
         reg_rows.append(np.array(slope_rows))
         reg_y.append(np.array(slope_rhs))
