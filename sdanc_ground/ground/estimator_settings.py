@@ -71,6 +71,10 @@ class SpinFitSettings:
         0.5, "relative one-sigma model error of the fitted spin per rad^2 of nutation, added to "
         "the fit's sigma (the sink and the nutation terms of the events' rates; calibrated over "
         "the ground-accuracy campaign)", unit="1/rad^2", lo=0.0)
+    count_tolerance: float = setting(
+        0.3, "an interval between two events counts as one revolution (one half nutation turn) "
+        "when the prior spin puts it within this fraction of one; otherwise (a dropout or a "
+        "spurious event) it ends the span of counted events", lo=0.01, hi=0.5)
     outlier_sigmas: float = setting(
         5.0, "an event whose residual exceeds this many sigmas is rejected (a spurious or "
         "missed event)", lo=1.0)

@@ -123,6 +123,76 @@ def _merge_spans(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(starts), np.array(ends)
 
 
+_FREE_PHASE_SIGMA = 1e3
+"""rad: the prior on a span's phase, so weak that only a span without events leans on it."""
+
+
+class _PhaseObservations:
+    """Events as spin phases: within a span of consecutive counted intervals, event k says that
+    the integral of omega_z from the span's start is the sum of the expected turns of the
+    intervals before it, plus the span's unknown phase. Each event's timing error then enters
+    once (per event, independent), not twice with opposite signs in two intervals: the nutation
+    wobble of the sun pulses, a few degrees per pulse, averages out over a span instead of
+    being taken for scatter of the spin."""
+
+    def __init__(self, knots: np.ndarray) -> None:
+        self.knots = knots
+        self.rows: list[np.ndarray] = []
+        self.rhs: list[np.ndarray] = []
+        self.sig: list[np.ndarray] = []
+        self.kinds: list[np.ndarray] = []
+        self.span_of: list[np.ndarray] = []
+        self.firsts: list[float] = []
+        self.unused_sun = 0
+
+    def add(self, times: np.ndarray, keep: np.ndarray, turn: np.ndarray, sigma: np.ndarray,
+            kind: int) -> None:
+        """times (m + 1,) events, s; keep (m,) the intervals counted; turn (m,) each interval's
+        expected integral of omega_z, rad; sigma (m + 1,) each event's one-sigma, rad."""
+        used = np.zeros(len(times), dtype=bool)
+        i = 0
+        while i < len(keep):
+            if not keep[i]:
+                i += 1
+                continue
+            j = i
+            while j < len(keep) and keep[j]:
+                j += 1
+            ev = np.arange(i, j + 1)  # intervals i..j-1 join events i..j
+            used[ev] = True
+            self.rows.append(_antiderivative_basis(times[ev], self.knots))
+            self.rhs.append(np.concatenate(([0.0], np.cumsum(turn[i:j]))))
+            self.sig.append(sigma[ev])
+            self.kinds.append(np.full(len(ev), kind))
+            self.span_of.append(np.full(len(ev), len(self.firsts)))
+            self.firsts.append(float(times[i]))
+            i = j
+        if kind == 0:
+            self.unused_sun += int((~used).sum())
+
+    def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Design (events, knots + spans), observed phases, one-sigma, kind per event."""
+        n, m = len(self.knots), len(self.firsts)
+        if not self.rows:
+            return np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0)
+        span = np.concatenate(self.span_of)
+        phase = np.zeros((len(span), m))
+        phase[np.arange(len(span)), span] = -1.0
+        return (np.hstack([np.vstack(self.rows), phase]), np.concatenate(self.rhs),
+                np.concatenate(self.sig), np.concatenate(self.kinds))
+
+    def first_times(self) -> np.ndarray:
+        return np.asarray(self.firsts)
+
+    def intervals(self, keep: np.ndarray, kind: int) -> int:
+        """Intervals between kept events of one kind within their spans."""
+        if not self.rows:
+            return 0
+        kinds, span = np.concatenate(self.kinds), np.concatenate(self.span_of)
+        mine = keep & (kinds == kind)
+        return int(mine.sum()) - len(np.unique(span[mine]))
+
+
 def fit_spin(
     t: np.ndarray,
     prior_spin: np.ndarray,
@@ -149,62 +219,50 @@ def fit_spin(
     firings added (rad): between two crossings the nutation phase turns by pi, less what the
     firings contributed, at lambda = omega_z sqrt(-A B). sink_alpha: on the grid, the spin
     acceleration the energy sink causes (it moves momentum from the spin axis to the transverse
-    plane, at a rate that follows the nutation), rad/s^2, thrusting or not; None for zero. settings: the weights,
-    floors, knot spacing and outlier rejection.
+    plane, at a rate that follows the nutation), rad/s^2, thrusting or not; None for zero.
+    settings: the weights, floors, knot spacing and outlier rejection.
     """
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
                        np.concatenate([sun_edges_s, crossings_s]),
                        max_spacing_s=settings.max_knot_spacing_s)
-    rows: list[np.ndarray] = []
-    rhs: list[np.ndarray] = []
-    sig: list[np.ndarray] = []
-    kinds: list[np.ndarray] = []
     prior_at = np.interp(knots, t, prior_spin)
-
-    def add(a: np.ndarray, b: np.ndarray, turn: np.ndarray, sigma: np.ndarray, kind: int) -> None:
-        if len(a) == 0:
-            return
-        rows.append(_antiderivative_basis(b, knots) - _antiderivative_basis(a, knots))
-        rhs.append(turn)
-        sig.append(sigma)
-        kinds.append(np.full(len(a), kind))
-
+    spans = _PhaseObservations(knots)
     edges = np.sort(sun_edges_s[(sun_edges_s >= t[0]) & (sun_edges_s <= t[-1])])
     keep_sun = np.zeros(max(len(edges) - 1, 0), dtype=bool)
     if len(edges) > 1:
         a, b = edges[:-1], edges[1:]
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
-        revs = np.rint(np.abs(mean_prior) * (b - a) / (2.0 * math.pi))
-        keep = revs == 1.0  # several revolutions: a dropout; none: a spurious pulse
+        # several revolutions: a dropout; a fraction: a spurious pulse. Either ends a span.
+        revs = np.abs(mean_prior) * (b - a) / (2.0 * math.pi)
+        keep = np.abs(revs - 1.0) < settings.count_tolerance
         turn = np.full(len(a), 2.0 * math.pi)
         if sun_rate_offset is not None:
             area = _cumulative(t, sun_rate_offset)
             turn -= np.interp(b, t, area) - np.interp(a, t, area)
-        timing = np.abs(mean_prior) * settings.sun_timing_sigma_s
-        jitter = np.interp(0.5 * (a + b), t, sun_jitter_rad) if sun_jitter_rad is not None \
+        timing = np.abs(np.interp(edges, t, prior_spin)) * settings.sun_timing_sigma_s
+        jitter = np.interp(edges, t, sun_jitter_rad) if sun_jitter_rad is not None \
             else 0.0 * timing
-        sigma = math.sqrt(2.0) * np.hypot(timing, jitter)
-        add(a[keep], b[keep], turn[keep], sigma[keep], 0)
+        spans.add(edges, keep, turn, np.hypot(timing, jitter), 0)
         keep_sun = keep
     cross = np.sort(crossings_s[(crossings_s >= t[0]) & (crossings_s <= t[-1])])
     if len(cross) > 1:
         a, b = cross[:-1], cross[1:]
-        if len(edges) > 1:
+        covered = np.zeros(len(a), dtype=bool)
+        if len(edges) > 1 and keep_sun.any():
             # where the sun sensor sees the sun, it alone measures the spin (as onboard: the SRE
             # takes the sun or the ZCD, never both); zero crossings fill eclipses and dropouts
             sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
             i = np.searchsorted(sa, a, side="right") - 1
-            covered = (i >= 0) & (b <= sb[np.maximum(i, 0)]) if len(sa) else np.zeros(len(a), bool)
-            a, b = a[~covered], b[~covered]
+            covered = (i >= 0) & (b <= sb[np.maximum(i, 0)])
         mean_prior = np.interp(0.5 * (a + b), t, prior_spin)
         half_turn = math.pi / nutation_ratio
-        n_half = np.rint(np.abs(mean_prior) * (b - a) / half_turn)
-        keep = n_half == 1.0
+        n_half = np.abs(mean_prior) * (b - a) / half_turn
+        keep = (np.abs(n_half - 1.0) < settings.count_tolerance) & ~covered
         turn = np.full(len(a), math.pi)
         if firing_phase is not None:
             turn -= np.interp(b, t, firing_phase) - np.interp(a, t, firing_phase)
-        add(a[keep], b[keep], turn[keep] / nutation_ratio,
-            np.abs(mean_prior[keep]) * crossing_sigma_s * math.sqrt(2.0), 1)
+        spans.add(cross, keep, turn / nutation_ratio,
+                  np.abs(np.interp(cross, t, prior_spin)) * crossing_sigma_s, 1)
 
     n = len(knots)
     # Regularisation from the physics: a weak prior (unconstrained stretches follow the onboard
@@ -240,16 +298,18 @@ def fit_spin(
         reg_y.append(np.array(slope_rhs))
     reg = np.vstack(reg_rows)
     reg_rhs = np.concatenate(reg_y)
-    if rows:
-        a_obs = np.vstack(rows)
-        y_obs = np.concatenate(rhs)
-        s_obs = np.concatenate(sig)
-        kind = np.concatenate(kinds)
-    else:
-        a_obs, y_obs, s_obs, kind = np.zeros((0, n)), np.zeros(0), np.zeros(0), np.zeros(0)
+    a_obs, y_obs, s_obs, kind = spans.matrices()
+    m = a_obs.shape[1] - n  # one unknown phase per span
+    if m:
+        # each span's phase is free: a weak prior (the prior spin's phase at its first event)
+        # only keeps a span whose events were all rejected solvable
+        first = _antiderivative_basis(spans.first_times(), knots) @ prior_at
+        reg = np.vstack([np.hstack([reg, np.zeros((len(reg), m))]),
+                         np.hstack([np.zeros((m, n)), np.eye(m) / _FREE_PHASE_SIGMA])])
+        reg_rhs = np.concatenate([reg_rhs, first / _FREE_PHASE_SIGMA])
     keep = np.ones(len(y_obs), dtype=bool)
-    coef = prior_at.copy()
-    cov = np.diag(prior_sigma**2)
+    coef = np.concatenate([prior_at, np.zeros(m)])
+    cov = np.diag(np.concatenate([prior_sigma**2, np.full(m, _FREE_PHASE_SIGMA**2)]))
     # Each kind of event is weighted by its own observed scatter (sun intervals are far more
     # precise than zero crossings, whose timing the axial firings and the quantization disturb),
     # and outliers beyond five sigma of their kind are dropped, until nothing changes.
@@ -273,6 +333,7 @@ def fit_spin(
         if np.array_equal(new_keep, keep) and np.allclose(new_inflate, inflate, rtol=0.05):
             break
         keep, inflate = new_keep, new_inflate
+    coef, cov = coef[:n], cov[:n, :n]
     basis = _basis(t, knots)
     spin = basis @ coef
     seg = np.clip(np.searchsorted(knots, np.clip(t, knots[0], knots[-1]), side="right") - 1,
@@ -295,7 +356,7 @@ def fit_spin(
         spin=spin,
         alpha=alpha,
         sigma=sigma,
-        n_sun=int(((kind == 0) & keep).sum()),
-        n_crossings=int(((kind == 1) & keep).sum()),
-        rejected=int((~keep).sum()),
+        n_sun=spans.intervals(keep, 0),
+        n_crossings=spans.intervals(keep, 1),
+        rejected=int((~keep).sum()) + spans.unused_sun,
     )
