@@ -228,7 +228,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     wt = np.hypot(wx, wy)
     sig_wx = np.hypot(sm.sigma[:, 0], smoother.transverse_model_rel * wt)
     sig_wy = np.hypot(sm.sigma[:, 1], smoother.transverse_model_rel * wt)
-    sig_spin = np.hypot(fit.sigma, spin * spin_fit.spin_model_nutation * nut**2)
+    sig_spin = fit.sigma
     sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
                        nut * sig_spin / spin)  # ht error, and the spin error in Iz * omega_z

@@ -49,11 +49,16 @@ class SpinFitSettings:
         20e-6, "one-sigma timing error of a sun-pulse leading edge (us quantization and edge "
         "jitter)", unit="s", lo=0.0)
     crossing_systematic: float = setting(
-        8e-4, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
+        1e-5, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
         "phase residue; calibrated over the ground-accuracy campaign)", lo=0.0)
     sun_systematic: float = setting(
-        1e-4, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
-        "their rate, sun geometry; calibrated over the ground-accuracy campaign)", lo=0.0)
+        2e-6, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
+        "their rate; the fit's own sigma alone reads z RMS 1.09 over the ground-accuracy "
+        "campaign)", lo=0.0)
+    sink_model_s: float = setting(
+        2.0, "one-sigma error of a spin fitted to zero crossings only, per rad/s^2 of the "
+        "energy sink's share of the spin acceleration (that share is read off the smoothed "
+        "H_t^2 over 10 s; calibrated over the ground-accuracy campaign)", unit="s", lo=0.0)
     min_events_for_scatter: int = setting(
         20, "events of one kind needed before their observed scatter replaces their a-priori "
         "sigma", lo=2)
@@ -67,10 +72,6 @@ class SpinFitSettings:
     max_knot_spacing_s: float = setting(
         120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
         unit="s", lo=1.0)
-    spin_model_nutation: float = setting(
-        0.5, "relative one-sigma model error of the fitted spin per rad^2 of nutation, added to "
-        "the fit's sigma (the sink and the nutation terms of the events' rates; calibrated over "
-        "the ground-accuracy campaign)", unit="1/rad^2", lo=0.0)
     count_tolerance: float = setting(
         0.3, "an interval between two events counts as one revolution (one half nutation turn) "
         "when the prior spin puts it within this fraction of one; otherwise (a dropout or a "

@@ -341,9 +341,14 @@ def fit_spin(
     w0, w1 = basis[np.arange(len(t)), seg], basis[np.arange(len(t)), seg + 1]
     var = (w0 * w0 * cov[seg, seg] + 2 * w0 * w1 * cov[seg, seg + 1]
            + w1 * w1 * cov[seg + 1, seg + 1])
-    # systematic floors: what the scatter cannot show (the firing phase jumps left in the
-    # crossings, the nutation model of the sun-pulse rate), relative to the spin rate
+    # systematic floors: what the scatter cannot show, relative to the spin rate. Fitted to
+    # zero crossings only: the firing phase residue and the energy sink's share of the spin
+    # acceleration, which the fit takes from the smoothed states (sink_alpha); with sun pulses:
+    # the nutation model of their rate.
     floor = np.full(len(t), settings.crossing_systematic)
+    if sink_alpha is not None:
+        floor = np.hypot(floor, settings.sink_model_s * np.abs(sink_alpha)
+                         / np.maximum(np.abs(prior_spin), 1e-3))
     if len(edges) > 1 and keep_sun.any():
         sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
         i = np.searchsorted(sa, t, side="right") - 1
