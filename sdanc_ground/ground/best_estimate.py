@@ -226,8 +226,8 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     # model errors the smoother and the fit cannot see, calibrated over the ground-accuracy
     # campaign (normalized errors RMS ~1): relative to omega_t and to the spin
     wt = np.hypot(wx, wy)
-    sig_wx = np.hypot(sm.sigma[:, 0], smoother.transverse_model_rel * wt)
-    sig_wy = np.hypot(sm.sigma[:, 1], smoother.transverse_model_rel * wt)
+    sig_wx = np.hypot(sm.sigma[:, 0], smoother.omega_x_model_rel * wt)
+    sig_wy = np.hypot(sm.sigma[:, 1], smoother.omega_y_model_rel * wt)
     sig_spin = fit.sigma
     sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),

@@ -32,10 +32,17 @@ class SmootherSettings:
         10.0, "above this nutation the sink's effect on the spin is not modelled (zero "
         "expected): the firing terms of H_t^2 hold only at small angles", unit="deg", lo=0.0,
         hi=90.0)
-    transverse_model_rel: float = setting(
-        0.009, "one-sigma model error of omega_x, omega_y relative to omega_t, added to the "
-        "smoother's sigma (misalignment and spin errors it cannot see; measured 0.25-1.4 % "
-        "over the ground-accuracy campaign)", lo=0.0)
+    omega_x_model_rel: float = setting(
+        0.0082, "one-sigma model error of omega_x relative to omega_t, added to the smoother's "
+        "sigma: the accelerometers measure omega_x plus the bias state, so the misalignment and "
+        "CM-offset errors the smoother cannot see (its misalignment state stays at its prior) "
+        "go into omega_x as well as the amplitude and phase errors both rates share "
+        "(calibrated over the ground-accuracy campaign)", lo=0.0)
+    omega_y_model_rel: float = setting(
+        0.0055, "one-sigma model error of omega_y relative to omega_t: omega_y is inferred from "
+        "the nutation's rotation, which a slow bias error does not enter, so only the shared "
+        "amplitude and phase errors remain (calibrated over the ground-accuracy campaign)",
+        lo=0.0)
     sun_jitter_per_rad: float = setting(
         0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "
         "tan(elevation)): 0.5 covers sun elevations up to about 25 deg", unit="rad/rad", lo=0.0)
