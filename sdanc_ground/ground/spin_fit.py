@@ -242,7 +242,8 @@ def fit_spin(
         timing = np.abs(np.interp(edges, t, prior_spin)) * settings.sun_timing_sigma_s
         jitter = np.interp(edges, t, sun_jitter_rad) if sun_jitter_rad is not None \
             else 0.0 * timing
-        spans.add(edges, keep, turn, np.hypot(timing, jitter), 0)
+        sun_sigma = np.hypot(timing, jitter)
+        spans.add(edges, keep, turn, sun_sigma, 0)
         keep_sun = keep
     cross = np.sort(crossings_s[(crossings_s >= t[0]) & (crossings_s <= t[-1])])
     if len(cross) > 1:
@@ -344,7 +345,7 @@ def fit_spin(
     # systematic floors: what the scatter cannot show, relative to the spin rate. Fitted to
     # zero crossings only: the firing phase residue and the energy sink's share of the spin
     # acceleration, which the fit takes from the smoothed states (sink_alpha); with sun pulses:
-    # the nutation model of their rate.
+    # the nutation model of their rate, and over a short span the pulses' own precision.
     floor = np.full(len(t), settings.crossing_systematic)
     if sink_alpha is not None:
         floor = np.hypot(floor, settings.sink_model_s * np.abs(sink_alpha)
@@ -354,6 +355,15 @@ def fit_spin(
         i = np.searchsorted(sa, t, side="right") - 1
         in_sun = (i >= 0) & (t <= sb[np.maximum(i, 0)])
         floor[in_sun] = settings.sun_systematic
+        # a short sun span: the spin its pulses alone give (a line through N phases of one-sigma
+        # s over T seconds: s sqrt(12 / N) / T), which the crossings before it, biased by what
+        # the floors above cover, can pull through the fit's constant thrust acceleration
+        for lo, hi in zip(sa.tolist(), sb.tolist(), strict=True):
+            here = (edges >= lo) & (edges <= hi)
+            alone = float(np.median(sun_sigma[here])) * math.sqrt(12.0 / here.sum()) / (hi - lo)
+            mine = in_sun & (t >= lo) & (t <= hi)
+            floor[mine] = np.hypot(settings.sun_systematic,
+                                   alone / np.maximum(np.abs(prior_spin[mine]), 1e-3))
     sigma = np.hypot(np.sqrt(np.maximum(var, 0.0)), floor * np.abs(spin))
     slopes = np.diff(coef) / h
     alpha = slopes[seg]
