@@ -32,6 +32,10 @@ class BestEstimate:
     omega_x, omega_y: rad/s; spin_rate: rad/s; alpha_z: rad/s^2; misalignment: rad;
     nutation_rad: rad; sigma_*: the one-sigma of each; innovation: the smoother's forward
     residual, rad/s. sun_intervals, crossing_intervals, rejected_events: what the spin fit used.
+    events_spin_rate: rad/s, the spin fitted to the same events with nothing assumed of the
+    commanded firings (no firing phase, no sink share read off H_t^2 less their effect, the
+    slope free while coasting): the evidence the firings are judged on, which the best spin,
+    fitted on the assumption that they acted, cannot be (``detectors.firing``).
     """
 
     omega_x: np.ndarray
@@ -49,6 +53,7 @@ class BestEstimate:
     sun_intervals: int
     crossing_intervals: int
     rejected_events: int
+    events_spin_rate: np.ndarray
 
 
 def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
@@ -218,6 +223,11 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                                                   math.radians(smoother.sink_model_max_nutation_deg)),
                        settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)
+    # the same events, nothing assumed of the firings: where they did not act as commanded, the
+    # sink share above (H_t^2 less their commanded effect) bends the best spin to them
+    events_only = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
+                           switches, np.ones(len(t), dtype=bool), sun_rate_offset=offset,
+                           sun_jitter_rad=jitter, settings=spin_fit)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
@@ -239,5 +249,5 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         sigma_spin_rate=sig_spin, sigma_nutation_rad=sig_nut,
         sigma_misalignment=sm.sigma[:, 3] * km / params.acc_radius_m,
         innovation=sm.innovation, sun_intervals=fit.n_sun, crossing_intervals=fit.n_crossings,
-        rejected_events=fit.rejected,
+        rejected_events=fit.rejected, events_spin_rate=np.abs(events_only.spin).clip(1e-3),
     )

@@ -97,7 +97,7 @@ def analyse(cycles: PassCycles, rerun: RerunTrack, best: BestEstimate,
     period = 1 << params.acc_counter_bits
     d = np.diff(cycles.acc_raw, axis=0, prepend=cycles.acc_raw[:1])
     acc_steps = np.mod(d + period // 2, period) - period // 2
-    eff = firing_effect(cycles, spin, y, params, configs.thrusters)
+    eff = firing_effect(cycles, best.events_spin_rate, y, params, configs.thrusters)
     broken = broken_windows(eff, configs.thrusters)
     ratio = effect_ratio_per_cycle(cycles.t, eff, broken, configs.thrusters)
     # the impulse the firings actually delivered: the commanded one times the measured effect

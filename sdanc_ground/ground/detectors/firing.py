@@ -37,8 +37,12 @@ def firing_effect(cycles: PassCycles, spin: np.ndarray, y: np.ndarray, params: C
                   cfg: ThrustersConfig) -> FiringEffect:
     """Measured over commanded effect of the axial firings, per window of several firings.
 
-    ``spin`` is the best spin estimate (rad/s), ``y`` the TRE measurement V/k_m (rad/s). The TRE
-    model is linear, so the measurement is the free response (nutation oscillation, bias,
+    ``spin`` (rad/s) sets the nutation rate; it must come from the events alone
+    (``BestEstimate.events_spin_rate``), not from a fit that assumed the firings acted: the
+    firings lock to the nutation phase, so their response differs from the free nutation only by
+    the steps at each firing, and a 0.3 % spin error bent to them moves g by 0.2 (a torque-free
+    pass read 0.30 +- 0.07 where nothing fired). ``y`` is the TRE measurement V/k_m (rad/s). The
+    TRE model is linear, so the measurement is the free response (nutation oscillation, bias,
     misalignment drift) plus g times the response to the commanded impulses. Per window a least
     squares fit of y on the free-response terms and the commanded response gives g.
     """
