@@ -26,6 +26,10 @@ def test_thrusters_that_never_fire_are_not_dissipation(passes):
     found = kinds(result)
     assert "thruster_anomaly" in found
     assert "dissipation_over_limit" not in found
+    # nothing fired: the measured effect reads about none of the commanded (it read 0.16 when
+    # judged against a spin the fit had bent to the commanded firings)
+    ratios = [a.evidence["effect_ratio"] for a in result.anomalies if a.kind == "thruster_anomaly"]
+    assert max(abs(r) for r in ratios) < 0.1
 
 
 def test_a_gap_is_not_an_accelerometer_failure(passes):
