@@ -215,19 +215,20 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
         jitter = smoother.sun_jitter_per_rad * np.arctan2(np.sqrt(ht2), hz)
+        wobble = np.column_stack([inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]]) / hz[:, None]
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
                        firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
                                                  spin * inertia.nutation_ratio(), h, inertia),
                        sink_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
                                                   math.radians(smoother.sink_model_max_nutation_deg)),
-                       settings=spin_fit)
+                       sun_wobble=wobble, settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)
     # the same events, nothing assumed of the firings: where they did not act as commanded, the
     # sink share above (H_t^2 less their commanded effect) bends the best spin to them
     events_only = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                            switches, np.ones(len(t), dtype=bool), sun_rate_offset=offset,
-                           sun_jitter_rad=jitter, settings=spin_fit)
+                           sun_jitter_rad=jitter, sun_wobble=wobble, settings=spin_fit)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)

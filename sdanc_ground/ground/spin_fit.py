@@ -125,6 +125,9 @@ def _merge_spans(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 _FREE_PHASE_SIGMA = 1e3
 """rad: the prior on a span's phase, so weak that only a span without events leans on it."""
+_FREE_WOBBLE_SIGMA = 1e3
+"""rad/rad: the prior on the sun pulses' wobble coefficients, so weak that only a pass without
+sun pulses leans on it."""
 
 
 class _PhaseObservations:
@@ -143,6 +146,7 @@ class _PhaseObservations:
         self.kinds: list[np.ndarray] = []
         self.span_of: list[np.ndarray] = []
         self.firsts: list[float] = []
+        self.event_times: list[np.ndarray] = []
         self.unused_sun = 0
 
     def add(self, times: np.ndarray, keep: np.ndarray, turn: np.ndarray, sigma: np.ndarray,
@@ -163,6 +167,7 @@ class _PhaseObservations:
             self.rows.append(_antiderivative_basis(times[ev], self.knots))
             self.rhs.append(np.concatenate(([0.0], np.cumsum(turn[i:j]))))
             self.sig.append(sigma[ev])
+            self.event_times.append(times[ev])
             self.kinds.append(np.full(len(ev), kind))
             self.span_of.append(np.full(len(ev), len(self.firsts)))
             self.firsts.append(float(times[i]))
@@ -180,6 +185,10 @@ class _PhaseObservations:
         phase[np.arange(len(span)), span] = -1.0
         return (np.hstack([np.vstack(self.rows), phase]), np.concatenate(self.rhs),
                 np.concatenate(self.sig), np.concatenate(self.kinds))
+
+    def times(self) -> np.ndarray:
+        """The time of every event, in the order of ``matrices``' rows, s."""
+        return np.concatenate(self.event_times) if self.event_times else np.zeros(0)
 
     def first_times(self) -> np.ndarray:
         return np.asarray(self.firsts)
@@ -206,6 +215,7 @@ def fit_spin(
     sun_jitter_rad: np.ndarray | None = None,
     firing_phase: np.ndarray | None = None,
     sink_alpha: np.ndarray | None = None,
+    sun_wobble: np.ndarray | None = None,
     settings: SpinFitSettings = SpinFitSettings(),
 ) -> SpinFit:
     """Fit omega_z(t) on the grid ``t`` (s) to sun edges and omega_x zero crossings (s).
@@ -220,6 +230,11 @@ def fit_spin(
     firings contributed, at lambda = omega_z sqrt(-A B). sink_alpha: on the grid, the spin
     acceleration the energy sink causes (it moves momentum from the spin axis to the transverse
     plane, at a rate that follows the nutation), rad/s^2, thrusting or not; None for zero.
+    sun_wobble: (n, 2) on the grid, the body's transverse momentum over its axial one (Ix
+    omega_x / Iz omega_z, Iy omega_y / Iz omega_z), rad: the body axis tilts from H by these, and
+    a sun off the spin plane then crosses the slit early or late by a fixed combination of the
+    two (about tan(elevation) times the second), fitted as two unknowns of the pass; None: the
+    wobble is only weighted as noise (sun_jitter_rad).
     settings: the weights, floors, knot spacing and outlier rejection.
     """
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
@@ -301,6 +316,10 @@ def fit_spin(
     reg_rhs = np.concatenate(reg_y)
     a_obs, y_obs, s_obs, kind = spans.matrices()
     m = a_obs.shape[1] - n  # one unknown phase per span
+    if sun_wobble is not None and m:
+        # the pulses' wobble: two unknown coefficients of the tilt, the last columns
+        at_events = np.column_stack([np.interp(spans.times(), t, w) for w in sun_wobble.T])
+        a_obs = np.hstack([a_obs, at_events * (kind == 0)[:, None]])
     if m:
         # each span's phase is free: a weak prior (the prior spin's phase at its first event)
         # only keeps a span whose events were all rejected solvable
@@ -308,9 +327,15 @@ def fit_spin(
         reg = np.vstack([np.hstack([reg, np.zeros((len(reg), m))]),
                          np.hstack([np.zeros((m, n)), np.eye(m) / _FREE_PHASE_SIGMA])])
         reg_rhs = np.concatenate([reg_rhs, first / _FREE_PHASE_SIGMA])
+    extra = a_obs.shape[1] - n - m
+    if extra:
+        reg = np.vstack([np.hstack([reg, np.zeros((len(reg), extra))]),
+                         np.hstack([np.zeros((extra, n + m)), np.eye(extra) / _FREE_WOBBLE_SIGMA])])
+        reg_rhs = np.concatenate([reg_rhs, np.zeros(extra)])
     keep = np.ones(len(y_obs), dtype=bool)
-    coef = np.concatenate([prior_at, np.zeros(m)])
-    cov = np.diag(np.concatenate([prior_sigma**2, np.full(m, _FREE_PHASE_SIGMA**2)]))
+    coef = np.concatenate([prior_at, np.zeros(m + extra)])
+    cov = np.diag(np.concatenate([prior_sigma**2, np.full(m, _FREE_PHASE_SIGMA**2),
+                                  np.full(extra, _FREE_WOBBLE_SIGMA**2)]))
     # Each kind of event is weighted by its own observed scatter (sun intervals are far more
     # precise than zero crossings, whose timing the axial firings and the quantization disturb),
     # and outliers beyond five sigma of their kind are dropped, until nothing changes.
