@@ -382,10 +382,13 @@ def fit_spin(
         floor[in_sun] = settings.sun_systematic
         # a short sun span: the spin its pulses alone give (a line through N phases of one-sigma
         # s over T seconds: s sqrt(12 / N) / T), which the crossings before it, biased by what
-        # the floors above cover, can pull through the fit's constant thrust acceleration
+        # the floors above cover, can pull through the fit's constant thrust acceleration. s is
+        # the pulses' a-priori sigma times their observed scatter (the fitted wobble is out)
+        scatter = float(inflate[kind == 0][0]) if np.any(kind == 0) else 1.0
         for lo, hi in zip(sa.tolist(), sb.tolist(), strict=True):
             here = (edges >= lo) & (edges <= hi)
-            alone = float(np.median(sun_sigma[here])) * math.sqrt(12.0 / here.sum()) / (hi - lo)
+            alone = (float(np.median(sun_sigma[here])) * scatter * math.sqrt(12.0 / here.sum())
+                     / (hi - lo))
             mine = in_sun & (t >= lo) & (t <= hi)
             floor[mine] = np.hypot(settings.sun_systematic,
                                    alone / np.maximum(np.abs(prior_spin[mine]), 1e-3))
