@@ -32,6 +32,10 @@ class BestEstimate:
     omega_x, omega_y: rad/s; spin_rate: rad/s; alpha_z: rad/s^2; misalignment: rad;
     nutation_rad: rad; sigma_*: the one-sigma of each; innovation: the smoother's forward
     residual, rad/s. sun_intervals, crossing_intervals, rejected_events: what the spin fit used.
+    events_spin_rate: rad/s, the spin fitted to the same events with nothing assumed of the
+    commanded firings (no firing phase, no sink share read off H_t^2 less their effect, the
+    slope free while coasting): the evidence the firings are judged on, which the best spin,
+    fitted on the assumption that they acted, cannot be (``detectors.firing``).
     """
 
     omega_x: np.ndarray
@@ -49,6 +53,7 @@ class BestEstimate:
     sun_intervals: int
     crossing_intervals: int
     rejected_events: int
+    events_spin_rate: np.ndarray
 
 
 def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
@@ -110,17 +115,25 @@ def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: Contro
     return float(a), x2, float(c), x4
 
 
-def firing_phase(x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
+def firing_phase(x: np.ndarray, u: np.ndarray, on_s: np.ndarray, lam: np.ndarray, h: float,
+                 inertia) -> np.ndarray:
     """Cumulative nutation phase added by the axial firings, rad, on the cycle grid.
 
     In the scaled coordinates (omega_x, omega_y sqrt(A/-B)) the free nutation is a rotation at
     lambda; an impulse u on omega_y moves the second coordinate and so jumps the phase. The jump
-    of the firing in cycle i is read off the smoothed state after it.
+    of the firing in cycle i is read off the smoothed state at sample i + 1. A firing starts
+    with its cycle and lasts on_s (s), so its impulse acts at on_s / 2 and the free rotation
+    after it, lam (h - on_s / 2), has turned the impulse's direction by sample i + 1: at
+    nutation angles where one firing nearly cancels the next, that turn is most of the net jump.
+    x: smoothed states (n, >= 2), rad/s; u: omega_y impulse per cycle, rad/s; on_s: on-time per
+    cycle, s; lam: nutation rate per cycle, rad/s; h: cycle, s.
     """
     scale = math.sqrt(inertia.a / -inertia.b)
     z2 = x[:, 1] * scale
     du = np.concatenate(([0.0], u[:-1])) * scale  # the firing of cycle i-1 shows at sample i
-    jump = np.arctan2(x[:, 0], z2) - np.arctan2(x[:, 0], z2 - du)
+    turn = np.concatenate(([0.0], (lam * (h - 0.5 * on_s))[:-1]))
+    jump = np.arctan2(x[:, 0], z2) - np.arctan2(x[:, 0] - du * np.sin(turn),
+                                                z2 - du * np.cos(turn))
     jump = np.mod(jump + math.pi, 2.0 * math.pi) - math.pi
     return np.cumsum(jump)
 
@@ -202,13 +215,20 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
         jitter = smoother.sun_jitter_per_rad * np.arctan2(np.sqrt(ht2), hz)
+        wobble = np.column_stack([inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]]) / hz[:, None]
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
-                       firing_phase=firing_phase(sm.x, u, inertia),
-                       coast_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
+                       firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
+                                                 spin * inertia.nutation_ratio(), h, inertia),
+                       sink_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
                                                   math.radians(smoother.sink_model_max_nutation_deg)),
-                       settings=spin_fit)
+                       sun_wobble=wobble, settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)
+    # the same events, nothing assumed of the firings: where they did not act as commanded, the
+    # sink share above (H_t^2 less their commanded effect) bends the best spin to them
+    events_only = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
+                           switches, np.ones(len(t), dtype=bool), sun_rate_offset=offset,
+                           sun_jitter_rad=jitter, sun_wobble=wobble, settings=spin_fit)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
@@ -217,9 +237,9 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     # model errors the smoother and the fit cannot see, calibrated over the ground-accuracy
     # campaign (normalized errors RMS ~1): relative to omega_t and to the spin
     wt = np.hypot(wx, wy)
-    sig_wx = np.hypot(sm.sigma[:, 0], smoother.transverse_model_rel * wt)
-    sig_wy = np.hypot(sm.sigma[:, 1], smoother.transverse_model_rel * wt)
-    sig_spin = np.hypot(fit.sigma, spin * spin_fit.spin_model_nutation * nut**2)
+    sig_wx = np.hypot(sm.sigma[:, 0], smoother.omega_x_model_rel * wt)
+    sig_wy = np.hypot(sm.sigma[:, 1], smoother.omega_y_model_rel * wt)
+    sig_spin = fit.sigma
     sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
                        nut * sig_spin / spin)  # ht error, and the spin error in Iz * omega_z
@@ -230,5 +250,5 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         sigma_spin_rate=sig_spin, sigma_nutation_rad=sig_nut,
         sigma_misalignment=sm.sigma[:, 3] * km / params.acc_radius_m,
         innovation=sm.innovation, sun_intervals=fit.n_sun, crossing_intervals=fit.n_crossings,
-        rejected_events=fit.rejected,
+        rejected_events=fit.rejected, events_spin_rate=np.abs(events_only.spin).clip(1e-3),
     )
