@@ -203,8 +203,18 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
-    for _ in range(smoother.iterations):
+    for round_ in range(smoother.iterations):
+        # the first round smooths on the prior spin (at large nutation the onboard estimate can
+        # be far off): the H_t^2 growth it reads there would only echo that error back. Later
+        # rounds read the sink at any angle, above the limit with a relative sigma, so the
+        # crossings overrule a growth that a spin error made
+        sink_limit = math.radians(smoother.sink_model_max_nutation_deg)
         sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
+        sink_alpha = sink_spin_rate(t, sm.x, u, spin, inertia,
+                                    sink_limit if round_ == 0 else math.pi / 2.0)
+        above = np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
+                           inertia.iz * spin) >= sink_limit
+        sink_sigma = np.where(above, smoother.sink_large_angle_rel * np.abs(sink_alpha), 0.0)
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
         gate = wt > 6.0 * model.quantum
         cross = crossings(t, sm.x[:, 0], gate)
@@ -220,8 +230,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
                        firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
                                                  spin * inertia.nutation_ratio(), h, inertia),
-                       sink_alpha=sink_spin_rate(t, sm.x, u, spin, inertia,
-                                                  math.radians(smoother.sink_model_max_nutation_deg)),
+                       sink_alpha=sink_alpha, sink_sigma=sink_sigma,
                        sun_wobble=wobble, settings=spin_fit)
         spin = np.abs(fit.spin).clip(1e-3)
     # the same events, nothing assumed of the firings: where they did not act as commanded, the

@@ -29,9 +29,15 @@ class SmootherSettings:
         2, "smooth / fit rounds before the last smoothing: the second round moves the spin by "
         "far less than its sigma", lo=1, hi=10)
     sink_model_max_nutation_deg: float = setting(
-        10.0, "above this nutation the sink's effect on the spin is not modelled (zero "
-        "expected): the firing terms of H_t^2 hold only at small angles", unit="deg", lo=0.0,
-        hi=90.0)
+        10.0, "above this nutation the first round (smoothed on the prior spin, which the onboard "
+        "estimate makes wrong by up to 10 % at 30 deg) expects no sink effect on the spin; later "
+        "rounds, smoothed on the fitted spin, read it there too (sink_large_angle_rel)",
+        unit="deg", lo=0.0, hi=90.0)
+    sink_large_angle_rel: float = setting(
+        0.5, "relative one-sigma of the sink's share of the spin acceleration above "
+        "sink_model_max_nutation_deg (read there from the second round on): it is read off the "
+        "smoothed H_t^2, whose growth a spin error of 1 % already bends, so the zero crossings "
+        "must be able to overrule it", lo=0.0)
     omega_x_model_rel: float = setting(
         0.0082, "one-sigma model error of omega_x relative to omega_t, added to the smoother's "
         "sigma: the accelerometers measure omega_x plus the bias state, so the misalignment and "

@@ -213,6 +213,7 @@ def fit_spin(
     sun_jitter_rad: np.ndarray | None = None,
     firing_phase: np.ndarray | None = None,
     sink_alpha: np.ndarray | None = None,
+    sink_sigma: np.ndarray | None = None,
     sun_wobble: np.ndarray | None = None,
     settings: SpinFitSettings = SpinFitSettings(),
 ) -> SpinFit:
@@ -228,6 +229,8 @@ def fit_spin(
     firings contributed, at lambda = omega_z sqrt(-A B). sink_alpha: on the grid, the spin
     acceleration the energy sink causes (it moves momentum from the spin axis to the transverse
     plane, at a rate that follows the nutation), rad/s^2, thrusting or not; None for zero.
+    sink_sigma: on the grid, the one-sigma of sink_alpha, rad/s^2, added to the
+    ``alpha_change_sigma`` of the rows that expect it; None for zero.
     sun_wobble: (n, 2) on the grid, the body's transverse momentum over its axial one (Ix
     omega_x / Iz omega_z, Iy omega_y / Iz omega_z), rad: the body axis tilts from H by these, and
     a sun off the spin plane then crosses the slit early or late by a fixed combination of the
@@ -289,6 +292,9 @@ def fit_spin(
     sink = np.zeros(n - 1)
     if sink_alpha is not None:  # its mean over each knot interval
         sink = np.diff(np.interp(knots, t, _cumulative(t, sink_alpha))) / h
+    sink_sd = np.zeros(n - 1)
+    if sink_sigma is not None:
+        sink_sd = np.diff(np.interp(knots, t, _cumulative(t, sink_sigma))) / h
     switch_set = set(np.round(switches_s, 9).tolist())
     reg_rows = [np.eye(n) / prior_sigma[:, None]]
     reg_y = [prior_at / prior_sigma]
@@ -299,14 +305,16 @@ def fit_spin(
             continue
         r = np.zeros(n)
         r[i - 1], r[i], r[i + 1] = 1.0 / h[i - 1], -1.0 / h[i - 1] - 1.0 / h[i], 1.0 / h[i]
-        slope_rows.append(r / settings.alpha_change_sigma)
-        slope_rhs.append((sink[i] - sink[i - 1]) / settings.alpha_change_sigma)
+        sd = math.sqrt(settings.alpha_change_sigma**2 + sink_sd[i] ** 2 + sink_sd[i - 1] ** 2)
+        slope_rows.append(r / sd)
+        slope_rhs.append((sink[i] - sink[i - 1]) / sd)
     mid_on = np.interp(mids, t, thrusting.astype(float)) > 0.5
     for i in np.flatnonzero(~mid_on):
         r = np.zeros(n)
         r[i], r[i + 1] = -1.0 / h[i], 1.0 / h[i]
-        slope_rows.append(r / settings.alpha_change_sigma)
-        slope_rhs.append(sink[i] / settings.alpha_change_sigma)
+        sd = math.hypot(settings.alpha_change_sigma, sink_sd[i])
+        slope_rows.append(r / sd)
+        slope_rhs.append(sink[i] / sd)
     if slope_rows:
         reg_rows.append(np.array(slope_rows))
         reg_y.append(np.array(slope_rhs))
