@@ -21,6 +21,7 @@ from ..params import ControllerParams
 from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
 from .estimator_settings import SmootherSettings, SpinFitSettings
+from .events import runs
 from .smoother import GainTable, SmootherModel, smooth
 from .spin_fit import fit_spin
 
@@ -187,6 +188,17 @@ def smoother_model(params: ControllerParams,
     )
 
 
+def gap_spin_sigma(spin: np.ndarray, sigma: np.ndarray, filled: np.ndarray) -> np.ndarray:
+    """The spin sigma with what a telemetry gap hides (rad/s): inside a gap the fit can only join
+    its two edges, while the spin may have taken any path between them (the thrusters may have
+    stopped anywhere in it): half the change across the gap, at one sigma."""
+    out = sigma.copy()
+    for i, j in runs(filled):
+        delta = abs(float(spin[min(j, len(spin) - 1)] - spin[max(i - 1, 0)]))
+        out[i:j] = np.hypot(out[i:j], 0.5 * delta)
+    return out
+
+
 def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: ControllerParams,
                   y: np.ndarray, smoother: SmootherSettings = SmootherSettings(),
                   spin_fit: SpinFitSettings = SpinFitSettings()) -> BestEstimate:
@@ -200,7 +212,10 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     model = smoother_model(params, smoother)
     spin = np.abs(prior_spin).clip(1e-3)
     sun_s = (cycles.sun_edges_us - cycles.sclk_ms[0] * 1000) / 1e6
-    switches = t[np.flatnonzero(np.diff(cycles.spin_on.astype(np.int8))) + 1]
+    # knots where the spin acceleration may change: the spin-thruster switches, and both edges
+    # of every telemetry gap (the thrusters may have switched unseen inside it)
+    edges = np.diff(cycles.spin_on.astype(np.int8)) | np.diff(cycles.filled.astype(np.int8))
+    switches = t[np.flatnonzero(edges) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
     for _ in range(smoother.iterations):
@@ -239,7 +254,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     wt = np.hypot(wx, wy)
     sig_wx = np.hypot(sm.sigma[:, 0], smoother.omega_x_model_rel * wt)
     sig_wy = np.hypot(sm.sigma[:, 1], smoother.omega_y_model_rel * wt)
-    sig_spin = fit.sigma
+    sig_spin = gap_spin_sigma(spin, fit.sigma, cycles.filled)
     sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
     sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
                        nut * sig_spin / spin)  # ht error, and the spin error in Iz * omega_z

@@ -5,6 +5,7 @@ spin-down where the spin thrusters stop inside the gap at 1-5 rpm."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from sdanc_ground.ground.replay import replay
@@ -76,3 +77,20 @@ def test_blf_gap_over_the_end_of_the_spin_down(passes, tmp_path):
     judged from the telemetered state after it (1 rpm: on target), not flagged."""
     result = _only_the_gap(passes, tmp_path, "end", STOP_S - 60.0, 120.0, "blf")
     assert "spin_down_termination" not in {a.kind for a in result.anomalies}
+
+
+@pytest.mark.parametrize("length_s", [60.0, 120.0])
+def test_best_spin_across_a_gap_over_the_stop(passes, tmp_path, length_s):
+    """The spin-down thrusters stop unseen inside the gap: after it the best spin follows the
+    telemetered state (within 0.5 % of the truth; the deceleration before the gap, carried on,
+    put it 3-4 times too high), and inside it the sigma covers the path it cannot see."""
+    result = _only_the_gap(passes, tmp_path, "end", STOP_S - length_s / 2, length_s)
+    rec = result.reconstruction
+    truth = passes.truth("sweep-end")
+    t = rec.t.to_numpy()
+    true_rpm = np.interp(t, truth.t.to_numpy(), truth.spin_rpm.to_numpy())
+    best, sigma = rec.best_spin_rpm.to_numpy(), rec.sigma_spin_rpm.to_numpy()
+    after = t > STOP_S + length_s / 2 + 1.0
+    assert np.max(np.abs(best[after] / true_rpm[after] - 1.0)) < 5e-3
+    inside = rec.filled.to_numpy()
+    assert np.max(np.abs(best[inside] - true_rpm[inside]) / sigma[inside]) < 3.0
