@@ -133,10 +133,17 @@ def _has_a_row(log: Path) -> bool:
     return log.exists() and b"\n" in log.read_bytes()
 
 
+SIGINT_RUNS = 10
+"""Runs per power in the Ctrl-C test: 20 runs of about a second, so that the campaign cannot
+finish between the first row and the signal even when a loaded machine delivers the rows in
+one late batch (``as_completed`` batches)."""
+
+
 def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
     out = tmp_path / "c"
     cmd = [str(Path(sys.executable).parent / "sdanc-ground")]
-    args = ["campaign", "stability-margin", "--out", str(out), "--runs", "4", "--workers", "1",
+    args = ["campaign", "stability-margin", "--out", str(out), "--runs", str(SIGINT_RUNS),
+            "--workers", "1",
             "--quiet", *sum((["--set", s] for s in TINY_SETS), [])]
     proc = subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + FIRST_ROW_WAIT_S
@@ -148,11 +155,12 @@ def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
     assert proc.returncode == 130, err.decode()
     assert b"--resume" in err
     kept = pd.read_parquet(out / "runs.parquet")
-    assert 1 <= len(kept) < 8
+    assert 1 <= len(kept) < 2 * SIGINT_RUNS
     res = subprocess.run([*cmd, *args, "--resume"], capture_output=True, timeout=SLOW_STEP_S)
     assert res.returncode == 0, res.stderr.decode()
     table = pd.read_parquet(out / "runs.parquet")
-    assert table["index"].tolist() == list(range(8)) and (table["status"] == "ok").all()
+    assert table["index"].tolist() == list(range(2 * SIGINT_RUNS))
+    assert (table["status"] == "ok").all()
     pd.testing.assert_frame_equal(
         comparable(table[table["index"].isin(kept["index"])]), comparable(kept))
     again = subprocess.run([*cmd, *args], capture_output=True, timeout=SLOW_STEP_S)
