@@ -23,7 +23,7 @@ from .cycles import PassCycles
 from .estimator_settings import SmootherSettings, SpinFitSettings
 from .events import runs
 from .smoother import GainTable, SmootherModel, smooth
-from .spin_fit import fit_spin
+from .spin_fit import _cumulative, fit_spin
 
 
 @dataclass(frozen=True)
@@ -172,6 +172,28 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
     return np.where(nutation < max_nutation_rad, alpha, 0.0)
 
 
+def axis_drift(t: np.ndarray, x: np.ndarray, impulse: np.ndarray, spin_torque: np.ndarray,
+               spin: np.ndarray, sun_rate_offset: np.ndarray, inertia) -> np.ndarray:
+    """How far the torques turned the momentum's direction since the pass start, rad, (n, 2) on
+    the cycle grid in body axes at each sample.
+
+    A torque off H turns it by tau_perp dt / |H|: the spin thrusters' (spin_torque, N m along
+    body z, signed) by its share along the body's tilt from H, -tau_z (Ix wx, Iy wy) / |H|, the
+    axial firings (impulse, N m s about body y per cycle) wholly. Summed in inertial axes (the
+    body turns about H by the integral of omega_z plus the sun rate offset) and turned back to
+    body axes at each sample. At low spin |H| is small and the drift large: a sun off the spin
+    plane then sees its azimuth about H move, which the pulses would read as spin.
+    x: smoothed states (n, >= 2), rad/s; spin: rad/s; sun_rate_offset: rad/s.
+    """
+    hb = np.column_stack([inertia.ix * x[:, 0], inertia.iy * x[:, 1], inertia.iz * spin])
+    hn = np.linalg.norm(hb, axis=1)
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    perp = (-spin_torque * h * (hb[:, 0] + 1j * hb[:, 1]) / hn + 1j * impulse) / hn
+    phase = np.exp(1j * _cumulative(t, spin + sun_rate_offset))
+    drift = np.concatenate(([0.0], np.cumsum(perp * phase)[:-1])) / phase
+    return np.column_stack([drift.real, drift.imag])
+
+
 def smoother_model(params: ControllerParams,
                    settings: SmootherSettings = SmootherSettings()) -> SmootherModel:
     """Noise model of the ground smoother, from the sensor and the controller parameters."""
@@ -218,6 +240,8 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     switches = t[np.flatnonzero(edges) + 1]
     # one gain table for every pass: the spin fit moves the rate by far less than this margin
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
+    # the spin thrusters only spin down: their torque opposes the spin, N m along body z
+    spin_torque = -params.spin_torque_nm * cycles.spin_on.astype(float)
     for round_ in range(smoother.iterations):
         # the first round smooths on the prior spin (at large nutation the onboard estimate can
         # be far off): the H_t^2 growth it reads there would only echo that error back. Later
@@ -240,7 +264,11 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
         jitter = smoother.sun_jitter_per_rad * np.arctan2(np.sqrt(ht2), hz)
-        wobble = np.column_stack([inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]]) / hz[:, None]
+        # the body axis' tilt from H, and from where H was at the start: the torques turn H,
+        # and the sun's azimuth about it with it (at low spin, |H| small, by mrad a pulse)
+        wobble = (np.column_stack([inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]])
+                  / hz[:, None] - axis_drift(t, sm.x, u * inertia.iy, spin_torque, spin, offset,
+                                             inertia))
         fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
                        firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,

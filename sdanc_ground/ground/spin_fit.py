@@ -234,8 +234,10 @@ def fit_spin(
     sun_wobble: (n, 2) on the grid, the body's transverse momentum over its axial one (Ix
     omega_x / Iz omega_z, Iy omega_y / Iz omega_z), rad: the body axis tilts from H by these, and
     a sun off the spin plane then crosses the slit early or late by a fixed combination of the
-    two (about tan(elevation) times the second), fitted as two unknowns of the pass; None: the
-    wobble is only weighted as noise (sun_jitter_rad).
+    two (about tan(elevation) times the second), fitted as two unknowns of the pass; less the
+    turn of H itself since the start (``best_estimate.axis_drift``), which moves the sun's
+    azimuth about H by the same combination; None: the wobble is only weighted as noise
+    (sun_jitter_rad).
     settings: the weights, floors, knot spacing and outlier rejection.
     """
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
