@@ -62,6 +62,28 @@ BUILTIN_SPECS: dict[str, dict[str, Any]] = {
                                               "lo": 7.0, "hi": 17.0},
         },
     },
+    "ground-accuracy-low": {
+        "description": "the low-spin end of ground-accuracy: dispersed 150 s spin-downs from "
+                       "5-35 rpm to the 1 rpm coast (a sun pulse a minute), dissipation 0-0.1 W "
+                       "(the simulator's sink is stated at 3 deg, not scaled with the spin: 1 W "
+                       "diverges below 35 rpm), eclipse exit 0-60 s",
+        "base": "nominal",
+        "runs": 20,
+        "seed": 13,
+        "set": {"duration_s": 150.0, "dissipation.power_w": 0.0},
+        "dispersions": {
+            "initial.spin_rpm": {"dist": "uniform", "lo": 5.0, "hi": 35.0},
+            "initial.nutation_deg": {"dist": "uniform", "lo": 1.0, "hi": 5.0},
+            "initial.nutation_phase_deg": {"dist": "uniform", "lo": -180.0, "hi": 180.0},
+            "actuators.axial_thrust_error": _THRUST_10PCT,
+            "actuators.spin_thrust_error": _THRUST_10PCT,
+            "spacecraft.cm_offset_m": _CM_2CM,
+            "sun.elevation_deg": {"dist": "uniform", "lo": -30.0, "hi": 30.0},
+            "sun.eclipse_exit_s": {"dist": "uniform", "lo": 0.0, "hi": 60.0},
+            "sensors.acc_misalignment_mrad": {"dist": "normal", "mean": 12.0, "sd": 2.0,
+                                              "lo": 7.0, "hi": 17.0},
+        },
+    },
 }
 
 

@@ -75,6 +75,15 @@ class SpinFitSettings:
     min_events_for_scatter: int = setting(
         20, "events of one kind needed before their observed scatter replaces their a-priori "
         "sigma", lo=2)
+    firing_phase_rel: float = setting(
+        0.1, "relative one-sigma of the axial firings' nutation phase (read off the smoothed "
+        "states) in a spin fitted to zero crossings only: at low spin few crossings share the "
+        "firing arc of a nutation control", lo=0.0)
+    sun_wobble_residual: float = setting(
+        0.1, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
+        "(low spin: one a minute at 1 rpm), the share of their a-priori sigma (the unfitted "
+        "wobble, smoother.sun_jitter_per_rad) taken to remain: passes with many pulses show "
+        "0.03-0.05 of it; twice that for margin", lo=0.0, hi=1.0)
     alpha_change_sigma: float = setting(
         2e-6, "how much the spin acceleration may wander between knots at constant thrust (the "
         "omega_x omega_y term of eq. 31 and the sink average out over a knot)", unit="rad/s^2",

@@ -200,6 +200,23 @@ class _PhaseObservations:
         return int(mine.sum()) - len(np.unique(span[mine]))
 
 
+def _firing_phase_rate(t: np.ndarray, firing_phase: np.ndarray, crossing_only: np.ndarray,
+                       window_s: float) -> np.ndarray:
+    """How fast the axial firings move the nutation phase, rad/s on the grid: the larger of its
+    net rate over window_s about each sample and over the whole crossing-only stretch holding it
+    (the crossings of a stretch share one spin level, so a firing arc's phase error biases all
+    of it). A share of that phase read wrong is a nutation rate, and so a spin, wrong by as much.
+    """
+    half = 0.5 * window_s
+    rate = np.abs(np.interp(t + half, t, firing_phase)
+                  - np.interp(t - half, t, firing_phase)) / window_s
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], crossing_only.astype(np.int8), [0]))))
+    for i, j in zip(edges[::2], edges[1::2], strict=True):
+        span = max(float(t[j - 1] - t[i]), window_s)
+        rate[i:j] = np.maximum(rate[i:j], abs(float(firing_phase[j - 1] - firing_phase[i])) / span)
+    return rate
+
+
 def fit_spin(
     t: np.ndarray,
     prior_spin: np.ndarray,
@@ -361,8 +378,9 @@ def fit_spin(
             mine = (kind == k) & keep
             if mine.sum() >= settings.min_events_for_scatter:  # enough to measure the scatter
                 new_inflate[kind == k] = max(0.05, float(np.sqrt(np.mean(resid[mine] ** 2))))
-            elif mine.any():
-                new_inflate[kind == k] = max(1.0, float(np.sqrt(np.mean(resid[mine] ** 2))))
+            elif mine.any():  # too few: the a-priori sigma, less the wobble the fit took out
+                least = settings.sun_wobble_residual if (k == 0 and extra) else 1.0
+                new_inflate[kind == k] = max(least, float(np.sqrt(np.mean(resid[mine] ** 2))))
         new_keep = np.abs(resid / new_inflate) < settings.outlier_sigmas
         if np.array_equal(new_keep, keep) and np.allclose(new_inflate, inflate, rtol=0.05):
             break
@@ -380,6 +398,7 @@ def fit_spin(
     if sink_alpha is not None:
         floor = np.hypot(floor, settings.sink_model_s * np.abs(sink_alpha)
                          / np.maximum(np.abs(prior_spin), 1e-3))
+    in_sun = np.zeros(len(t), dtype=bool)
     if len(edges) > 1 and keep_sun.any():
         sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
         i = np.searchsorted(sa, t, side="right") - 1
@@ -397,6 +416,12 @@ def fit_spin(
             mine = in_sun & (t >= lo) & (t <= hi)
             floor[mine] = np.hypot(settings.sun_systematic,
                                    alone / np.maximum(np.abs(prior_spin[mine]), 1e-3))
+    if firing_phase is not None:
+        floor[~in_sun] = np.hypot(floor[~in_sun], settings.firing_phase_rel
+                                  * _firing_phase_rate(t, firing_phase, ~in_sun,
+                                                       settings.knot_spacing_s)[~in_sun]
+                                  / (nutation_ratio * np.maximum(np.abs(prior_spin[~in_sun]),
+                                                                 1e-3)))
     sigma = np.hypot(np.sqrt(np.maximum(var, 0.0)), floor * np.abs(spin))
     slopes = np.diff(coef) / h
     alpha = slopes[seg]
