@@ -79,8 +79,12 @@ class SpinFitSettings:
         0.1, "relative one-sigma of the axial firings' nutation phase (read off the smoothed "
         "states) in a spin fitted to zero crossings only: at low spin few crossings share the "
         "firing arc of a nutation control", lo=0.0)
+    firing_phase_window_s: float = setting(
+        30.0, "the firings' net phase rate is taken over this window: a firing arc's phase error "
+        "biases the crossing-only spin as long as the fit holds its level (knots 10 s apart at "
+        "one slope: about three knot intervals)", unit="s", lo=0.1)
     sun_wobble_residual: float = setting(
-        0.1, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
+        0.03, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
         "(low spin: one a minute at 1 rpm), the share of their a-priori sigma (the unfitted "
         "wobble, smoother.sun_jitter_per_rad) taken to remain: passes with many pulses show "
         "0.03-0.05 of it; twice that for margin", lo=0.0, hi=1.0)

@@ -200,21 +200,13 @@ class _PhaseObservations:
         return int(mine.sum()) - len(np.unique(span[mine]))
 
 
-def _firing_phase_rate(t: np.ndarray, firing_phase: np.ndarray, crossing_only: np.ndarray,
-                       window_s: float) -> np.ndarray:
-    """How fast the axial firings move the nutation phase, rad/s on the grid: the larger of its
-    net rate over window_s about each sample and over the whole crossing-only stretch holding it
-    (the crossings of a stretch share one spin level, so a firing arc's phase error biases all
-    of it). A share of that phase read wrong is a nutation rate, and so a spin, wrong by as much.
-    """
+def _firing_phase_rate(t: np.ndarray, firing_phase: np.ndarray, window_s: float) -> np.ndarray:
+    """How fast the axial firings move the nutation phase, rad/s on the grid: its net rate over
+    window_s about each sample. A share of that phase read wrong is a nutation rate, and so a
+    spin, wrong by as much."""
     half = 0.5 * window_s
-    rate = np.abs(np.interp(t + half, t, firing_phase)
+    return np.abs(np.interp(t + half, t, firing_phase)
                   - np.interp(t - half, t, firing_phase)) / window_s
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], crossing_only.astype(np.int8), [0]))))
-    for i, j in zip(edges[::2], edges[1::2], strict=True):
-        span = max(float(t[j - 1] - t[i]), window_s)
-        rate[i:j] = np.maximum(rate[i:j], abs(float(firing_phase[j - 1] - firing_phase[i])) / span)
-    return rate
 
 
 def fit_spin(
@@ -418,8 +410,8 @@ def fit_spin(
                                    alone / np.maximum(np.abs(prior_spin[mine]), 1e-3))
     if firing_phase is not None:
         floor[~in_sun] = np.hypot(floor[~in_sun], settings.firing_phase_rel
-                                  * _firing_phase_rate(t, firing_phase, ~in_sun,
-                                                       settings.knot_spacing_s)[~in_sun]
+                                  * _firing_phase_rate(t, firing_phase,
+                                                       settings.firing_phase_window_s)[~in_sun]
                                   / (nutation_ratio * np.maximum(np.abs(prior_spin[~in_sun]),
                                                                  1e-3)))
     sigma = np.hypot(np.sqrt(np.maximum(var, 0.0)), floor * np.abs(spin))

@@ -2,7 +2,8 @@
 normalized errors (estimate - truth) / sigma of the spin rate, nutation angle, transverse rates
 and dissipated power have a pooled RMS in 0.7..1.4 and a mean within +-0.5. The runs are the
 campaign's own (150 s: the sun pulses of a late eclipse exit are part of the set); the full 50-run
-calibration is benchmarks/bench_calibration.py."""
+calibration is benchmarks/bench_calibration.py. The low-spin end (ground-accuracy-low: 5-35 rpm
+spin-downs to the 1 rpm coast, a sun pulse a minute there) holds the spin rate's bounds too."""
 
 from __future__ import annotations
 
@@ -13,13 +14,25 @@ from sdanc_ground.campaign.run import run_one
 from sdanc_ground.campaign.spec import load_spec
 
 RUNS = 8
+LOW_RUNS = 6
+
+
+def _table(name: str, runs: int, tmp_path) -> pd.DataFrame:
+    spec = load_spec(name, runs=runs)
+    rows = pd.DataFrame([run_one(spec, i, tmp_path / f"{name}-{i}") for i in range(runs)])
+    table = calibration_table(rows)
+    print("\n" + name + "\n" + table.to_string(index=False))
+    assert list(table["quantity"]) == list(CALIBRATED.values())
+    return table
 
 
 def test_normalized_errors_are_calibrated(tmp_path):
-    spec = load_spec("ground-accuracy", runs=RUNS)
-    runs = pd.DataFrame([run_one(spec, i, tmp_path / f"run-{i}") for i in range(RUNS)])
-    table = calibration_table(runs)
-    print("\n" + table.to_string(index=False))
-    assert list(table["quantity"]) == list(CALIBRATED.values())
+    table = _table("ground-accuracy", RUNS, tmp_path)
     assert (table["runs"] == RUNS).all()
     assert table["within"].all(), table.to_string(index=False)
+
+
+def test_low_spin_rate_sigma_is_calibrated(tmp_path):
+    table = _table("ground-accuracy-low", LOW_RUNS, tmp_path).set_index("quantity")
+    assert table.loc["spin rate", "runs"] == LOW_RUNS
+    assert table.loc["spin rate", "within"], table.to_string()
