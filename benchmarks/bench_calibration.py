@@ -2,9 +2,11 @@
 dispersed runs by default) on a LocalCluster, the normalized errors (estimate - truth) / sigma
 per quantity (RMS and mean over the runs), and their histograms.
 
-Usage: python benchmarks/bench_calibration.py [--runs N] [--workers N] [--out DIR]
+Usage: python benchmarks/bench_calibration.py [--spec NAME] [--runs N] [--workers N] [--out DIR]
 Writes DIR/calibration.md (the table) and DIR/calibration.png (histograms), default
-docs/figures; prints the table. The bounds: RMS in 0.7..1.4, mean within +-0.5.
+docs/figures; prints the table. The bounds: RMS in 0.7..1.4, mean within +-0.5. With
+``--spec ground-accuracy-low`` (the low-spin end, 5-35 rpm to the 1 rpm coast) the files are
+calibration-low.md and calibration-low.png.
 """
 
 from __future__ import annotations
@@ -55,11 +57,13 @@ def histograms(runs: pd.DataFrame, path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", default="ground-accuracy")
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("docs/figures"))
     args = ap.parse_args()
-    spec = load_spec("ground-accuracy", runs=args.runs)
+    spec = load_spec(args.spec, runs=args.runs)
+    stem = "calibration" + args.spec.removeprefix("ground-accuracy")
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         result = run_campaign(spec, Path(tmp) / "c", workers=args.workers)
@@ -67,11 +71,11 @@ def main() -> None:
     table = calibration_table(runs)
     failed = int((runs["status"] != "ok").sum())
     args.out.mkdir(parents=True, exist_ok=True)
-    histograms(runs, args.out / "calibration.png")
-    text = (f"ground-accuracy, {len(runs)} runs ({failed} failed), "
+    histograms(runs, args.out / f"{stem}.png")
+    text = (f"{args.spec}, {len(runs)} runs ({failed} failed), "
             f"{time.perf_counter() - t0:.0f} s on {args.workers} workers\n\n"
             + markdown(table) + "\n")
-    (args.out / "calibration.md").write_text(text)
+    (args.out / f"{stem}.md").write_text(text)
     print(text)
 
 
