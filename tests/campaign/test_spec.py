@@ -103,4 +103,5 @@ def test_campaigns_lists_the_builtins() -> None:
     result = CliRunner().invoke(cli, ["campaigns"])
     assert result.exit_code == 0
     names = [line.split()[0] for line in result.output.splitlines()]
-    assert names == ["stability-margin", "spin-down-dispersed", "ground-accuracy"]
+    assert names == ["stability-margin", "spin-down-dispersed", "ground-accuracy",
+                     "ground-accuracy-low"]
