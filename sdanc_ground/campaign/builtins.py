@@ -64,9 +64,9 @@ BUILTIN_SPECS: dict[str, dict[str, Any]] = {
     },
     "ground-accuracy-low": {
         "description": "the low-spin end of ground-accuracy: dispersed 150 s spin-downs from "
-                       "5-35 rpm to the 1 rpm coast (a sun pulse a minute), dissipation 0-0.1 W "
-                       "(the simulator's sink is stated at 3 deg, not scaled with the spin: 1 W "
-                       "diverges below 35 rpm), eclipse exit 0-60 s",
+                       "5-35 rpm to the 1 rpm coast (a sun pulse a minute), no dissipation "
+                       "(the simulator's sink is stated at 3 deg, not scaled with the spin: it "
+                       "diverges below 35 rpm even at 0.1 W), eclipse exit 0-60 s",
         "base": "nominal",
         "runs": 20,
         "seed": 13,
