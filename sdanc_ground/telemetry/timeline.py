@@ -165,17 +165,15 @@ class _Last:
 
 class _Slots:
     """Grid index -> input position of the kept samples: runs placed in one step (``run``, in
-    ascending grid order) and single samples (``one``)."""
+    ascending grid order) and single samples (``one``: grid index -> (position, unwrapped
+    SCLK); a slot is filled once, in order or late)."""
 
     def __init__(self) -> None:
         self.run_k: list[int] = []
         self.run_pos: list[int] = []
         self.run_n: list[int] = []
         self.run_u: list[int] = []
-        self.one_k: list[int] = []
-        self.one_pos: list[int] = []
-        self.one_u: list[int] = []
-        self.single: dict[int, int] = {}
+        self.single: dict[int, tuple[int, int]] = {}
 
     def run(self, k: int, pos: int, n: int, u: int) -> None:
         self.run_k.append(k)
@@ -184,16 +182,13 @@ class _Slots:
         self.run_u.append(u)
 
     def one(self, k: int, pos: int, u: int) -> None:
-        self.single[k] = pos
-        self.one_k.append(k)
-        self.one_pos.append(pos)
-        self.one_u.append(u)
+        self.single[k] = (pos, u)
 
     def get(self, k: int) -> int | None:
         """The input position in slot k, or None."""
-        pos = self.single.get(k)
-        if pos is not None:
-            return pos
+        held = self.single.get(k)
+        if held is not None:
+            return held[0]
         r = bisect_right(self.run_k, k) - 1
         if r >= 0 and k < self.run_k[r] + self.run_n[r]:
             return self.run_pos[r] + k - self.run_k[r]
@@ -204,12 +199,14 @@ class _Slots:
         n = np.asarray(self.run_n, dtype=np.int64)
         total = int(n.sum())
         rel = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(n) - n, n)
+        one = np.array([(k, pos, u) for k, (pos, u) in self.single.items()],
+                       dtype=np.int64).reshape(-1, 3)
         k = np.concatenate((np.repeat(np.asarray(self.run_k, dtype=np.int64), n) + rel,
-                            np.asarray(self.one_k, dtype=np.int64)))
+                            one[:, 0]))
         pos = np.concatenate((np.repeat(np.asarray(self.run_pos, dtype=np.int64), n) + rel,
-                              np.asarray(self.one_pos, dtype=np.int64)))
+                              one[:, 1]))
         u = np.concatenate((np.repeat(np.asarray(self.run_u, dtype=np.int64), n)
-                            + rel * cycle_ms, np.asarray(self.one_u, dtype=np.int64)))
+                            + rel * cycle_ms, one[:, 2]))
         order = np.argsort(k, kind="stable")
         return k[order], pos[order], u[order]
 

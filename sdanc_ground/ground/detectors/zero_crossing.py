@@ -48,7 +48,8 @@ def detect(view: DetectionView) -> list[Anomaly]:
     # outside the gaps the wait for a crossing starts again where the rerun is back in step
     # (what it saw, or did not, while it had lost the state says nothing of the onboard ZCD)
     late = _late(t, crossed, gated & ~gap, half_period, cfg.late_factor)
-    late_in_gap = _late(t, crossed, gated, half_period, cfg.late_factor) & gap
+    late_in_gap = (_late(t, crossed, gated, half_period, cfg.late_factor) & gap if gap.any()
+                   else np.zeros_like(gap))
     out = []
     for level, mask in ((sev, late), ("info", late_in_gap)):
         out += events_from_state(
