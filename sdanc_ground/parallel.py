@@ -42,6 +42,14 @@ def fork_pool(workers: int) -> ProcessPoolExecutor | None:
                                initializer=die_with_parent, initargs=(os.getpid(),))
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity, where the system tells it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def _can_fork(workers: int) -> bool:
     return workers >= 1 and (os.cpu_count() or 1) >= 2 and threading.active_count() == 1
 

@@ -100,11 +100,14 @@ class PassCycles:
         """The commanded axial impulse of each cycle about body y, N*m*s (signed)."""
         return self.axial_thruster * (self.axial_on_ms / 1000.0) * torque_nm
 
-    def inputs(self, block: int = INPUT_BLOCK) -> Iterator[CycleInput]:
-        """The CycleInput of every cycle, as the onboard SDANC saw them, built ``block`` cycles
-        at a time while iterated (never all held)."""
-        for lo in range(0, self.n, block):
-            hi = min(lo + block, self.n)
+    def inputs(self, block: int = INPUT_BLOCK, start: int = 0,
+               stop: int | None = None) -> Iterator[CycleInput]:
+        """The CycleInput of cycles ``start`` to ``stop`` (excluded; None: the last), as the
+        onboard SDANC saw them, built ``block`` cycles at a time while iterated (never all
+        held)."""
+        stop = self.n if stop is None else stop
+        for lo in range(start, stop, block):
+            hi = min(lo + block, stop)
             raw = self.acc_raw[lo:hi].tolist()
             ok = self.healthy[lo:hi].tolist()
             for s, r, h, p in zip(self.clock_ms[lo:hi].tolist(), raw, ok, self.pulses[lo:hi],

@@ -12,13 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parallel import beside
 from ..params import ControllerParams
-from ..sdanc.tunables import SdancTunables
+from . import rerun_split
 from .best_estimate import BestEstimate, best_estimate, measurement
 from .cycles import PassCycles
 from .estimator_settings import EstimatorSettings
-from .rerun import RerunTrack, rerun
+from .rerun import RerunTrack
 from .resync import (
     ResyncWindow,
     command_differs,
@@ -49,22 +48,17 @@ class Estimates:
     resyncs: tuple[ResyncWindow, ...]
 
 
-def _timed_rerun(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
-                 resync_at: tuple[int, ...], restore_at: tuple[int, ...] = ()
-                 ) -> tuple[RerunTrack, float]:
-    t0 = time.perf_counter()
-    return rerun(cycles, params, tunables, resync_at, restore_at), time.perf_counter() - t0
-
-
 def estimate(cycles: PassCycles, params: ControllerParams,
              settings: EstimatorSettings = EstimatorSettings()) -> Estimates:
     """Rerun the SDANC and smooth the pass.
 
     The smoother's prior is the telemetered onboard spin where housekeeping covers more than
     half of the pass, else the rerun's; the choice does not depend on the machine. With the
-    telemetered prior the two are independent, so on two cores the rerun runs in a forked
-    worker beside the smoother (``parallel.beside``: it dies with this process, and one that
-    stalls past ``settings.worker`` is killed and the rerun done here, with the same result).
+    telemetered prior the two are independent, so on two cores the rerun runs in forked
+    workers beside the smoother, one segment a core on a long pass (``rerun_split``: cut at
+    onboard snapshots, the joins checked, the result ``rerun``'s; a worker dies with this
+    process, and one that stalls past ``settings.worker`` is killed and its segment stepped
+    here).
     Where the rerun fell back to one accelerometer the pass is smoothed again on what it
     trusted. After each gap or clock step the rerun restarts from the telemetered state
     (``resync.resync_plan``) and is resettling until it matches again; where the recording
@@ -91,25 +85,27 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         return best, time.perf_counter() - t0
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
-    job = beside(_timed_rerun, cycles, params, settings.sdanc, at, snap_at,
-                 timeout_s=timeout_s) \
-        if telemetered else None
-    if job is not None:
+    parts = rerun_split.parts_for(cycles, settings.worker.rerun_segment_min_s)
+
+    def start_rerun(resync_at: tuple[int, ...]):
+        """The rerun with these restarts, started in workers (``rerun_split``)."""
+        return rerun_split.start(cycles, params, settings.sdanc,
+                                 rerun_split.plan(cycles, resync_at, snap_at, parts), timeout_s)
+
+    pending = start_rerun(at)
+    if telemetered:  # the smoother does not wait for the rerun
         best, smoothing_s = smooth_from(
             np.interp(cycles.t, cycles.t[have], onboard_spin[have]), y)
-        track, rerun_s = job.result()
+        track, rerun_s = pending()
     else:
-        track, rerun_s = _timed_rerun(cycles, params, settings.sdanc, at, snap_at)
-        prior = np.interp(cycles.t, cycles.t[have], onboard_spin[have]) if telemetered \
-            else track.spin_rate
-        best, smoothing_s = smooth_from(prior, y)
+        track, rerun_s = pending()
+        best, smoothing_s = smooth_from(track.spin_rate, y)
     if steps:
         _, checked = resettling(cycles, track.spin_rate, track.omega_x, track.axial_on_ms,
                                 track.axial_thruster, steps, resync)
         lost = tuple(w.resync for w in checked if w.end is not None and w.end > w.resync)
         if lost:
-            track, again_s = _timed_rerun(cycles, params, settings.sdanc,
-                                          tuple(sorted(at + lost)), snap_at)
+            track, again_s = start_rerun(tuple(sorted(at + lost)))()
             rerun_s += again_s
         plan = [w for w in plan if w.cause.kind != "clock_jump" or w.resync in lost]
     for _ in range(resync.again_max):
@@ -124,7 +120,7 @@ def estimate(cycles: PassCycles, params: ControllerParams,
             break
         plan = sorted(plan + again, key=lambda w: w.start)
         at = tuple(sorted({w.resync for w in plan if w.resync is not None}))
-        track, again_s = _timed_rerun(cycles, params, settings.sdanc, at, snap_at)
+        track, again_s = start_rerun(at)()
         rerun_s += again_s
     if np.any(track.acc_source != 0):
         y, common = measurement(cycles, params, track.acc_source)

@@ -109,10 +109,11 @@ class SpinFitSettings:
 
 @dataclass(frozen=True)
 class WorkerSettings:
-    """The forked worker that runs the rerun beside the smoother (``--set worker.<field>``).
+    """The forked workers that run the rerun beside the smoother (``--set worker.<field>``).
 
     A worker that delivers nothing within floor_s + per_cycle_s * cycles is killed and the rerun
-    done in-process, with the same result; so is the worker that draws the report (report_s)."""
+    done in-process, with the same result; so are the workers that draw the report and write
+    the tables (report_s)."""
 
     floor_s: float = setting(
         60.0, "a short pass may still wait for a loaded machine: never time out sooner",
@@ -120,10 +121,14 @@ class WorkerSettings:
     per_cycle_s: float = setting(
         2e-3, "the rerun costs 20-50 us a cycle on the 2-core reference machine: 40x margin",
         unit="s", lo=0.0)
+    rerun_segment_min_s: float = setting(
+        300.0, "a pass is cut into one rerun segment per core (at onboard snapshots) only where "
+        "each is this long: forking and joining cost ~0.1 s, a 300 s segment ~0.3 s of stepping",
+        unit="s", lo=1.0)
     report_s: float = setting(
-        600.0, "the report's figures take seconds whatever the pass length: a drawing worker "
-        "silent this long has stalled (it is killed and the report drawn in-process)",
-        unit="s", lo=0.1)
+        600.0, "the report's figures and the tables take seconds whatever the pass length: a "
+        "worker drawing or writing them silent this long has stalled (it is killed and its "
+        "product made in-process)", unit="s", lo=0.1)
 
 
 @dataclass(frozen=True)

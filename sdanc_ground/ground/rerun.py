@@ -86,14 +86,29 @@ def rerun(cycles: PassCycles, params: ControllerParams,
     have a complete snapshot, ``cycles.snapshots``) continue exactly from the onboard state:
     that row and every later one equal the onboard's bit for bit (until the next discontinuity).
     A snapshot this controller cannot take (another tunables layout) raises ValueError."""
+    table, _ = rerun_segment(cycles, params, tunables, resync_at, restore_at, 0, cycles.n)
+    return track(table, cycles)
+
+
+def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
+                  resync_at: tuple[int, ...], restore_at: tuple[int, ...], start: int,
+                  stop: int, state: tuple[float, ...] | None = None
+                  ) -> tuple[np.ndarray, tuple[float, ...]]:
+    """The rows of cycles ``start`` to ``stop`` (excluded) as ``rerun`` steps them, from a new
+    controller (``start`` 0) or one restored from ``state`` (a ``Sdanc.snapshot`` taken after
+    cycle ``start - 1``): a (stop - start, len(RERUN_COLUMNS)) float64 table, and the
+    controller's snapshot after the last cycle. Restoring a snapshot is bit-identical to
+    continuing, so a pass cut at a snapshot and stepped in segments gives ``rerun``'s rows."""
     controller = Sdanc(params, tunables=tunables)
+    if state is not None:
+        controller.restore(state, int(cycles.clock_ms[start - 1]))
     rows: list[tuple] = []
     append = rows.append
     blocks: list[np.ndarray] = []
     resync = set(resync_at)
     snapshots = dict(cycles.snapshots)
     restore = {k: snapshots[k] for k in restore_at}
-    for k, inp in enumerate(cycles.inputs()):
+    for k, inp in enumerate(cycles.inputs(start=start, stop=stop), start):
         if len(rows) == ROW_BLOCK:  # every value fits a float64 exactly (bools, counts, ms)
             blocks.append(np.array(rows, dtype=np.float64))
             rows.clear()
@@ -104,11 +119,11 @@ def rerun(cycles: PassCycles, params: ControllerParams,
             debug = replace(debug, residual=controller.tre.residual,
                             acc_source=controller.acc.source)
         elif k in resync:
-            state = resync_state(cycles, k)
-            if state is None:
+            state_k = resync_state(cycles, k)
+            if state_k is None:
                 raise ValueError(f"resync at cycle {k}, which has no housekeeping")
-            controller.resync(state)
-            out = replace(state, deadband_rad=controller.ncl.db)
+            controller.resync(state_k)
+            out = replace(state_k, deadband_rad=controller.ncl.db)
         append((
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
@@ -116,7 +131,11 @@ def rerun(cycles: PassCycles, params: ControllerParams,
             debug.residual, debug.acc_source,
         ))
     blocks.append(np.array(rows, dtype=np.float64).reshape(-1, len(RERUN_COLUMNS)))
-    table = np.concatenate(blocks)
+    return np.concatenate(blocks), () if controller.t0_ms is None else controller.snapshot()
+
+
+def track(table: np.ndarray, cycles: PassCycles) -> RerunTrack:
+    """The RerunTrack of ``rerun_segment`` tables joined over the whole pass."""
     arrays = {name: table[:, j].astype(_DTYPE.get(name, np.float64))
               for j, name in enumerate(RERUN_COLUMNS)}
     return RerunTrack(**arrays, filled=np.asarray(cycles.filled))

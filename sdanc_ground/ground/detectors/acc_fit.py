@@ -42,11 +42,16 @@ def trailing_slope(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndar
         cols += [c, sn, tt * c, tt * sn]
     design = np.column_stack(cols)
     y = x[s: e + 1]
-    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    # one SVD gives both the least-squares solution and its covariance (lstsq and a pinv of
+    # the normal matrix took two, most of the detection stage's time); singular directions are
+    # cut as lstsq's rcond would (relative to the largest singular value)
+    u, sv, vt = np.linalg.svd(design, full_matrices=False)
+    inv = np.where(sv > sv[0] * max(design.shape) * np.finfo(float).eps, 1.0 / sv, 0.0)
+    coef = vt.T @ (inv * (u.T @ y))
     resid = y - design @ coef
     dof = max(len(y) - design.shape[1], 1)
-    cov = np.linalg.pinv(design.T @ design) * float(resid @ resid) / dof
-    return float(coef[1]), float(math.sqrt(max(cov[1, 1], 0.0))), s, ripple
+    var_slope = float((vt[:, 1] * inv) @ (vt[:, 1] * inv)) * float(resid @ resid) / dof
+    return float(coef[1]), math.sqrt(max(var_slope, 0.0)), s, ripple
 
 
 def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need: int

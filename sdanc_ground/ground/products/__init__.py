@@ -1,6 +1,7 @@
 """The ``write`` stage of the replay: every post-pass product into the output directory.
 
-* ``reconstruction.csv`` and ``reconstruction.parquet`` (``tables``): one row per control cycle;
+* ``reconstruction.csv`` and ``reconstruction.parquet`` (``tables``): one row per control cycle,
+  started ahead (``start_tables``) so that they are written while the detectors run;
 * ``anomalies.json`` (``anomalies_json``): the anomalies and the DecodeReport;
 * ``report.html`` with its PNG figures (``report``, ``figures``);
 * ``reconstruction.mcap`` (``reconstruction_mcap``): the telemetry plus the ground channels, for
@@ -42,9 +43,32 @@ class Products:
     seconds: Mapping[str, float] = field(default_factory=dict)
 
 
+Pending = Callable[[], Any]
+"""Waits for a product started ahead (``start_tables``) and returns what its writer returned."""
+
+
+def start_tables(reconstruction: pd.DataFrame, out_dir: Path,
+                 timeout_s: float = WorkerSettings().report_s) -> Pending:
+    """Start writing the CSV and Parquet tables in a forked worker (the table is all they need,
+    so they are written while the detectors run); returns the function that waits for them:
+    ((csv path, parquet path), wall seconds). Where no worker can be forked, or it stalls past
+    ``timeout_s``, that function writes them itself."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    job = beside(_timed_tables, reconstruction, out_dir, timeout_s=timeout_s)
+    if job is None:
+        return partial(_timed_tables, reconstruction, out_dir)
+    return job.result
+
+
+def _timed_tables(reconstruction: pd.DataFrame, out_dir: Path) -> tuple[tuple[Path, Path], float]:
+    t0 = time.perf_counter()
+    return write_tables(reconstruction, out_dir), time.perf_counter() - t0
+
+
 def write(
     out_dir: Path,
     *,
+    tables: Pending,
     reconstruction: pd.DataFrame,
     anomalies: Sequence[Anomaly],
     decode: DecodeReport,
@@ -56,10 +80,12 @@ def write(
 ) -> Products:
     """Write every product of one replay into ``out_dir`` (created if missing).
 
-    reconstruction: the per-cycle table (``replay.reconstruction_table``); anomalies: the
-    detectors' events; decode: the recording's DecodeReport; recording: the decoded input (its
-    format and frames); metadata: the recording's metadata fit to show (the configure stage's:
-    a v1 recording's scenario cut to its onboard part); input_path: the file replayed;
+    tables: the wait for the CSV and Parquet tables (``start_tables``, of the same
+    reconstruction); reconstruction: the per-cycle table (``replay.reconstruction_table``);
+    anomalies: the detectors' events; decode: the recording's DecodeReport; recording: the
+    decoded input (its format and frames); metadata: the recording's metadata fit to show (the
+    configure stage's: a v1 recording's scenario cut to its onboard part); input_path: the file
+    replayed;
     summary: (label, text) rows shown at the top of the report. report_timeout_s: the longest
     the worker drawing the report may take before it is killed and the report drawn here, s.
     """
@@ -67,16 +93,16 @@ def write(
     seconds: dict[str, float] = {}
     doc = _timed(seconds, "anomalies_json", write_anomalies_json, out_dir, input_path, decode,
                  anomalies)
-    # the figures and the page are drawn in a worker while the tables and the MCAP are written
-    # here (on one core, or if the worker stalls past ``report_timeout_s``, drawn here after)
+    # the figures and the page are drawn in a worker while the MCAP is written here (on one
+    # core, or if the worker stalls past ``report_timeout_s``, drawn here after)
     draw = partial(_timed_report, out_dir, title=input_path.name, rec=reconstruction,
                    anomalies=anomalies, decode=decode.to_dict(), metadata=dict(metadata),
                    summary=summary)
     job = beside(draw, timeout_s=report_timeout_s)
-    csv, parquet = _timed(seconds, "tables", write_tables, reconstruction, out_dir)
     mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
                   rec=reconstruction, anomalies=anomalies, recording=recording,
                   metadata=metadata, input_path=input_path)
+    (csv, parquet), seconds["tables"] = tables()
     report, seconds["report"] = job.result() if job is not None else draw()
     return Products(csv, parquet, doc, report, mcap, seconds)
 
@@ -96,4 +122,4 @@ def _timed_report(*args: Any, **kwargs: Any) -> tuple[Path, float]:
     return write_report(*args, **kwargs), time.perf_counter() - t0
 
 
-__all__ = ["Products", "write"]
+__all__ = ["Pending", "Products", "start_tables", "write"]

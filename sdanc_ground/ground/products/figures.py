@@ -43,6 +43,10 @@ class FigureStyle:
     difference_percentile: the y-range of a difference panel covers this percentile of |values|.
     detail_s: length of the zoomed window that shows the oscillation itself, s.
     settle_s: the zoomed window is chosen after this time since the start of the pass, s.
+    margin_left_in, margin_right_in, margin_top_in, margin_bottom_in: the fixed margins around
+        the panels, in; panel_gap_in: the space between stacked panels, in (room for tick
+        labels, an x label and the next panel's title). Fixed, not found by ``tight_layout``,
+        which measures every text twice: 0.6 s of a one-hour report.
     """
 
     dpi: int = 90  # 900 px wide figures: sharp on a laptop screen, small files
@@ -52,10 +56,29 @@ class FigureStyle:
     difference_percentile: float = 97.5  # leaves out the onboard filters' start-up transient
     detail_s: float = 10.0  # several nutation periods at the start of a spin-down
     settle_s: float = 60.0  # the onboard estimators have converged by then in every scenario
+    margin_left_in: float = 0.85  # a y label and tick labels of up to 5 characters
+    margin_right_in: float = 0.15
+    margin_top_in: float = 0.35  # one title line
+    margin_bottom_in: float = 0.6  # tick labels and the x label
+    panel_gap_in: float = 0.75  # tick labels, an x label and a title line between panels
 
     @property
     def bins(self) -> int:
         return int(self.width_in * self.dpi)
+
+
+def _layout(fig: plt.Figure, style: FigureStyle, *, panels: int = 1, gap_in: float | None = None,
+            left_in: float | None = None) -> None:
+    """Place ``panels`` stacked panels within the style's fixed margins (in inches, so every
+    figure height keeps the same room for its texts); ``gap_in`` between panels, ``left_in``
+    for a figure whose tick labels are wider than numbers."""
+    width, height = fig.get_size_inches()
+    top, bottom = style.margin_top_in, style.margin_bottom_in
+    gap = style.panel_gap_in if gap_in is None else gap_in
+    axes_height = (height - top - bottom - (panels - 1) * gap) / panels
+    fig.subplots_adjust(left=(style.margin_left_in if left_in is None else left_in) / width,
+                        right=1.0 - style.margin_right_in / width, top=1.0 - top / height,
+                        bottom=bottom / height, hspace=gap / axes_height)
 
 
 def _save(fig: plt.Figure, path: Path, style: FigureStyle) -> str:
@@ -139,7 +162,7 @@ def spin_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
         best = rec["best_spin_rpm"].to_numpy(dtype=float)
         _differences(dx, t, rec, "spin_rpm", 100.0 / np.maximum(np.abs(best), 1e-6), style)
     _finish(dx, "difference from best (% of spin rate)")
-    fig.tight_layout()
+    _layout(fig, style, panels=2, gap_in=0.25)
     return fig
 
 
@@ -154,7 +177,7 @@ def nutation_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
         e = envelope(t, deadband, style.bins)
         ax.plot(e.t, e.hi, "k--", lw=0.8, label="deadband (rerun)")
     _finish(ax, "nutation angle (deg)", "Nutation (envelope: min and max per pixel column)")
-    fig.tight_layout()
+    _layout(fig, style)
     return fig
 
 
@@ -177,7 +200,7 @@ def rates_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
     _finish(axes[2], "omega_x - best (mrad/s)",
             "Differences from the ground best estimate (y-range leaves out the start-up)")
     _detail(axes[3], t, rec, style)
-    fig.tight_layout()
+    _layout(fig, style, panels=4)
     return fig
 
 
@@ -223,7 +246,7 @@ def thrusters_figure(rec: pd.DataFrame, style: FigureStyle) -> plt.Figure:
     _finish(ax, "axial on-time (ms)", "Thruster activity (axial on-time > 0 for thruster +1, "
             "< 0 for thruster -1)")
     ax.legend(loc="center right", fontsize=8)
-    fig.tight_layout()
+    _layout(fig, style)
     return fig
 
 
@@ -239,7 +262,11 @@ def timeline_figure(t: np.ndarray, anomalies: Sequence[Anomaly], style: FigureSt
     ax.set_xlim(t[0], t[0] + span)
     ax.set(xlabel=TIME_LABEL, title="Anomalies (colour = severity)")
     ax.grid(alpha=0.3, axis="x")
-    fig.tight_layout()
+    # the kinds' names are the tick labels: measured (a few texts), not the whole figure
+    renderer = fig.canvas.get_renderer()
+    widest = max((label.get_window_extent(renderer).width for label in ax.get_yticklabels()),
+                 default=0.0)
+    _layout(fig, style, left_in=widest / fig.dpi + 0.25)
     return fig
 
 
