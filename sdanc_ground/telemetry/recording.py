@@ -4,10 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from .columns import FrameColumns, FrameView, columns_from_frames
 from .frames import Frame
 from .report import DecodeReport
 from .timeline import Placement
+
+CLOCK_KINDS = ("acc_sample", "housekeeping")
+"""The frame kinds sent once per control cycle with its ``sclk_ms``: they map the spacecraft
+clock to receive time (``Recording.clock_pairs``)."""
 
 
 class Recording:
@@ -39,6 +45,7 @@ class Recording:
         self._frames: list[Frame] | None = list(frames)
         self.columns = columns_from_frames(self._frames, log_times_ns)
         self.placement: Placement | None = None
+        self._clock: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def of_columns(cls, columns: FrameColumns, report: DecodeReport,
@@ -51,14 +58,30 @@ class Recording:
         rec._frames = None
         rec.columns = columns
         rec.placement = None
+        rec._clock = None
         return rec
 
     def release_frames(self) -> None:
         """Drop the frames (columns, objects and placement) once nothing needs them: what the
-        file holds can be read again from it. The report, metadata and format stay."""
+        file holds can be read again from it. The report, metadata, format and the
+        ``clock_pairs`` (16 bytes a cycle) stay."""
+        self._clock = self.clock_pairs()
         self.columns = columns_from_frames([])
         self._frames = None
         self.placement = None
+
+    def clock_pairs(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(sclk_ms, log_time_ns), int64, of every intact frame of ``CLOCK_KINDS`` (kind by kind,
+        each in stream order): the spacecraft clock against receive time. None when the
+        recording has no receive times."""
+        if self._clock is not None:
+            return self._clock
+        times = self.columns.log_times_ns
+        if times is None:
+            return None
+        sclk = [self.columns.fields[kind]["sclk_ms"].astype(np.int64) for kind in CLOCK_KINDS]
+        log = [times[self.columns.positions(kind)].astype(np.int64) for kind in CLOCK_KINDS]
+        return np.concatenate(sclk), np.concatenate(log)
 
     @property
     def frames(self) -> list[Frame]:

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 
 @dataclass(frozen=True)
@@ -19,39 +20,111 @@ class FitSpan:
     min_s: float
 
 
+@dataclass(frozen=True)
+class Slopes:
+    """Trailing fits at many window ends (``trailing_slopes``), one element per end.
+
+    slope: the slope of x, m/s^2; sigma: its one-sigma, m/s^2; start: the first cycle used;
+    ripple: the nutation ripple was fitted out; valid: the stretch was long enough (where not,
+    slope and sigma are NaN)."""
+
+    slope: np.ndarray
+    sigma: np.ndarray
+    start: np.ndarray
+    ripple: np.ndarray
+    valid: np.ndarray
+
+
+BATCH_ROWS = 1 << 19
+"""Padded rows of the windows solved at once (a batch's design matrices take 6 x 8 bytes a
+row: 24 MB)."""
+MIN_ROWS = 8
+"""No fit from fewer than this many cycles past the first."""
+PAD_ROWS = 64
+"""A window is padded to a multiple of this many rows: windows of about the same length share
+one stacked SVD (at most max_s / dt / PAD_ROWS of them a pass)."""
+
+
+def trailing_slopes(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndarray,
+                    seg_start: np.ndarray, ends: np.ndarray, fit: FitSpan) -> Slopes:
+    """Slope of ``x`` (m/s, so m/s^2) over the trailing fit ending at each cycle of ``ends``,
+    not before that end's ``seg_start`` cycle, with the nutation ripple (cos and sin of the
+    integrated nutation ``phase``, rad, and their drift) fitted out when the fit spans a whole
+    period of the nutation rate ``lam`` (rad/s).
+
+    The windows are solved in batches, each padded with zero rows (which change neither the
+    least-squares solution nor its covariance) to a multiple of ``PAD_ROWS``, by one stacked
+    SVD: the solution and its covariance from the same factors, singular directions cut as
+    lstsq's rcond would. A loop of small fits cost most of the detection stage; this is the
+    same arithmetic, equal to a plain lstsq fit per window to ~1e-12 (tested)."""
+    ends = np.asarray(ends, dtype=np.int64)
+    n = len(ends)
+    out = Slopes(np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=np.int64),
+                 np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+    if n == 0:
+        return out
+    rate = lam[ends]
+    period = np.divide(2.0 * math.pi, rate, out=np.full(n, np.inf), where=rate > 0.0)
+    length = np.minimum(np.maximum(fit.length_s, fit.periods * period), fit.max_s)
+    start = np.maximum(seg_start[ends], np.searchsorted(t, t[ends] - length))
+    span = t[ends] - t[start]
+    valid = (span >= fit.min_s) & (ends - start >= MIN_ROWS)
+    ripple = span >= period
+    out.start[:] = start
+    out.ripple[:] = ripple
+    out.valid[:] = valid
+    # each window padded to its own row count rounded up: its result depends on its own data
+    # only, never on which windows share its batch (a verdict must not move with later data)
+    width = -(-(ends - start + 1) // PAD_ROWS) * PAD_ROWS
+    for with_ripple in (False, True):
+        for rows in np.unique(width[valid & (ripple == with_ripple)]).tolist():
+            todo = np.flatnonzero(valid & (ripple == with_ripple) & (width == rows))
+            step = max(1, BATCH_ROWS // rows)
+            for lo in range(0, len(todo), step):
+                _solve(t, x, phase, start, ends, span, todo[lo:lo + step], rows, with_ripple,
+                       out)
+    return out
+
+
+def _solve(t, x, phase, start, ends, span, which, width, with_ripple, out: Slopes) -> None:
+    """The fits of windows ``which``, each padded to ``width`` rows (see ``trailing_slopes``),
+    written into ``out``."""
+    s, e = start[which], ends[which]
+    idx = s[:, None] + np.arange(width)[None, :]
+    inside = idx <= e[:, None]
+    idx = np.minimum(idx, e[:, None])
+    tt = np.where(inside, t[idx] - t[s][:, None] - 0.5 * span[which][:, None], 0.0)
+    cols = [inside.astype(float), tt]
+    if with_ripple:
+        c = np.where(inside, np.cos(phase[idx]), 0.0)
+        sn = np.where(inside, np.sin(phase[idx]), 0.0)
+        cols += [c, sn, tt * c, tt * sn]
+    design = np.stack(cols, axis=-1)  # (windows, rows, columns)
+    y = np.where(inside, x[idx], 0.0)
+    u, sv, vt = np.linalg.svd(design, full_matrices=False)
+    rows = np.maximum(e - s + 1, design.shape[2])[:, None]
+    cut = sv > sv[:, :1] * rows * np.finfo(float).eps
+    inv = np.where(cut, 1.0 / np.where(cut, sv, 1.0), 0.0)
+    coef = np.einsum("wji,wj->wi", vt, inv * np.einsum("wrj,wr->wj", u, y))
+    resid = y - np.einsum("wrj,wj->wr", design, coef)
+    dof = np.maximum(inside.sum(axis=1) - design.shape[2], 1)
+    var_slope = np.einsum("wj,wj->w", vt[:, :, 1] * inv, vt[:, :, 1] * inv) \
+        * np.einsum("wr,wr->w", resid, resid) / dof
+    out.slope[which] = coef[:, 1]
+    out.sigma[which] = np.sqrt(np.maximum(var_slope, 0.0))
+
+
 def trailing_slope(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndarray, s0: int,
                    e: int, fit: FitSpan) -> tuple[float, float, int, bool] | None:
-    """Slope of ``x`` (m/s, so m/s^2) over the trailing fit ending at cycle ``e``, not before
-    cycle ``s0``, with the nutation ripple fitted out when the fit spans a whole period.
-
-    ``phase`` is the integrated nutation phase (rad) and ``lam`` the nutation rate (rad/s) per
-    cycle. Returns (slope, its one-sigma, first cycle used, ripple fitted), or None when the
-    stretch is shorter than ``fit.min_s``.
-    """
-    period = 2.0 * math.pi / lam[e] if lam[e] > 0.0 else math.inf
-    length = min(max(fit.length_s, fit.periods * period), fit.max_s)
-    s = max(s0, int(np.searchsorted(t, t[e] - length)))
-    span = float(t[e] - t[s])
-    if span < fit.min_s or e - s < 8:
+    """``trailing_slopes`` at one window end ``e`` whose stretch starts at cycle ``s0``:
+    (slope, its one-sigma, first cycle used, ripple fitted), or None when the stretch is too
+    short."""
+    seg = np.zeros(len(t), dtype=np.int64)
+    seg[e] = s0
+    one = trailing_slopes(t, x, phase, lam, seg, np.array([e]), fit)
+    if not one.valid[0]:
         return None
-    tt = t[s: e + 1] - t[s] - 0.5 * span
-    ripple = span >= period
-    cols = [np.ones_like(tt), tt]
-    if ripple:
-        c, sn = np.cos(phase[s: e + 1]), np.sin(phase[s: e + 1])
-        cols += [c, sn, tt * c, tt * sn]
-    design = np.column_stack(cols)
-    y = x[s: e + 1]
-    # one SVD gives both the least-squares solution and its covariance (lstsq and a pinv of
-    # the normal matrix took two, most of the detection stage's time); singular directions are
-    # cut as lstsq's rcond would (relative to the largest singular value)
-    u, sv, vt = np.linalg.svd(design, full_matrices=False)
-    inv = np.where(sv > sv[0] * max(design.shape) * np.finfo(float).eps, 1.0 / sv, 0.0)
-    coef = vt.T @ (inv * (u.T @ y))
-    resid = y - design @ coef
-    dof = max(len(y) - design.shape[1], 1)
-    var_slope = float((vt[:, 1] * inv) @ (vt[:, 1] * inv)) * float(resid @ resid) / dof
-    return float(coef[1]), math.sqrt(max(var_slope, 0.0)), s, ripple
+    return float(one.slope[0]), float(one.sigma[0]), int(one.start[0]), bool(one.ripple[0])
 
 
 def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need: int
@@ -68,18 +141,18 @@ def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need
     other = np.cumsum(d, axis=0) + thrust_counts[:, None]
     frozen = np.zeros((n, 2), dtype=bool)
     since = np.full((n, 2), -1, dtype=int)
+    idx = np.arange(n)
     for i in (0, 1):
-        o = other[:, 1 - i]
-        last, lo, hi = 0, o[0], o[0]
-        di = d[:, i]
-        for k in range(n):
-            if di[k] != 0 or gap[k]:
-                last, lo, hi = k, o[k], o[k]
-                continue
-            lo, hi = min(lo, o[k]), max(hi, o[k])
-            if hi - lo >= need:
-                frozen[k, i] = True
-                since[k, i] = last
+        o = pd.Series(other[:, 1 - i])
+        # the watch restarts at every cycle the counter moved (or a gap spoils): a stretch is
+        # one group, over which the other counter's running range grows
+        reset = (d[:, i] != 0) | gap
+        stretch = np.cumsum(reset)
+        by = o.groupby(stretch)
+        spanned = (by.cummax() - by.cummin()).to_numpy()
+        hit = ~reset & (spanned >= need)
+        frozen[:, i] = hit
+        since[hit, i] = np.maximum.accumulate(np.where(reset, idx, 0))[hit]
     return frozen, since
 
 

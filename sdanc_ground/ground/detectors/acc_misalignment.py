@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..events import Anomaly, events_from_state
-from .acc_fit import FitSpan, PairSignals, trailing_slope
+from .acc_fit import FitSpan, PairSignals, trailing_slopes
 from .registry import severity
 from .view import DetectionView
 
@@ -32,13 +32,14 @@ def detect_misalignment(view: DetectionView, pair: PairSignals, failed_from_s: f
     nw = len(pair.ends)
     est = np.full(nw, np.nan)
     sig = np.full(nw, np.nan)
-    for k, e in enumerate(pair.ends):
-        if t[e] >= failed_from_s or pair.spin[e] < slow:
+    wanted = (t[pair.ends] < failed_from_s) & (pair.spin[pair.ends] >= slow)
+    fits = trailing_slopes(t, half, pair.phase, pair.lam, pair.seg_start, pair.ends[wanted],
+                           span)
+    for j, k in enumerate(np.flatnonzero(wanted).tolist()):
+        if not (fits.valid[j] and fits.ripple[j]):
             continue
-        fit = trailing_slope(t, half, pair.phase, pair.lam, pair.seg_start[e], e, span)
-        if fit is None or not fit[3]:
-            continue
-        slope, sigma, s, _ = fit
+        e, s, slope, sigma = int(pair.ends[k]), int(fits.start[j]), float(fits.slope[j]), \
+            float(fits.sigma[j])
         gain = p.acc_radius_m * float(np.mean(pair.spin[s: e + 1] ** 2))
         est[k] = -slope / gain
         sig[k] = math.hypot(sigma / gain, cfg.misalignment_sigma_floor_rad)

@@ -19,7 +19,14 @@ import numpy as np
 
 from ...sdanc.gain_comp import axial_acceleration
 from ..events import Anomaly, events_from_state
-from .acc_fit import FitSpan, PairSignals, frozen_state, pair_signals, trailing_slope
+from .acc_fit import (
+    FitSpan,
+    PairSignals,
+    frozen_state,
+    pair_signals,
+    trailing_slope,
+    trailing_slopes,
+)
 from .acc_misalignment import detect_misalignment
 from .registry import severity
 from .view import DetectionView
@@ -60,11 +67,11 @@ def _failures(view: DetectionView, pair: PairSignals) -> list[Anomaly]:
     span = FitSpan(cfg.fit_s, cfg.fit_periods, cfg.max_fit_s, cfg.min_fit_s)
     rate = np.zeros(nw)
     bound = np.full(nw, np.inf)
-    for k, e in enumerate(ends):
-        fit = trailing_slope(t, cm, phase, lam, seg_start[e], e, span)
-        if fit is None:
-            continue
-        a, sigma, s, ripple_fitted = fit
+    fits = trailing_slopes(t, cm, phase, lam, seg_start, ends, span)
+    for k in np.flatnonzero(fits.valid).tolist():
+        e, s, a, sigma = int(ends[k]), int(fits.start[k]), float(fits.slope[k]), \
+            float(fits.sigma[k])
+        ripple_fitted = bool(fits.ripple[k])
         # unfitted (at low spin: under one nutation period), the ripple leaks into the slope
         leak = 0.0 if ripple_fitted else 2.0 * cfg.cm_offset_max_m * (1.0 + 1.0 / ratio) * float(
             np.max(wt[s: e + 1])) / (t[e] - t[s])

@@ -97,8 +97,13 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
         if not copied:
             source = Path(tmp) / "telemetry.mcap"
             _rewrite(source, recording)
+        # the clock from the decoded frames: the same pairs the file's messages carry, with no
+        # second parse of every message (where the recording has no receive times, the rewrite
+        # made them: read them back)
+        decoded = recording.clock_pairs()
         with open(source, "rb") as f:
-            schemas, channels, clock = _scan(f)
+            schemas, channels, scanned = _scan(f, clock=decoded is None)
+        clock = scanned if decoded is None else decoded
         cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
         with open(source, "rb") as f, open(path, "wb") as stream:
             out = mr.McapOut(stream, library=f"sdanc-ground/{__version__}")
@@ -122,9 +127,10 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
     return path
 
 
-def _scan(f) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, np.ndarray]]:
-    """The input's schemas and channels by id, and the (sclk_ms, log_time) pairs of its
-    per-cycle channels: a first pass over its records."""
+def _scan(f, clock: bool = True
+          ) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, np.ndarray]]:
+    """The input's schemas and channels by id, and (where ``clock``; else empty) the (sclk_ms,
+    log_time) pairs of its per-cycle channels: a first pass over its records."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     sclk: list[int] = []
@@ -139,7 +145,9 @@ def _scan(f) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, n
                 channel = mr.parse(opcode, body)
                 channels.setdefault(channel.id, channel)
 
-    def clock(records: bytes, index: Mapping[int, np.ndarray]) -> None:
+    def times(records: bytes, index: Mapping[int, np.ndarray]) -> None:
+        if not clock:
+            return
         for channel_id, entries in index.items():
             if channels[channel_id].topic in CLOCK_TOPICS:
                 for log_time, at in entries.tolist():
@@ -149,16 +157,16 @@ def _scan(f) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, n
     def walk(records: bytes) -> None:
         index, others = mr.message_index(records)
         definitions(others)
-        clock(records, {channel: np.array(e, dtype=np.int64) for channel, e in index.items()})
+        times(records, {channel: np.array(e, dtype=np.int64) for channel, e in index.items()})
 
     for opcode, body, indexes in mr.data_section(f):
         if opcode == Opcode.CHUNK:
-            records = mr.chunk_body(body, mr.chunk_head(body))
             entries = dict(map(mr.index_entries, indexes))
             if entries and set(entries) <= set(channels):  # indexed, defined outside: no walk
-                clock(records, entries)
+                if clock:
+                    times(mr.chunk_body(body, mr.chunk_head(body)), entries)
             else:
-                walk(records)
+                walk(mr.chunk_body(body, mr.chunk_head(body)))
         elif opcode == Opcode.MESSAGE:
             walk(mr.RECORD_HEAD.pack(opcode, len(body)) + body)
         else:
