@@ -24,6 +24,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from multiprocessing import get_context
 from typing import Any
 
@@ -88,27 +89,66 @@ class Beside:
     afterwards which happened.
     """
 
-    def __init__(self, fn: Callable[..., Any], args: tuple, timeout_s: float) -> None:
+    def __init__(self, fn: Callable[..., Any], args: tuple, timeout_s: float,
+                 fed: bool = False) -> None:
         self.fn, self.args, self.timeout_s = fn, args, timeout_s
         self.ran_in_worker = False
+        self._sent: tuple[Any] | None = None
+        self._fed = fed
+        self._reaped = False
         parent = os.getpid()
         read_fd, write_fd = os.pipe()
+        inbox, self._outbox = os.pipe() if fed else (-1, -1)
         pid = os.fork()
         if pid == 0:  # the worker
             os.close(read_fd)
+            if fed:
+                os.close(self._outbox)
+                args = (*args, partial(_receive, inbox))
             _worker(parent, write_fd, fn, args)
         os.close(write_fd)
+        if fed:
+            os.close(inbox)
         self.pid, self._fd = pid, read_fd
         self._started = time.monotonic()
+
+    def send(self, value: Any) -> None:
+        """Give a fed job (``beside_fed``) the value its ``receive()`` waits for (once)."""
+        self._sent = (value,)
+        fd, self._outbox = self._outbox, -1
+        try:
+            with os.fdopen(fd, "wb") as inbox:
+                pickle.dump(value, inbox, protocol=pickle.HIGHEST_PROTOCOL)
+        except BrokenPipeError:  # the worker died: ``result`` runs the job here
+            pass
 
     def result(self) -> Any:
         """The job's value, from the worker if it delivers within the timeout, else rerun here."""
         data = self._collect()
         self._reap()
         if data is None:
-            return self.fn(*self.args)
+            return self.fn(*self.args, *self._local_receive())
         self.ran_in_worker = True
         return pickle.loads(data)
+
+    def cancel(self) -> None:
+        """Kill the worker and forget the job (the caller gave up on it: an error upstream)."""
+        for fd in (self._fd, self._outbox):
+            if fd >= 0:
+                os.close(fd)
+        self._fd = self._outbox = -1
+        if not self._reaped:
+            os.kill(self.pid, signal.SIGKILL)  # a zombie until reaped: never gone before
+            self._reap()
+
+    def _local_receive(self) -> tuple[Callable[[], Any], ...]:
+        """The ``receive`` argument of a fed job rerun here: what was sent (nothing unfed)."""
+        if not self._fed:
+            return ()
+        if self._sent is None:
+            raise RuntimeError("a fed job's result was asked before its value was sent")
+        value = self._sent[0]
+        return (lambda: value,)
 
     def _collect(self) -> bytes | None:
         """The pickled result, or None when the worker stalled or died without one."""
@@ -127,6 +167,7 @@ class Beside:
                 last = time.monotonic()
         finally:
             os.close(self._fd)
+            self._fd = -1
         data = b"".join(parts)
         if not data.startswith(b"ok"):
             return None
@@ -134,6 +175,7 @@ class Beside:
 
     def _reap(self) -> None:
         os.waitpid(self.pid, 0)
+        self._reaped = True
 
 
 def _worker(parent: int, fd: int, fn: Callable[..., Any], args: tuple) -> None:
@@ -151,6 +193,22 @@ def _worker(parent: int, fd: int, fn: Callable[..., Any], args: tuple) -> None:
         code = 1
     finally:
         os._exit(code)
+
+
+def _receive(fd: int) -> Any:
+    """In a fed worker: wait for the value its parent sends (``Beside.send``)."""
+    with os.fdopen(fd, "rb") as inbox:
+        return pickle.load(inbox)
+
+
+def beside_fed(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | None:
+    """Start ``fn(*args, receive)`` in a forked worker, as ``beside`` does: ``receive()`` waits
+    for the one value the caller gives ``send`` later (the job starts on what is known now and
+    takes the rest when it is). None where forking is unsafe or pointless: the caller then runs
+    ``fn(*args, lambda: value)`` itself once it has the value."""
+    if not _can_fork(1):
+        return None
+    return Beside(fn, args, timeout_s, fed=True)
 
 
 def beside(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | None:

@@ -159,3 +159,50 @@ def test_watchdog_ends_an_orphan_without_the_kernel_signal() -> None:
         print(pid, flush=True)
         time.sleep(120)
     """)
+
+
+def _scaled(n: int, receive) -> np.ndarray:
+    return _table(n) * receive()
+
+
+def _dies_in_worker(caller: int, n: int, receive) -> np.ndarray:
+    if os.getpid() != caller:
+        os._exit(3)
+    return _table(n) * receive()
+
+
+def test_fed_worker_takes_its_late_value() -> None:
+    _run_fresh("""
+        from sdanc_ground.parallel import beside_fed
+        from tests.test_parallel import _scaled
+        job = beside_fed(_scaled, 50_000, timeout_s=60.0)
+        time.sleep(0.2)  # the worker waits for its value meanwhile
+        job.send(3.0)
+        got = job.result()
+        assert job.ran_in_worker
+        np.testing.assert_array_equal(got, _table(50_000) * 3.0)
+    """)
+
+
+def test_fed_job_whose_worker_dies_is_rerun_here_with_the_sent_value() -> None:
+    _run_fresh("""
+        from sdanc_ground.parallel import beside_fed
+        from tests.test_parallel import _dies_in_worker
+        job = beside_fed(_dies_in_worker, os.getpid(), 1000, timeout_s=60.0)
+        time.sleep(0.2)
+        job.send(2.0)  # the worker is gone: no broken pipe reaches the caller
+        got = job.result()
+        assert not job.ran_in_worker
+        np.testing.assert_array_equal(got, _table(1000) * 2.0)
+    """)
+
+
+def test_cancel_kills_a_fed_worker_that_waits() -> None:
+    _run_fresh("""
+        from sdanc_ground.parallel import beside_fed
+        from tests.test_parallel import _scaled
+        job = beside_fed(_scaled, 10, timeout_s=60.0)
+        job.cancel()
+        assert _gone(job.pid)
+        job.cancel()  # twice is harmless
+    """)

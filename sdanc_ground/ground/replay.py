@@ -37,7 +37,7 @@ from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
 from .loss import loss_by_kind
-from .products import start_tables, write
+from .products import start_report, start_tables, write
 from .products.reconstruction_mcap import copies_input
 from .rerun import RerunTrack
 
@@ -174,19 +174,24 @@ def replay(
 
     t0 = tell("detecting anomalies", 0.75)
     rec = reconstruction_table(cycles, est.rerun, est.best, params)
+    # the products of the reconstruction alone start now, in workers beside the detectors
     tables = start_tables(rec, out_dir, estimators.worker.report_s)
-    view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
-                          est.common_mode, housekeeping_grid(), config, est.resettling,
-                          est.resyncs)
-    anomalies = run_detectors(view)
-    timings["detection"] = time.perf_counter() - t0
+    report = start_report(out_dir, input_path.name, rec, estimators.worker.report_s)
+    try:
+        view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
+                              est.common_mode, housekeeping_grid(), config, est.resettling,
+                              est.resyncs)
+        anomalies = run_detectors(view)
+        timings["detection"] = time.perf_counter() - t0
 
-    t0 = tell("writing the report", 0.85)
-    summary = summary_rows(input_path, recording, rec, anomalies, est.best)
-    products = write(out_dir, tables=tables, reconstruction=rec, anomalies=anomalies,
-                     decode=recording.report, recording=recording, metadata=metadata,
-                     input_path=input_path, summary=summary,
-                     report_timeout_s=estimators.worker.report_s)
+        t0 = tell("writing the report", 0.85)
+        summary = summary_rows(input_path, recording, rec, anomalies, est.best)
+        products = write(out_dir, tables=tables, report=report, reconstruction=rec,
+                         anomalies=anomalies, decode=recording.report, recording=recording,
+                         metadata=metadata, input_path=input_path, summary=summary)
+    except BaseException:
+        report.cancel()  # a worker still waiting for the anomalies would wait forever
+        raise
     report_path = products.report
     timings["report"] = time.perf_counter() - t0
     write_seconds = products.seconds

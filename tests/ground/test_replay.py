@@ -44,12 +44,12 @@ def test_timings_cover_every_stage_and_product(nominal):
     assert set(nominal.timings) == {"decoding", "estimation", "smoothing", "detection", "report"}
     assert set(nominal.write_seconds) == {"tables", "anomalies_json", "report",
                                           "reconstruction_mcap"}
-    # the report is drawn in a worker while the tables and the MCAP are written here: each
-    # product lies within the write stage, and those written here one after the other too
-    write = nominal.write_seconds
-    assert max(write.values()) <= nominal.timings["report"]
-    assert write["anomalies_json"] + write["tables"] + write["reconstruction_mcap"] \
-        <= nominal.timings["report"]
+    # the tables and the report start in workers once the reconstruction is known, beside the
+    # detectors: each lies within detection + the write stage; the JSON and the MCAP are
+    # written here, one after the other, within the write stage
+    write, stages = nominal.write_seconds, nominal.timings
+    assert max(write["tables"], write["report"]) <= stages["detection"] + stages["report"]
+    assert write["anomalies_json"] + write["reconstruction_mcap"] <= stages["report"]
 
 
 def test_nominal_raises_nothing_of_warning_or_critical(nominal):

@@ -3,7 +3,8 @@
 * ``reconstruction.csv`` and ``reconstruction.parquet`` (``tables``): one row per control cycle,
   started ahead (``start_tables``) so that they are written while the detectors run;
 * ``anomalies.json`` (``anomalies_json``): the anomalies and the DecodeReport;
-* ``report.html`` with its PNG figures (``report``, ``figures``);
+* ``report.html`` with its PNG figures (``report``, ``figures``), started ahead too
+  (``start_report``): the reconstruction's figures are drawn while the detectors run;
 * ``reconstruction.mcap`` (``reconstruction_mcap``): the telemetry plus the ground channels, for
   Foxglove (layout: ``docs/foxglove-layout.json``).
 """
@@ -19,14 +20,14 @@ from typing import Any
 
 import pandas as pd
 
-from ...parallel import beside
+from ...parallel import beside, beside_fed
 from ...telemetry.recording import Recording
 from ...telemetry.report import DecodeReport
 from ..estimator_settings import WorkerSettings
 from ..events import Anomaly
 from .anomalies_json import write_anomalies_json
 from .reconstruction_mcap import write_reconstruction_mcap
-from .report import write_report
+from .report import ReportInputs, draw_report
 from .tables import write_tables
 
 
@@ -65,10 +66,67 @@ def _timed_tables(reconstruction: pd.DataFrame, out_dir: Path) -> tuple[tuple[Pa
     return write_tables(reconstruction, out_dir), time.perf_counter() - t0
 
 
+class ReportJob:
+    """The report being drawn (``start_report``): the reconstruction's figures start at once,
+    the anomaly timeline and the page wait for ``send``."""
+
+    def __init__(self, out_dir: Path, title: str, rec: pd.DataFrame, timeout_s: float) -> None:
+        self._args = (out_dir, title, rec)
+        self._inputs: ReportInputs | None = None
+        self._job = beside_fed(_timed_draw, *self._args, timeout_s=timeout_s)
+
+    def send(self, inputs: ReportInputs) -> None:
+        """Give the report what the later stages found."""
+        self._inputs = inputs
+        if self._job is not None:
+            self._job.send(inputs)
+
+    def result(self) -> tuple[Path, float]:
+        """Wait for the report (after ``send``): (HTML path, seconds the drawing took where it
+        ran). Drawn here where no worker could be forked, or if it stalled."""
+        if self._job is None:
+            inputs = self._inputs
+            return _timed_draw(*self._args, lambda: inputs)
+        return self._job.result()
+
+    def cancel(self) -> None:
+        """Stop drawing (a later stage failed)."""
+        if self._job is not None:
+            self._job.cancel()
+
+
+def start_report(out_dir: Path, title: str, rec: pd.DataFrame,
+                 timeout_s: float = WorkerSettings().report_s) -> ReportJob:
+    """Start drawing the report of ``rec`` into ``out_dir`` in a forked worker (while the
+    detectors run and the other products are written); ``timeout_s``: the longest the worker
+    may stay silent before it is killed and the report drawn here, s."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return ReportJob(out_dir, title, rec, timeout_s)
+
+
+def _timed_draw(out_dir: Path, title: str, rec: pd.DataFrame,
+                later: Callable[[], ReportInputs]) -> tuple[Path, float]:
+    """``draw_report`` and its wall seconds (measured where it runs, waiting for ``later``
+    excluded)."""
+    t0 = time.perf_counter()
+    waited = 0.0
+
+    def timed_later() -> ReportInputs:
+        nonlocal waited
+        w0 = time.perf_counter()
+        inputs = later()
+        waited = time.perf_counter() - w0
+        return inputs
+
+    path = draw_report(out_dir, title, rec, timed_later)
+    return path, time.perf_counter() - t0 - waited
+
+
 def write(
     out_dir: Path,
     *,
     tables: Pending,
+    report: ReportJob,
     reconstruction: pd.DataFrame,
     anomalies: Sequence[Anomaly],
     decode: DecodeReport,
@@ -76,35 +134,30 @@ def write(
     metadata: Mapping[str, str],
     input_path: Path,
     summary: Sequence[tuple[str, str]],
-    report_timeout_s: float = WorkerSettings().report_s,
 ) -> Products:
     """Write every product of one replay into ``out_dir`` (created if missing).
 
-    tables: the wait for the CSV and Parquet tables (``start_tables``, of the same
-    reconstruction); reconstruction: the per-cycle table (``replay.reconstruction_table``);
-    anomalies: the detectors' events; decode: the recording's DecodeReport; recording: the
-    decoded input (its format and frames); metadata: the recording's metadata fit to show (the
-    configure stage's: a v1 recording's scenario cut to its onboard part); input_path: the file
-    replayed;
-    summary: (label, text) rows shown at the top of the report. report_timeout_s: the longest
-    the worker drawing the report may take before it is killed and the report drawn here, s.
+    tables: the wait for the CSV and Parquet tables (``start_tables``) and report: the report
+    being drawn (``start_report``), both of the same reconstruction; reconstruction: the
+    per-cycle table (``replay.reconstruction_table``); anomalies: the detectors' events; decode:
+    the recording's DecodeReport; recording: the decoded input (its format and frames);
+    metadata: the recording's metadata fit to show (the configure stage's: a v1 recording's
+    scenario cut to its onboard part); input_path: the file replayed; summary: (label, text)
+    rows shown at the top of the report.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
     doc = _timed(seconds, "anomalies_json", write_anomalies_json, out_dir, input_path, decode,
                  anomalies)
-    # the figures and the page are drawn in a worker while the MCAP is written here (on one
-    # core, or if the worker stalls past ``report_timeout_s``, drawn here after)
-    draw = partial(_timed_report, out_dir, title=input_path.name, rec=reconstruction,
-                   anomalies=anomalies, decode=decode.to_dict(), metadata=dict(metadata),
-                   summary=summary)
-    job = beside(draw, timeout_s=report_timeout_s)
+    # the report's worker takes the anomalies and finishes the page while the MCAP is written
+    # here (on one core, or if the worker stalls, the report is drawn here after)
+    report.send(ReportInputs(anomalies, decode.to_dict(), dict(metadata), summary))
     mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
                   rec=reconstruction, anomalies=anomalies, recording=recording,
                   metadata=metadata, input_path=input_path)
     (csv, parquet), seconds["tables"] = tables()
-    report, seconds["report"] = job.result() if job is not None else draw()
-    return Products(csv, parquet, doc, report, mcap, seconds)
+    page, seconds["report"] = report.result()
+    return Products(csv, parquet, doc, page, mcap, seconds)
 
 
 def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: Any,
@@ -116,10 +169,4 @@ def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: 
     return out
 
 
-def _timed_report(*args: Any, **kwargs: Any) -> tuple[Path, float]:
-    """``write_report`` and its wall seconds (measured where it runs)."""
-    t0 = time.perf_counter()
-    return write_report(*args, **kwargs), time.perf_counter() - t0
-
-
-__all__ = ["Pending", "Products", "start_tables", "write"]
+__all__ = ["Pending", "Products", "ReportJob", "start_report", "start_tables", "write"]

@@ -279,15 +279,21 @@ FIGURE_FILES = {
 }
 
 
-def make_figures(rec: pd.DataFrame, anomalies: Sequence[Anomaly], out_dir: Path,
+def pass_figures(rec: pd.DataFrame, out_dir: Path,
                  style: FigureStyle = FigureStyle()) -> dict[str, str]:
-    """Write the report's PNG figures into ``out_dir``; returns them base64-encoded by name."""
-    t = rec["t"].to_numpy()
+    """Write the figures of the reconstruction (all but the anomaly timeline) into ``out_dir``;
+    returns them base64-encoded by name."""
     figures = {
         "spin": spin_figure(rec, style),
         "nutation": nutation_figure(rec, style),
         "rates": rates_figure(rec, style),
         "thrusters": thrusters_figure(rec, style),
-        "timeline": timeline_figure(t, anomalies, style),
     }
     return {name: _save(fig, out_dir / FIGURE_FILES[name], style) for name, fig in figures.items()}
+
+
+def anomaly_figures(rec: pd.DataFrame, anomalies: Sequence[Anomaly], out_dir: Path,
+                    style: FigureStyle = FigureStyle()) -> dict[str, str]:
+    """Write the anomaly timeline into ``out_dir``; returns it base64-encoded by name."""
+    fig = timeline_figure(rec["t"].to_numpy(), anomalies, style)
+    return {"timeline": _save(fig, out_dir / FIGURE_FILES["timeline"], style)}

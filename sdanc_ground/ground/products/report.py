@@ -9,7 +9,8 @@ decode issues.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -145,6 +146,18 @@ def _decode_sections(decode: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+@dataclass(frozen=True)
+class ReportInputs:
+    """What the report takes from the stages after the reconstruction: the detectors' anomalies,
+    ``DecodeReport.to_dict()``, the recording's string key/values, and the (label, text) rows
+    of the summary."""
+
+    anomalies: Sequence[Anomaly]
+    decode: Mapping[str, Any]
+    metadata: Mapping[str, str]
+    summary: Sequence[tuple[str, str]]
+
+
 def write_report(
     out_dir: Path,
     *,
@@ -159,25 +172,36 @@ def write_report(
 
     decode: ``DecodeReport.to_dict()``. metadata: the recording's string key/values.
     """
-    # matplotlib is imported here, by the process that draws (the write stage draws in a worker
-    # beside the other products: the replay itself never loads it)
-    from .figures import make_figures
+    inputs = ReportInputs(anomalies, decode, metadata, summary)
+    return draw_report(out_dir, title, rec, lambda: inputs)
 
-    figures = make_figures(rec, anomalies, out_dir)
+
+def draw_report(out_dir: Path, title: str, rec: pd.DataFrame,
+                later: Callable[[], ReportInputs]) -> Path:
+    """``write_report`` in two steps: the reconstruction's figures first, then, once ``later()``
+    gives them, the anomaly timeline and the page (the replay starts drawing while its
+    detectors still run). Returns the HTML path."""
+    # matplotlib is imported here, by the process that draws (the replay draws in a worker
+    # beside the other stages: the replay process itself never loads it)
+    from .figures import anomaly_figures, pass_figures
+
+    figures = pass_figures(rec, out_dir)
+    inputs = later()
+    figures.update(anomaly_figures(rec, inputs.anomalies, out_dir))
     order = {s: i for i, s in enumerate(reversed(SEVERITIES))}
-    rows = sorted(anomalies, key=lambda a: (order[a.severity], a.t_start))
+    rows = sorted(inputs.anomalies, key=lambda a: (order[a.severity], a.t_start))
     env = Environment(autoescape=select_autoescape(default=True, default_for_string=True))
     html = env.from_string(_TEMPLATE).render(
         title=title,
-        summary=summary,
+        summary=inputs.summary,
         anomalies=[
             {**a.to_dict(), "evidence": [(k, format_value(v)) for k, v in a.evidence.items()]}
             for a in rows
         ],
         figures=figures,
-        metadata=[(k, v, v.count("\n") + 1) for k, v in sorted(metadata.items())],
+        metadata=[(k, v, v.count("\n") + 1) for k, v in sorted(inputs.metadata.items())],
         metadata_lines=METADATA_LINES,
-        **_decode_sections(decode),
+        **_decode_sections(inputs.decode),
     )
     path = out_dir / "report.html"
     path.write_text(html, encoding="utf-8")
