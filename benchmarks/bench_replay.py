@@ -81,6 +81,17 @@ def bench(hours: float, root: Path, stages: bool) -> None:
         print(f"{figures}: {m['frames']} frames, {m['cycles']} cycles\n  {shares}", flush=True)
 
 
+def machine_speed() -> str:
+    """How fast this machine runs plain Python now (figures from two machines compare only
+    through it): seconds of a 10-million-step loop, and the load average."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(10_000_000):
+        total += i
+    return (f"machine: a 10M-step Python loop takes {time.perf_counter() - t0:.2f} s; "
+            f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--hours", type=float, nargs="+", default=[1.0, 6.0, 24.0])
@@ -88,6 +99,7 @@ def main() -> None:
     parser.add_argument("--no-stages", dest="stages", action="store_false",
                         help="skip the second, in-process run that splits the time by stage")
     args = parser.parse_args()
+    print(machine_speed(), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
         for hours in sorted(args.hours):

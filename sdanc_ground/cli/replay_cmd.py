@@ -34,10 +34,15 @@ def replay_cmd(input_path: Path, out_dir: Path, params_file: Path | None,
     Writes reconstruction.csv/.parquet, anomalies.json, report.html and PNG figures into --out.
     Exit codes: 0 done, 1 anomalies at or above --fail-on, 2 usage, 3 nothing decodable.
     """
-    from ..ground.replay import replay  # the analysis stack: imported only when it runs
+    from ..ground.configure import worker_settings
+    from ..ground.decode_ahead import decode_ahead
 
     check_input(input_path)
     check_output_dir(out_dir, "--out")
+    # the decode starts in a worker before the analysis stack is imported (a second of one core)
+    decoded = decode_ahead(input_path, max_chunk_mb, worker_settings(params_file, overrides))
+    from ..ground.replay import replay  # the analysis stack: imported only when it runs
+
     show = not quiet and sys.stderr.isatty()
     with click.progressbar(length=100, label="replay", file=sys.stderr, hidden=not show,
                            item_show_func=lambda s: s) as bar:
@@ -52,7 +57,7 @@ def replay_cmd(input_path: Path, out_dir: Path, params_file: Path | None,
 
         with reading(input_path):
             result = replay(input_path, out_dir, params_file=params_file, overrides=overrides,
-                            progress=progress, max_chunk_mb=max_chunk_mb)
+                            progress=progress, max_chunk_mb=max_chunk_mb, decoded=decoded)
     if not quiet:
         for line in aligned(result.summary):
             click.echo(line)

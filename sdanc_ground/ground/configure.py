@@ -39,8 +39,10 @@ from ..scenario import (
     read_toml,
 )
 from ..scenario_schema import check_value
+from ..settings import override
 from ..telemetry.contract import grid
 from ..telemetry.recording import Recording
+from .estimator_settings import WorkerSettings
 
 MAX_LOAD_DECIMALS = 6
 """Most decimals tried when recovering a load's rpm value from the wire grid (a grid cell of
@@ -111,6 +113,17 @@ def configure(recording: Recording, params_file: Path | None,
     return ReplayConfig(controller, tables["detectors"],
                         {name: tables[name] for name in ESTIMATOR_TABLES}, tables["sdanc"],
                         metadata, tuple(notes))
+
+
+def worker_settings(params_file: Path | None, overrides: Sequence[str]) -> WorkerSettings:
+    """The ``[worker]`` settings of a ``--params`` file and ``--set worker.*``, read before the
+    recording is (they decide how it is decoded); UsageError as ``configure``."""
+    values: dict[str, Any] = {}
+    if params_file is not None:
+        doc = read_toml(params_file, "parameter file")
+        deep_update(values, _table(doc, "worker", f"{params_file}: [worker]"))
+    deep_update(values, _table(parse_set(overrides), "worker", "--set worker"))
+    return override(WorkerSettings(), values, "worker")
 
 
 def onboard_part(doc: Mapping[str, Any], where: str) -> dict[str, Any]:

@@ -125,6 +125,14 @@ class WorkerSettings:
         300.0, "a pass is cut into one rerun segment per core (at onboard snapshots) only where "
         "each is this long: forking and joining cost ~0.1 s, a 300 s segment ~0.3 s of stepping",
         unit="s", lo=1.0)
+    per_byte_s: float = setting(
+        1e-6, "decoding costs 0.1-0.25 us a byte (MCAP, BLF) on the 2-core reference machine: "
+        "a decode worker silent for floor_s + this per byte has stalled (4x margin)", unit="s",
+        lo=0.0)
+    decode_ahead_max_mb: float = setting(
+        64.0, "inputs up to this size are decoded in a worker while the analysis stack is "
+        "imported (~1 s): the decoded columns travel back through a pipe, a copy held twice "
+        "for a moment (about 1.5x the MCAP size; a 6 h MCAP is 37 MB)", unit="MiB", lo=0.0)
     report_s: float = setting(
         600.0, "the report's figures and the tables take seconds whatever the pass length: a "
         "worker drawing or writing them silent this long has stalled (it is killed and its "

@@ -145,10 +145,13 @@ def replay(
     overrides: Sequence[str] = (),
     progress: Callable[[str, float], None] | None = None,
     max_chunk_mb: float | None = None,
+    decoded: Callable[[], Recording] | None = None,
 ) -> ReplayResult:
     """Replay ``input_path`` into ``out_dir``: decode -> configure -> assemble -> estimate ->
     detect -> write. ``progress(stage, fraction)`` is told as each stage starts;
-    ``max_chunk_mb`` caps one decompressed chunk or container (MiB; None: the reader's default)."""
+    ``max_chunk_mb`` caps one decompressed chunk or container (MiB; None: the reader's default);
+    ``decoded``: the wait for a decode of ``input_path`` started ahead (``decode_ahead``), with
+    that cap, used instead of decoding here."""
     timings: dict[str, float] = {}
 
     def tell(name: str, fraction: float) -> float:
@@ -157,7 +160,8 @@ def replay(
         return time.perf_counter()
 
     t0 = tell("decoding", 0.0)
-    recording = open_stream(input_path, max_chunk_mb=max_chunk_mb)
+    recording = decoded() if decoded is not None \
+        else open_stream(input_path, max_chunk_mb=max_chunk_mb)
     params, config, estimators, metadata = replay_parameters(recording, params_file,
                                                                overrides)
     cycles = assemble(recording.columns, params.acc_counter_bits, str(input_path),

@@ -3,11 +3,15 @@ and the same answer with or without a worker process."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 
-from sdanc_ground.ground import estimate as estimate_module
+from sdanc_ground.ground import products, rerun_split
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.telemetry.frames import AccSample, SpinThrusterState
 from tests.ground.conftest import kinds
@@ -58,13 +62,26 @@ def test_spin_thruster_state_before_its_first_frame_comes_from_the_mode(passes):
     assert result.reconstruction.onboard_spin_thrusters_on.iloc[0]
 
 
-def test_results_do_not_depend_on_the_worker(passes, monkeypatch, tmp_path):
-    path = passes.sim("fix", "fixture") / "telemetry.mcap"
-    with_pool = replay(path, tmp_path / "pool").reconstruction
-    monkeypatch.setattr(estimate_module, "beside", lambda *args, **kw: None)
-    alone = replay(path, tmp_path / "alone").reconstruction
-    pd.testing.assert_frame_equal(with_pool, alone)
-    assert np.isfinite(alone.best_spin_rpm).all()
+def test_results_do_not_depend_on_the_workers(passes, monkeypatch, tmp_path):
+    """The command in a fresh process forks its workers (the decode ahead, the rerun cut in
+    segments at the snapshots, the tables and the report); the same replay with no worker at
+    all, here, gives the same files."""
+    path = passes.sim("split200", "fixture", ("duration_s=200",)) / "telemetry.mcap"
+    cut = ("--set", "worker.rerun_segment_min_s=60")  # 200 s: the rerun in 3 segments
+    cli = Path(sys.executable).with_name("sdanc-ground")
+    subprocess.run([str(cli), "replay", str(path), "--out", str(tmp_path / "pool"), "--quiet",
+                    *cut], check=True, capture_output=True, timeout=600)
+    for module, name in ((rerun_split, "beside"), (products, "beside"),
+                         (products, "beside_fed")):
+        monkeypatch.setattr(module, name, lambda *args, **kw: None)
+    alone = replay(path, tmp_path / "alone", overrides=(cut[1],)).reconstruction
+    pooled = pd.read_parquet(tmp_path / "pool" / "reconstruction.parquet")
+    pd.testing.assert_frame_equal(pooled, pd.read_parquet(tmp_path / "alone" /
+                                                          "reconstruction.parquet"))
+    assert len(pooled) == len(alone) and np.isfinite(alone.best_spin_rpm).all()
+    for name in ("anomalies.json", "reconstruction.csv"):
+        assert (tmp_path / "pool" / name).read_bytes().replace(b"pool", b"") == \
+            (tmp_path / "alone" / name).read_bytes().replace(b"alone", b""), name
 
 
 @pytest.mark.parametrize("fraction", [0.3, 0.6, 0.9])
