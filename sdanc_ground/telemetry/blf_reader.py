@@ -20,8 +20,8 @@ from typing import BinaryIO
 import numpy as np
 from can.io import blf as _blf
 
+from .can_assembler import CanFrameAssembler
 from .can_batch import BatchDecoder
-from .can_codec import CanFrameAssembler
 from .inflate import InflateError, inflate
 from .report import DecodeReport
 

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .can_codec import CanFrameAssembler, MessageSpec, SignalSpec
+from .can_assembler import CanFrameAssembler
+from .can_codec import MessageSpec, SignalSpec
 from .columns import DTYPES, FIELDS, KIND_CODE, FrameColumns, empty_fields
 from .frames import FRAME_BY_KIND
 

@@ -19,7 +19,7 @@ from typing import BinaryIO
 
 import can
 
-from .can_codec import CanFrameAssembler
+from .can_assembler import CanFrameAssembler
 from .report import DecodeReport
 
 # python-can's readers log the lines they drop; we report them in the DecodeReport instead

@@ -20,7 +20,8 @@ import telemetry_schemas as ts
 
 from ..errors import InputUnreadableError, UsageError
 from .blf_reader import BLF_MAGIC, iter_blf
-from .can_codec import CanFrameAssembler, default_codec
+from .can_assembler import CanFrameAssembler
+from .can_codec import default_codec
 from .can_formats import CAN_FORMATS, write_can
 from .can_text import read_text
 from .columns import ColumnsBuilder, FrameColumns

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from sdanc_ground.telemetry import blf_reader
-from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
+from sdanc_ground.telemetry.can_assembler import CanFrameAssembler
+from sdanc_ground.telemetry.can_codec import default_codec
 from sdanc_ground.telemetry.report import DecodeReport
 from sdanc_ground.telemetry.stream import _can_columns
 

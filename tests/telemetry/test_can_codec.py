@@ -9,7 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import telemetry_schemas as ts
-from sdanc_ground.telemetry.can_codec import CanFrameAssembler, EncodeError, default_codec
+from sdanc_ground.telemetry.can_assembler import CanFrameAssembler, decode_frames
+from sdanc_ground.telemetry.can_codec import EncodeError, default_codec
 from sdanc_ground.telemetry.contract import on_grid
 from sdanc_ground.telemetry.frames import AccSample, Housekeeping, SunPulse
 from sdanc_ground.telemetry.report import DecodeReport
@@ -22,7 +23,7 @@ from .test_can_strategies import any_frame, frame_lists
 def test_round_trip_every_kind(frame) -> None:
     codec = default_codec()
     messages = codec.encode(frame)
-    assert codec.decode_frames(messages) == [frame]
+    assert decode_frames(codec, messages) == [frame]
     for fid, data in messages:
         spec = codec.by_id[fid]
         assert len(data) == spec.length and spec.kind == frame.KIND
@@ -33,7 +34,7 @@ def test_round_trip_every_kind(frame) -> None:
 def test_round_trip_streams(frames) -> None:
     codec = default_codec()
     messages = [m for f in frames for m in codec.encode(f)]
-    assert codec.decode_frames(messages) == frames
+    assert decode_frames(codec, messages) == frames
 
 
 @settings(max_examples=200, deadline=None)
@@ -57,7 +58,7 @@ def test_on_grid_rounds_saturates_and_wraps() -> None:
     assert g.misalignment_hat == 0.0
     assert g.zcd_count == 70000 % 65536 and g.sun_count == 1
     assert on_grid(g) == g
-    assert default_codec().decode_frames(default_codec().encode(g)) == [g]
+    assert decode_frames(default_codec(), default_codec().encode(g)) == [g]
     assert abs(g.deadband_mrad - 17.45) < 1e-9
 
 

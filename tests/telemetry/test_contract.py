@@ -13,7 +13,8 @@ from mcap.writer import Writer
 import telemetry_schemas as ts
 from sdanc_ground.errors import UsageError
 from sdanc_ground.telemetry import contract
-from sdanc_ground.telemetry.can_codec import CanFrameAssembler, EncodeError, default_codec
+from sdanc_ground.telemetry.can_assembler import CanFrameAssembler
+from sdanc_ground.telemetry.can_codec import EncodeError, default_codec
 from sdanc_ground.telemetry.frames import AccSample, ClockCorrelation, Housekeeping, SunPulse
 from sdanc_ground.telemetry.mcap_reader import read_mcap
 from sdanc_ground.telemetry.report import DecodeReport

@@ -20,7 +20,8 @@ from fixtures.regenerate import GOLDEN
 from sdanc_ground.errors import InputUnreadableError
 from sdanc_ground.telemetry.blf_reader import read_blf
 from sdanc_ground.telemetry.blf_writer import write_blf
-from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
+from sdanc_ground.telemetry.can_assembler import CanFrameAssembler
+from sdanc_ground.telemetry.can_codec import default_codec
 from sdanc_ground.telemetry.can_formats import can_messages
 from sdanc_ground.telemetry.can_text import read_text
 from sdanc_ground.telemetry.inputs import InputLimits

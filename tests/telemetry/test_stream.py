@@ -105,7 +105,8 @@ def test_blf_walker_reads_what_python_can_reads(tmp_path) -> None:
     write_stream(run(1500), path, "blf")
     ref = [(m.arbitration_id, bytes(m.data)) for m in can.BLFReader(path)]
     from sdanc_ground.telemetry.blf_reader import iter_blf
-    from sdanc_ground.telemetry.can_codec import CanFrameAssembler, default_codec
+    from sdanc_ground.telemetry.can_assembler import CanFrameAssembler
+    from sdanc_ground.telemetry.can_codec import default_codec
     from sdanc_ground.telemetry.inputs import InputLimits
 
     seen = []
