@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parallel import beside
 from ..params import ControllerParams
 from . import rerun_split
 from .best_estimate import BestEstimate, best_estimate, measurement
@@ -79,10 +80,16 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     have = np.isfinite(onboard_spin)
     telemetered = have.mean() > 0.5
 
-    def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
+    def smoothed(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
         t0 = time.perf_counter()
         best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
         return best, time.perf_counter() - t0
+
+    def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
+        """The best estimate, smoothed in a worker: this process then never loads numba (100 MB
+        of memory; the smoother is compiled on long passes) and only waits meanwhile."""
+        job = beside(smoothed, prior, y_, timeout_s=timeout_s)
+        return job.result() if job is not None else smoothed(prior, y_)
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
     parts = rerun_split.parts_for(cycles, settings.worker.rerun_segment_min_s)

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..memory import give_back
 from ..params import RPM, ControllerParams
 from ..telemetry import contract
 from ..telemetry.recording import Recording
@@ -168,6 +169,7 @@ def replay(
                       placement=recording.placement)
     if copies_input(recording) and input_path.is_file():
         recording.release_frames()  # reconstruction.mcap copies the file: the frames are done
+        give_back()  # and their memory goes back to the system before the workers fork
     recording.report.loss_by_kind = {
         k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
     timings["decoding"] = time.perf_counter() - t0
