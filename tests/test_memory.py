@@ -43,3 +43,27 @@ def test_freed_arrays_leave_the_resident_size():
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(body)], capture_output=True,
                           text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc mallopt")
+def test_mapped_blocks_leave_at_once():
+    body = """
+        import numpy as np
+        from sdanc_ground.memory import map_large_blocks
+
+        def rss_mb():
+            for line in open("/proc/self/status"):
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+
+        assert map_large_blocks(32 << 10)
+        arrays = [np.ones(8000) for _ in range(8000)]  # 64 KB each: mapped now
+        top = np.ones(8000)
+        before = rss_mb()
+        del arrays
+        assert rss_mb() < before - 400
+        assert top.sum() == 8000.0
+    """
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(body)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..memory import map_large_blocks
 from ..parallel import beside
 from ..params import ControllerParams
 from . import rerun_split
@@ -85,10 +86,16 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
         return best, time.perf_counter() - t0
 
+    def smoothed_apart(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
+        # in the worker: its per-cycle temporaries (MBs each on a long pass) are mapped, so
+        # those of one round are gone before the next round's (its peak: one round, not all)
+        map_large_blocks(settings.worker.mapped_block_bytes)
+        return smoothed(prior, y_)
+
     def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
         """The best estimate, smoothed in a worker: this process then never loads numba (100 MB
         of memory; the smoother is compiled on long passes) and only waits meanwhile."""
-        job = beside(smoothed, prior, y_, timeout_s=timeout_s)
+        job = beside(smoothed_apart, prior, y_, timeout_s=timeout_s)
         return job.result() if job is not None else smoothed(prior, y_)
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n

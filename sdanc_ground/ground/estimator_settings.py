@@ -129,6 +129,10 @@ class WorkerSettings:
         1e-6, "decoding costs 0.1-0.25 us a byte (MCAP, BLF) on the 2-core reference machine: "
         "a decode worker silent for floor_s + this per byte has stalled (4x margin)", unit="s",
         lo=0.0)
+    mapped_block_bytes: int = setting(
+        1 << 20, "the smoothing worker takes blocks from this size on straight from the system "
+        "(a 6 h pass's per-cycle arrays are 3.5 MB): its peak drops by 50 MB there, for a few "
+        "tenths of a second of page faults", unit="B", lo=4096)
     decode_ahead_max_mb: float = setting(
         64.0, "inputs up to this size are decoded in a worker while the analysis stack is "
         "imported (~1 s): the decoded columns travel back through a pipe, a copy held twice "

@@ -38,7 +38,7 @@ from .estimate import estimate
 from .estimator_settings import EstimatorSettings, SpinFitSettings, estimator_settings
 from .events import Anomaly, severity_rank
 from .loss import loss_by_kind
-from .products import start_report, start_tables, write
+from .products import start_report, start_tables, start_telemetry, write
 from .products.reconstruction_mcap import copies_input
 from .rerun import RerunTrack
 
@@ -167,23 +167,29 @@ def replay(
                                                                overrides)
     cycles = assemble(recording.columns, params.acc_counter_bits, str(input_path),
                       placement=recording.placement)
-    if copies_input(recording) and input_path.is_file():
-        recording.release_frames()  # reconstruction.mcap copies the file: the frames are done
-        give_back()  # and their memory goes back to the system before the workers fork
-    recording.report.loss_by_kind = {
-        k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
-    timings["decoding"] = time.perf_counter() - t0
-
-    tell("rerunning the SDANC and smoothing", 0.1)
-    est = estimate(cycles, params, estimators)
-    timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
-
-    t0 = tell("detecting anomalies", 0.75)
-    rec = reconstruction_table(cycles, est.rerun, est.best, params)
-    # the products of the reconstruction alone start now, in workers beside the detectors
-    tables = start_tables(rec, out_dir, estimators.worker.report_s)
-    report = start_report(out_dir, input_path.name, rec, estimators.worker.report_s)
+    telemetry, report = None, None
+    if not (copies_input(recording) and input_path.is_file()):
+        # reconstruction.mcap re-encodes the frames: a worker does it now, from its own copy
+        telemetry = start_telemetry(out_dir, recording,
+                                    partial(open_stream, input_path, max_chunk_mb=max_chunk_mb),
+                                    estimators.worker.report_s)
+    if telemetry is None or (telemetry.ahead and input_path.is_file()):
+        recording.release_frames()  # the frames are done here (the file can be read again)
+        give_back()  # and their memory goes back to the system before more workers fork
     try:
+        recording.report.loss_by_kind = {
+            k.kind: k.to_dict() for k in loss_by_kind(cycles, recording.report.frames_by_kind)}
+        timings["decoding"] = time.perf_counter() - t0
+
+        tell("rerunning the SDANC and smoothing", 0.1)
+        est = estimate(cycles, params, estimators)
+        timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
+
+        t0 = tell("detecting anomalies", 0.75)
+        rec = reconstruction_table(cycles, est.rerun, est.best, params)
+        # the products of the reconstruction alone start now, in workers beside the detectors
+        tables = start_tables(rec, out_dir, estimators.worker.report_s)
+        report = start_report(out_dir, input_path.name, rec, estimators.worker.report_s)
         view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
                               est.common_mode, housekeeping_grid(), config, est.resettling,
                               est.resyncs)
@@ -192,11 +198,15 @@ def replay(
 
         t0 = tell("writing the report", 0.85)
         summary = summary_rows(input_path, recording, rec, anomalies, est.best)
-        products = write(out_dir, tables=tables, report=report, reconstruction=rec,
+        products = write(out_dir, tables=tables, report=report, telemetry=telemetry,
+                         reconstruction=rec,
                          anomalies=anomalies, decode=recording.report, recording=recording,
                          metadata=metadata, input_path=input_path, summary=summary)
     except BaseException:
-        report.cancel()  # a worker still waiting for the anomalies would wait forever
+        if report is not None:
+            report.cancel()  # a worker still waiting for the anomalies would wait forever
+        if telemetry is not None:
+            telemetry.discard()
         raise
     report_path = products.report
     timings["report"] = time.perf_counter() - t0

@@ -6,11 +6,14 @@
 * ``report.html`` with its PNG figures (``report``, ``figures``), started ahead too
   (``start_report``): the reconstruction's figures are drawn while the detectors run;
 * ``reconstruction.mcap`` (``reconstruction_mcap``): the telemetry plus the ground channels, for
-  Foxglove (layout: ``docs/foxglove-layout.json``).
+  Foxglove (layout: ``docs/foxglove-layout.json``); an input that is not copied as it is (a CAN
+  log) is re-encoded in a worker once the pass is assembled (``start_telemetry``).
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -26,7 +29,7 @@ from ...telemetry.report import DecodeReport
 from ..estimator_settings import WorkerSettings
 from ..events import Anomaly
 from .anomalies_json import write_anomalies_json
-from .reconstruction_mcap import write_reconstruction_mcap
+from .reconstruction_mcap import write_reconstruction_mcap, write_telemetry
 from .report import ReportInputs, draw_report
 from .tables import write_tables
 
@@ -64,6 +67,59 @@ def start_tables(reconstruction: pd.DataFrame, out_dir: Path,
 def _timed_tables(reconstruction: pd.DataFrame, out_dir: Path) -> tuple[tuple[Path, Path], float]:
     t0 = time.perf_counter()
     return write_tables(reconstruction, out_dir), time.perf_counter() - t0
+
+
+class TelemetryCopy:
+    """The input's frames re-encoded as an MCAP for ``reconstruction.mcap`` (a CAN log, or a
+    damaged MCAP: ``start_telemetry``), into a hidden file of the output directory."""
+
+    def __init__(self, out_dir: Path, recording: Recording, reread: Callable[[], Recording],
+                 timeout_s: float) -> None:
+        fd, name = tempfile.mkstemp(dir=out_dir, prefix=".telemetry-", suffix=".mcap")
+        os.close(fd)
+        self.path = Path(name)
+        self._recording = recording
+        self._job = beside(_write_telemetry, self.path, recording, reread, timeout_s=timeout_s)
+
+    @property
+    def ahead(self) -> bool:
+        """Being written by a worker (which holds its own copy of the frames): the caller may
+        release them."""
+        return self._job is not None
+
+    def wait(self) -> Path:
+        """The file, once written (written here where no worker could be forked)."""
+        if self._job is None:
+            _write_telemetry(self.path, self._recording, None)
+        else:
+            self._job.result()
+        self._job = None
+        return self.path
+
+    def discard(self) -> None:
+        """Stop writing it (if it still is) and delete it."""
+        if self._job is not None:
+            self._job.cancel()
+            self._job = None
+        self.path.unlink(missing_ok=True)
+
+
+def start_telemetry(out_dir: Path, recording: Recording, reread: Callable[[], Recording],
+                    timeout_s: float = WorkerSettings().report_s) -> TelemetryCopy:
+    """Start re-encoding ``recording``'s frames as an MCAP in a forked worker (once the pass is
+    assembled: the frames are not needed here after that). ``reread``: decodes the input again,
+    for a worker that failed after the caller released its frames."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return TelemetryCopy(out_dir, recording, reread, timeout_s)
+
+
+def _write_telemetry(path: Path, recording: Recording,
+                     reread: Callable[[], Recording] | None) -> None:
+    """``write_telemetry``, from the input decoded again where the frames were released (the
+    worker's job rerun here)."""
+    if not len(recording) and reread is not None:
+        recording = reread()
+    write_telemetry(path, recording)
 
 
 class ReportJob:
@@ -127,6 +183,7 @@ def write(
     *,
     tables: Pending,
     report: ReportJob,
+    telemetry: TelemetryCopy | None,
     reconstruction: pd.DataFrame,
     anomalies: Sequence[Anomaly],
     decode: DecodeReport,
@@ -138,7 +195,9 @@ def write(
     """Write every product of one replay into ``out_dir`` (created if missing).
 
     tables: the wait for the CSV and Parquet tables (``start_tables``) and report: the report
-    being drawn (``start_report``), both of the same reconstruction; reconstruction: the
+    being drawn (``start_report``), both of the same reconstruction; telemetry: the input's
+    frames re-encoded (``start_telemetry``; None where the input MCAP is copied as it is; the
+    file is deleted once used); reconstruction: the
     per-cycle table (``replay.reconstruction_table``); anomalies: the detectors' events; decode:
     the recording's DecodeReport; recording: the decoded input (its format and frames);
     metadata: the recording's metadata fit to show (the configure stage's: a v1 recording's
@@ -152,9 +211,14 @@ def write(
     # the report's worker takes the anomalies and finishes the page while the MCAP is written
     # here (on one core, or if the worker stalls, the report is drawn here after)
     report.send(ReportInputs(anomalies, decode.to_dict(), dict(metadata), summary))
-    mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
-                  rec=reconstruction, anomalies=anomalies, recording=recording,
-                  metadata=metadata, input_path=input_path)
+    try:
+        mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
+                      rec=reconstruction, anomalies=anomalies, recording=recording,
+                      metadata=metadata, input_path=input_path,
+                      telemetry=None if telemetry is None else telemetry.wait())
+    finally:
+        if telemetry is not None:
+            telemetry.discard()
     (csv, parquet), seconds["tables"] = tables()
     page, seconds["report"] = report.result()
     return Products(csv, parquet, doc, page, mcap, seconds)
@@ -169,4 +233,5 @@ def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: 
     return out
 
 
-__all__ = ["Pending", "Products", "ReportJob", "start_report", "start_tables", "write"]
+__all__ = ["Pending", "Products", "ReportJob", "TelemetryCopy", "start_report", "start_tables",
+           "start_telemetry", "write"]

@@ -82,12 +82,14 @@ def copies_input(recording: Recording) -> bool:
 
 def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Sequence[Anomaly],
                               recording: Recording, metadata: Mapping[str, str],
-                              input_path: Path) -> Path:
+                              input_path: Path, telemetry: Path | None = None) -> Path:
     """Write ``reconstruction.mcap`` into ``out_dir``; returns its path (see the module doc).
 
     rec: the reconstruction table (columns ``t``, ``sclk_ms`` and those the ground schemas
     name); anomalies: in any order; recording: the decoded input (format, frames); metadata:
-    the recording's metadata fit to carry on (a v1 recording's truth already cut away).
+    the recording's metadata fit to carry on (a v1 recording's truth already cut away);
+    telemetry: where the input is not copied, its frames already re-encoded as an MCAP
+    (``write_telemetry``; None: re-encoded here from ``recording``'s frames).
     """
     path = out_dir / FILE_NAME
     # a pipe or device was read once by the decoder: it cannot be copied from
@@ -95,8 +97,9 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
     with TemporaryDirectory(dir=out_dir) as tmp:
         source = input_path
         if not copied:
-            source = Path(tmp) / "telemetry.mcap"
-            _rewrite(source, recording)
+            source = telemetry or Path(tmp) / "telemetry.mcap"
+            if telemetry is None:
+                write_telemetry(source, recording)
         # the clock from the decoded frames: the same pairs the file's messages carry, with no
         # second parse of every message (where the recording has no receive times, the rewrite
         # made them: read them back)
@@ -296,7 +299,7 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
         done = upto
 
 
-def _rewrite(path: Path, recording: Recording) -> None:
+def write_telemetry(path: Path, recording: Recording) -> None:
     """The decoded recording as an MCAP at ``path``, written from its columns a block at a time
     (frame objects only for a log without receive times, a block of them at a time)."""
     writer = McapWriter(path, metadata={}, dbc_text=dbc_text())
