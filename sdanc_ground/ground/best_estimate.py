@@ -22,7 +22,7 @@ from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
 from .estimator_settings import SmootherSettings, SpinFitSettings
 from .events import runs
-from .smoother import GainTable, SmootherModel, smooth
+from .smoother import GainTable, SmootherModel, smooth, transition
 from .spin_fit import _cumulative, fit_spin
 
 
@@ -90,13 +90,31 @@ def crossings(t: np.ndarray, x: np.ndarray, gate: np.ndarray) -> np.ndarray:
     return t[i] + (t[i + 1] - t[i]) * x[i] / (x[i] - x[i + 1])
 
 
-def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: ControllerParams
-                  ) -> tuple[float, float, float, float]:
+def _start_responses(spin: np.ndarray, u: np.ndarray, inertia, h: float, n: int) -> np.ndarray:
+    """omega_x over the first n cycles (n, 3), rad/s per unit: from omega_x = 1, from omega_y = 1
+    (both free) and from the axial impulses u (rad/s per cycle) alone, by the smoother's own
+    per-cycle transitions at the given spin (rad/s)."""
+    out = np.empty((n, 3))
+    s = [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
+    for i in range(n):
+        if i:
+            p11, p12, p21, p22, _ = transition(inertia.a, inertia.b, float(spin[i - 1]), h)
+            s = [[p11 * x1 + p12 * x2, p21 * x1 + p22 * x2] for x1, x2 in s]
+            s[2][1] += u[i - 1]
+        out[i] = s[0][0], s[1][0], s[2][0]
+    return out
+
+
+def initial_state(t: np.ndarray, y: np.ndarray, u: np.ndarray, spin: np.ndarray,
+                  params: ControllerParams) -> tuple[float, float, float, float]:
     """The TRE state at the first sample from a batch fit over the first nutation periods.
 
     The smoother's steady-state gains converge slowly on the bias state; starting it from a
-    least-squares fit of y = a cos(phi) + b sin(phi) + c + d t (phi the nutation phase) over the
-    first ~3 nutation periods (at least 10 s) removes that start-up transient.
+    least-squares fit of y = a f1 + b f2 + f_u + c + d t over the first ~3 nutation periods (at
+    least 10 s) removes that start-up transient. f1, f2 are omega_x's free responses to unit
+    initial omega_x, omega_y and f_u its response to the axial firings u (rad/s per cycle): a
+    pass that starts with a nutation control firing arc changes the amplitude within the fit
+    (4.5 -> 2 deg in 12 s at 22 rpm), which a free-nutation fit read as a start 25 % off.
     """
     inertia = params.inertia
     km = inertia.km(params.acc_radius_m)
@@ -107,13 +125,10 @@ def initial_state(t: np.ndarray, y: np.ndarray, spin: np.ndarray, params: Contro
     n = int(np.searchsorted(t, t[0] + span))
     if n < 8:
         return 0.0, 0.0, float(y[0]), x4
-    phi = np.concatenate(([0.0], np.cumsum(lam[: n - 1]) * h))
-    tt = t[:n] - t[0]
-    design = np.column_stack([np.cos(phi), np.sin(phi), np.ones(n), tt])
-    (a, b, c, _), *_ = np.linalg.lstsq(design, y[:n], rcond=None)
-    omega = float(abs(spin[0]))
-    x2 = float(lam[0] * b / (inertia.a * omega)) if omega > 1e-6 else 0.0
-    return float(a), x2, float(c), x4
+    resp = _start_responses(np.abs(spin), u, inertia, h, n)
+    design = np.column_stack([resp[:, 0], resp[:, 1], np.ones(n), t[:n] - t[0]])
+    (a, b, c, _), *_ = np.linalg.lstsq(design, y[:n] - resp[:, 2], rcond=None)
+    return float(a), float(b), float(c), x4
 
 
 def firing_phase(x: np.ndarray, u: np.ndarray, on_s: np.ndarray, lam: np.ndarray, h: float,
@@ -248,7 +263,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         # rounds read the sink at any angle, above the limit with a relative sigma, so the
         # crossings overrule a growth that a spin error made
         sink_limit = math.radians(smoother.sink_model_max_nutation_deg)
-        sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
+        sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
         sink_alpha = sink_spin_rate(t, sm.x, u, spin, inertia,
                                     sink_limit if round_ == 0 else math.pi / 2.0)
         above = np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
@@ -281,7 +296,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     events_only = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
                            switches, np.ones(len(t), dtype=bool), sun_rate_offset=offset,
                            sun_jitter_rad=jitter, sun_wobble=wobble, settings=spin_fit)
-    sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, spin, params))
+    sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
     hz = inertia.iz * spin
