@@ -77,6 +77,13 @@ class DissipationConfig:
                                  "ground-accuracy campaign)", lo=0.0)
     min_nutation_deg: float = setting(0.2, "below this nutation H_t^2 is quantization noise: no "
                                       "verdict", unit="deg", lo=0.0)
+    amplitude_drift_rad_s2: float = setting(
+        5e-4, "the smoothed omega_t's relative amplitude error drifts within a window at this "
+        "over the spin rate (1/s; the smoother's memory lengthens as the spin falls) and reads "
+        "as a growth of H_t^2, a power |D| times that whatever the true power: measured at 0 W "
+        "over ground-accuracy-low, (err / |D|) Omega 2e-4 to 1.3e-3 at 3-25 rpm (6e-5 1/s at "
+        "60 rpm, 1.8e-3 at 4 rpm); without it 0 W windows with 1e-3 W errors read z 2-7",
+        unit="rad/s^2", lo=0.0)
 
 
 @dataclass(frozen=True)

@@ -44,14 +44,19 @@ class DissipationWindows:
     thrust_level_sigma: float
 
 
+def _energy_factor(wx: np.ndarray, wy: np.ndarray, inertia: Inertia) -> np.ndarray:
+    """D = Dx wx^2 + Dy wy^2 per cycle, J: dT/dt = k D when the sink grows H_t^2 at 2 k."""
+    ix, iy, iz = inertia.ix, inertia.iy, inertia.iz
+    return (ix - ix * ix / iz) * wx * wx + (iy - iy * iy / iz) * wy * wy
+
+
 def _sink_regressor(wx: np.ndarray, wy: np.ndarray, ht2: np.ndarray, hz: np.ndarray,
                     inertia: Inertia, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """theta^2 per cycle (rad^2) and R(t) = cumsum(theta^2 (-2 H_t^2 / D)) dt, (N m s)^2 / W."""
-    ix, iy, iz = inertia.ix, inertia.iy, inertia.iz
-    d = (ix - ix * ix / iz) * wx * wx + (iy - iy * iy / iz) * wy * wy
+    d = _energy_factor(wx, wy, inertia)
     theta2 = np.arctan2(np.sqrt(np.maximum(ht2, 0.0)), np.abs(hz)) ** 2
     # where the transverse rate vanishes, H_t^2 / D tends to its symmetric-body limit
-    sym = 2.0 * inertia.transverse * iz / (inertia.transverse - iz)
+    sym = 2.0 * inertia.transverse * inertia.iz / (inertia.transverse - inertia.iz)
     ratio = np.where(np.abs(d) > 1e-300, -2.0 * ht2 / np.where(d == 0, 1.0, d), sym)
     rate = theta2 * ratio
     return theta2, np.concatenate(([0.0], np.cumsum(rate[:-1]))) * dt
@@ -101,11 +106,16 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
     Per window a straight-line fit of H_t^2, less the firings' share at the fitted thrust level,
     against R(t) gives lambda and its uncertainty; the sigma adds the thrust level's share and
     the relative model error ``cfg.model_floor`` plus (theta / ``cfg.large_angle_deg``) **
-    ``cfg.large_angle_power``. Windows with filled cycles, or within ``cfg.edge_s`` of the pass's
-    ends, are skipped.
+    ``cfg.large_angle_power``, and an absolute term that holds at 0 W: the smoothed rates'
+    amplitude error drifting within the window, read as a growth of H_t^2 at the relative rate
+    ``cfg.amplitude_drift_rad_s2`` / Omega (1/s), i.e. a power |D| times that. Windows with
+    filled cycles, or within ``cfg.edge_s`` of the pass's ends, are skipped.
     """
     dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
     theta2, r = _sink_regressor(wx, wy, ht2, hz, inertia, dt)
+    # the apparent growth of a drifting amplitude error, as a power (W) per cycle
+    drift_w = np.abs(_energy_factor(wx, wy, inertia)) * cfg.amplitude_drift_rad_s2 / np.maximum(
+        np.abs(hz) / inertia.iz, 1e-3)
     lin, sq = _firing_shares(wy, impulse, inertia)
     n_edge = int(round(cfg.edge_s / dt))
     interior = np.zeros(len(t), dtype=bool)
@@ -133,7 +143,8 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
         th2 = float(np.mean(theta2[a:b]))
         model = cfg.model_floor + (math.sqrt(th2) / math.radians(cfg.large_angle_deg)) \
             ** cfg.large_angle_power
-        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (model * lam) ** 2)
+        s_drift = float(np.mean(drift_w[a:b])) / max(th2, 1e-12)  # as a lambda, W / rad^2
+        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (model * lam) ** 2 + s_drift**2)
         rows.append((t[a], t[b - 1], lam * th2, s_lam * th2, math.degrees(math.sqrt(th2)),
                      lam * ref2, s_lam * ref2))
     cols = np.array(rows, dtype=float).reshape(-1, 7).T
