@@ -165,6 +165,29 @@ def sink_residual(wx: np.ndarray, wy: np.ndarray, impulse: np.ndarray, inertia) 
     return ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
 
 
+def _slope_10s(t: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """The least-squares slope of g over a centred 10 s window at each sample (g's unit / s)."""
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    n = max(3, int(round(10.0 / h)))
+    ts, gs = pd.Series(t), pd.Series(g)
+    slope = (gs.rolling(n, center=True, min_periods=3).cov(ts)
+             / ts.rolling(n, center=True, min_periods=3).var()).to_numpy()
+    return np.nan_to_num(slope)
+
+
+def sink_growth_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
+    """The relative growth rate of H_t^2 the energy sink makes, d(H_t^2)/dt / (2 H_t^2), 1/s
+    per cycle (H_t^2 less the firings' share, slope over 10 s; its mean over the same window
+    below): the rate omega_t grows at while coasting, which the TRE model does not have.
+    x: smoothed states (n, >= 2), rad/s; u: omega_y impulse per cycle, rad/s."""
+    g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
+    ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    mean = pd.Series(ht2).rolling(max(3, int(round(10.0 / h))), center=True,
+                                  min_periods=1).mean().to_numpy()
+    return _slope_10s(t, g) / np.maximum(2.0 * mean, 1e-300)
+
+
 def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray,
                    inertia, max_nutation_rad: float) -> np.ndarray:
     """The spin acceleration the energy sink causes, rad/s^2, on the cycle grid.
@@ -176,12 +199,8 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
     """
     g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
     ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
-    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    n = max(3, int(round(10.0 / h)))
-    ts, gs = pd.Series(t), pd.Series(g)
-    slope = (gs.rolling(n, center=True, min_periods=3).cov(ts)
-             / ts.rolling(n, center=True, min_periods=3).var()).to_numpy()
-    alpha = -np.nan_to_num(slope) / (2.0 * inertia.iz**2 * np.maximum(np.abs(spin), 1e-3))
+    slope = _slope_10s(t, g)
+    alpha = -slope / (2.0 * inertia.iz**2 * np.maximum(np.abs(spin), 1e-3))
     # far from small nutation the firing terms above no longer hold: expect no change there
     nutation = np.arctan2(np.sqrt(ht2), inertia.iz * np.abs(spin))
     return np.where(nutation < max_nutation_rad, alpha, 0.0)
@@ -223,6 +242,40 @@ def smoother_model(params: ControllerParams,
         misalign_psd=settings.misalign_psd,
         quantum=params.acc_resolution_mps / km,
     )
+
+
+def transverse_model_rel(spin: np.ndarray, growth: np.ndarray, tau_s: np.ndarray, h: float,
+                         settings: SmootherSettings = SmootherSettings()
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """The relative one-sigma of omega_x, omega_y the TRE model's omissions leave, beyond the
+    floors (``omega_x_model_rel``, ``omega_y_model_rel``, ``nutation_model_rel``), in two parts.
+
+    sink: the energy sink's growth (at ``growth``, 1/s), which the smoother follows
+    ``sink_lag_rad`` of spin phase late; it errs in the rates' phase more than in their
+    amplitude (the nutation angle takes ``sink_amplitude_share`` of it). shared: at low spin
+    ``low_spin_model_rad2_s2`` / Omega^2, and the pass's two ends, where the smoother sees the
+    data on one side only: ``start_rel`` and ``end_rel`` decaying at the filter's time constant
+    ``tau_s`` (s per cycle; h the cycle, s). spin in rad/s per cycle.
+    """
+    om = np.maximum(np.abs(spin), 1e-3)
+    decay = np.cumsum(h / np.maximum(tau_s, h))
+    ends = np.hypot(settings.start_rel * np.exp(-(decay - decay[0])),
+                    settings.end_rel * np.exp(-(decay[-1] - decay)))
+    return (settings.sink_lag_rad * np.abs(growth) / om,
+            np.hypot(settings.low_spin_model_rad2_s2 / (om * om), ends))
+
+
+def firing_error(u: np.ndarray, tau_s: np.ndarray, h: float,
+                 settings: SmootherSettings = SmootherSettings()) -> np.ndarray:
+    """The one-sigma error the axial thrust's level error leaves in omega_x, omega_y, rad/s per
+    cycle: ``firing_rel`` of the impulses u (rad/s per cycle) within one filter time constant
+    (tau_s, s per cycle; h the cycle, s) either side. The thrust error is one number per pass
+    and a nutation control arc fires at one phase, so the impulses add; the smoother has no
+    state for it and takes the misfit as process noise, corrected within its time constant."""
+    c = np.concatenate(([0.0], np.cumsum(np.abs(u))))
+    i = np.arange(len(u))
+    half = np.rint(tau_s / h).astype(np.int64)
+    return settings.firing_rel * (c[np.minimum(i + half + 1, len(u))] - c[np.maximum(i - half, 0)])
 
 
 def gap_spin_sigma(spin: np.ndarray, sigma: np.ndarray, filled: np.ndarray) -> np.ndarray:
@@ -301,15 +354,25 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
     hz = inertia.iz * spin
     nut = np.arctan2(ht, hz)
-    # model errors the smoother and the fit cannot see, calibrated over the ground-accuracy
-    # campaign (normalized errors RMS ~1): relative to omega_t and to the spin
+    # the smoother's error from the quantization (its gains' own noise model assumes process
+    # noise the plant does not have: 5-18x the errors at 10-25 rpm) and the model errors it
+    # cannot see, relative to omega_t (``transverse_model_rel``)
     wt = np.hypot(wx, wy)
-    sig_wx = np.hypot(sm.sigma[:, 0], smoother.omega_x_model_rel * wt)
-    sig_wy = np.hypot(sm.sigma[:, 1], smoother.omega_y_model_rel * wt)
+    sink, shared = transverse_model_rel(spin, sink_growth_rate(t, sm.x, u, inertia), sm.tau_s,
+                                        h, smoother)
+    rel = np.hypot(sink, shared)
+    fire = firing_error(u, sm.tau_s, h, smoother)
+    noise_x, noise_y = np.hypot(sm.sigma_noise[:, 0], fire), np.hypot(sm.sigma_noise[:, 1], fire)
+    sig_wx = np.hypot(noise_x, np.hypot(smoother.omega_x_model_rel, rel) * wt)
+    sig_wy = np.hypot(noise_y, np.hypot(smoother.omega_y_model_rel, rel) * wt)
     sig_spin = gap_spin_sigma(spin, fit.sigma, cycles.filled)
-    sig_ht = np.hypot(inertia.ix * sig_wx, inertia.iy * sig_wy) / math.sqrt(2.0)
-    sig_nut = np.hypot(sig_ht / np.hypot(ht, hz),
-                       nut * sig_spin / spin)  # ht error, and the spin error in Iz * omega_z
+    # the nutation angle: the rates' noise and firing errors and their amplitude errors (of the
+    # sink's lag only its amplitude share), and the spin error in Iz * omega_z
+    noise_ht = np.hypot(inertia.ix * noise_x, inertia.iy * noise_y) / math.sqrt(2.0)
+    amplitude = np.hypot(np.hypot(smoother.nutation_model_rel, shared),
+                         smoother.sink_amplitude_share * sink)
+    sig_nut = np.hypot(np.hypot(noise_ht / np.hypot(ht, hz), amplitude * nut),
+                       nut * sig_spin / spin)
     return BestEstimate(
         omega_x=wx, omega_y=wy, spin_rate=spin, alpha_z=fit.alpha,
         misalignment=-sm.x[:, 3] * km / params.acc_radius_m, nutation_rad=nut,

@@ -39,15 +39,42 @@ class SmootherSettings:
         "smoothed H_t^2, whose growth a spin error of 1 % already bends, so the zero crossings "
         "must be able to overrule it", lo=0.0)
     omega_x_model_rel: float = setting(
-        0.0082, "one-sigma model error of omega_x relative to omega_t, added to the smoother's "
-        "sigma: the accelerometers measure omega_x plus the bias state, so the misalignment and "
-        "CM-offset errors the smoother cannot see (its misalignment state stays at its prior) "
-        "go into omega_x as well as the amplitude and phase errors both rates share "
-        "(calibrated over the ground-accuracy campaign)", lo=0.0)
+        5e-4, "relative one-sigma floor of omega_x (of omega_t): the misalignment and CM-offset "
+        "errors the smoother cannot see where nothing else below applies (fitted with the terms "
+        "below over 20 runs each of ground-accuracy and ground-accuracy-low; errors 0.05-0.2 % "
+        "in the middle of passes at 10-27 rpm without dissipation)", lo=0.0)
     omega_y_model_rel: float = setting(
-        0.0055, "one-sigma model error of omega_y relative to omega_t: omega_y is inferred from "
-        "the nutation's rotation, which a slow bias error does not enter, so only the shared "
-        "amplitude and phase errors remain (calibrated over the ground-accuracy campaign)",
+        5e-4, "the same for omega_y (the same fit: its errors read alike)", lo=0.0)
+    nutation_model_rel: float = setting(
+        4.5e-4, "relative one-sigma floor of the nutation angle: the amplitude share of the "
+        "rates' model errors (the same fit)", lo=0.0)
+    sink_lag_rad: float = setting(
+        1.2, "the TRE model has no energy sink, so the smoothed rates lag the sink's growth "
+        "(relative rate k, 1/s) by this much spin phase: a relative error k * this / Omega; "
+        "measured (err / omega_t) Omega / k = 1.15-1.3 over 35-66 rpm at 0.3-0.9 W", unit="rad",
+        lo=0.0)
+    sink_amplitude_share: float = setting(
+        0.1, "the share of that lag in the rates' amplitude, which the nutation angle takes (the "
+        "lag is one of phase: with all of it the nutation read z 0.15 at 35-45 rpm and 0.9 W)",
+        lo=0.0, hi=1.0)
+    firing_rel: float = setting(
+        0.0075, "the share of the axial impulses within one filter time constant either side "
+        "that stays in omega_x, omega_y: the thrust level's error (+-10 %, one number per pass, "
+        "coherent over a nutation control arc) which the smoother, with no state for it, "
+        "corrects only within its time constant (fitted as omega_x_model_rel; 0.13 of the "
+        "thrust error's 5.8 % one-sigma)", lo=0.0)
+    low_spin_model_rad2_s2: float = setting(
+        5e-4, "a relative model error of this / Omega^2 that grows as the spin falls (torques the "
+        "TRE model omits force the nutation by tau / (I lambda) against an omega_t that falls "
+        "with Omega; the same fit: 5 % at 1 rpm)", unit="(rad/s)^2", lo=0.0)
+    start_rel: float = setting(
+        0.0355, "relative one-sigma of omega_x, omega_y at the pass's first sample, decaying at "
+        "the filter's time constant (GainTable.tau_s: 2.5 s at 24 rpm, 18 s at 6 rpm): the start "
+        "state fitted over the first nutation periods is off by what the model omits there "
+        "(measured 0.3-11 % by run, RMS 4.5 %; the same fit)", lo=0.0)
+    end_rel: float = setting(
+        0.084, "the same at the pass's last sample: the smoothed state there is the filter's, "
+        "which has not seen its latest errors corrected (measured 2-30 % by run; the same fit)",
         lo=0.0)
     sun_jitter_per_rad: float = setting(
         0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "

@@ -61,14 +61,42 @@ def _phi(a: float, b: float, omega: float, h: float) -> np.ndarray:
     return np.array([[p11, p12, 0, 0], [p21, p22, 0, 0], [0, 0, 1, p34], [0, 0, 0, 1.0]])
 
 
+def noise_covariance(phi: np.ndarray, k: np.ndarray, c: np.ndarray, r: float) -> np.ndarray:
+    """Covariance (4, 4) of the steady-state smoother's error from the measurement noise alone
+    (variance r per sample), with no process noise: what the fixed gains K (filter) and C (RTS)
+    make of the quantization when the model is exact.
+
+    With w = 0 the filter's error is e' = A e - K v (A = (I - K H) Phi), of covariance P_f
+    (P_f = A P_f A^T + r K K^T), and the smoothed error d = (I - C Phi) e + C d' =
+    sum_m C^m B e_{+m} (B = I - C Phi). Its covariance is X + X^T - Y with G = B + C G A,
+    X = C X C^T + G P_f B^T and Y = C Y C^T + B P_f B^T (the lag-0 terms counted once).
+    """
+    hm = np.array([1.0, 0.0, 1.0, 0.0])
+    a = (np.eye(4) - np.outer(k, hm)) @ phi
+    p_f = solve_discrete_lyapunov(a, r * np.outer(k, k))
+    b = np.eye(4) - c @ phi
+    # vec(G) = vec(B) + (A^T kron C) vec(G), column-major vec
+    g = np.linalg.solve(np.eye(16) - np.kron(a.T, c), b.flatten(order="F")).reshape(
+        (4, 4), order="F")
+    x = solve_discrete_lyapunov(c, g @ p_f @ b.T)
+    y = solve_discrete_lyapunov(c, b @ p_f @ b.T)
+    return x + x.T - y
+
+
 @dataclass(frozen=True)
 class GainTable:
-    """Steady-state filter gain K, smoother gain C and smoothed covariance on an Omega grid."""
+    """Steady-state filter gain K, smoother gain C and smoothed covariance on an Omega grid:
+    p_smooth_diag the smoother's own (its noise model's process noise included), p_noise_diag
+    the part the measurement's quantization alone leaves (``noise_covariance``); tau_s the
+    filter's time constant (s): how fast an error of omega_x, omega_y, bias decays, the slowest
+    mode of (I - K H) Phi over those three states (the misalignment state's is hours)."""
 
     log_omega: np.ndarray
     k: np.ndarray  # (m, 4)
     c: np.ndarray  # (m, 4, 4)
     p_smooth_diag: np.ndarray  # (m, 4)
+    p_noise_diag: np.ndarray  # (m, 4)
+    tau_s: np.ndarray  # (m,)
 
     @classmethod
     def build(cls, inertia: Inertia, model: SmootherModel, h: float, omega_min: float,
@@ -81,7 +109,7 @@ class GainTable:
         hm = np.array([[1.0, 0.0, 1.0, 0.0]])
         # y is half the difference of two floor-quantised counters: 2 (q^2/12) / 4 = q^2/24
         r = np.array([[model.quantum**2 / 24.0]])
-        ks, cs, ps = [], [], []
+        ks, cs, ps, pn, taus = [], [], [], [], []
         for om in grid:
             phi = _phi(a, b, float(om), h)
             q = np.diag([model.rate_psd * om * h, model.rate_psd * om * h, model.bias_psd * h,
@@ -96,7 +124,12 @@ class GainTable:
             ks.append(k)
             cs.append(c)
             ps.append(np.clip(np.diag(p_s), 0.0, None))
-        return cls(np.log(grid), np.array(ks), np.array(cs), np.array(ps))
+            pn.append(np.clip(np.diag(noise_covariance(phi, k, c, float(r[0, 0]))), 0.0, None))
+            decay = ((np.eye(4) - np.outer(k, hm[0])) @ phi)[:3, :3]
+            taus.append(-h / math.log(min(float(np.abs(np.linalg.eigvals(decay)).max()),
+                                          1.0 - 1e-12)))
+        return cls(np.log(grid), np.array(ks), np.array(cs), np.array(ps), np.array(pn),
+                   np.array(taus))
 
     def nearest(self, omega: np.ndarray) -> np.ndarray:
         """Index of the grid point nearest (in log) to each Omega."""
@@ -107,11 +140,15 @@ class GainTable:
 
 @dataclass(frozen=True)
 class Smoothed:
-    """Smoothed TRE states per cycle (n, 4) and their one-sigma (n, 4); innovations (n,)."""
+    """Smoothed TRE states per cycle (n, 4), their one-sigma by the smoother's noise model
+    (n, 4) and by the measurement noise alone ``sigma_noise`` (n, 4); innovations (n,); the
+    filter's time constant at each cycle's spin ``tau_s`` (n,), s."""
 
     x: np.ndarray
     sigma: np.ndarray
     innovation: np.ndarray
+    sigma_noise: np.ndarray
+    tau_s: np.ndarray
 
 
 def smooth(
@@ -151,4 +188,5 @@ def smooth(
         prior, post, out, innov = [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * n
         smoother_kernel.passes(*(v.tolist() for v in inputs), prior, post, out, innov)
     sigma = np.sqrt(table.p_smooth_diag[idx])
-    return Smoothed(np.array(out).reshape(n, 4), sigma, np.array(innov, dtype=float))
+    return Smoothed(np.array(out).reshape(n, 4), sigma, np.array(innov, dtype=float),
+                    np.sqrt(table.p_noise_diag[idx]), table.tau_s[idx])

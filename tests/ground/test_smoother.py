@@ -77,3 +77,29 @@ def test_compiled_passes_equal_the_python_source():
     np.testing.assert_allclose(compiled.innovation, python.innovation, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(compiled.sigma, python.sigma)
     assert np.abs(python.x).max() > 1e-3  # a real signal went through both
+
+
+@pytest.mark.parametrize("spin_rpm", [10.0, 60.0])
+def test_noise_sigma_is_the_smoothers_response_to_white_measurement_noise(spin_rpm):
+    # no signal and no process noise: what the smoothed states scatter by is the measurement
+    # noise through the fixed gains, which GainTable.p_noise_diag states (the noise model's own
+    # covariance, sigma, is 5-20x larger: it assumes process noise)
+    h, n = 0.05, 40000
+    spin = np.full(n, spin_rpm * RPM)
+    km = INERTIA.km(1.0)
+    model = SmootherModel(rate_psd=2e-8, bias_psd=1e-7, misalign_psd=1e-16, quantum=0.002 / km)
+    table = GainTable.build(INERTIA, model, h, spin.min(), spin.max())
+    y = np.random.default_rng(1).normal(size=n) * model.quantum / math.sqrt(24.0)
+    sm = smooth(y, np.zeros(n), spin, INERTIA, h, table, (0.0, 0.0, 0.0, 0.0))
+    scatter = sm.x[5000:-5000, :3].std(axis=0)
+    np.testing.assert_allclose(scatter, sm.sigma_noise[n // 2, :3], rtol=0.06)
+    assert np.all(sm.sigma[n // 2, :3] > 4.0 * sm.sigma_noise[n // 2, :3])
+
+
+def test_filter_time_constant_follows_the_spin():
+    km = INERTIA.km(1.0)
+    model = SmootherModel(rate_psd=2e-8, bias_psd=1e-7, misalign_psd=1e-16, quantum=0.002 / km)
+    table = GainTable.build(INERTIA, model, 0.05, 5 * RPM, 60 * RPM, points=8)
+    tau = table.tau_s[table.nearest(np.array([5 * RPM, 60 * RPM]))]
+    assert 0.1 < tau[1] < tau[0] < 100.0  # seconds: slower at low spin, never the hours-long
+    # misalignment mode
