@@ -176,9 +176,9 @@ def _slope_10s(t: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 def sink_growth_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, inertia) -> np.ndarray:
-    """The relative growth rate of H_t^2 the energy sink makes, d(H_t^2)/dt / (2 H_t^2), 1/s
-    per cycle (H_t^2 less the firings' share, slope over 10 s; its mean over the same window
-    below): the rate omega_t grows at while coasting, which the TRE model does not have.
+    """The relative growth rate the energy sink gives omega_t, d(H_t^2)/dt / (2 H_t^2), 1/s per
+    cycle: the 10 s slope of H_t^2 less the firings' share (``sink_residual``) over twice the
+    mean H_t^2 of the same window. The TRE model has no such growth.
     x: smoothed states (n, >= 2), rad/s; u: omega_y impulse per cycle, rad/s."""
     g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
     ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2

@@ -102,6 +102,10 @@ class SpinFitSettings:
     min_events_for_scatter: int = setting(
         20, "events of one kind needed before their observed scatter replaces their a-priori "
         "sigma", lo=2)
+    min_scatter: float = setting(
+        0.05, "the smallest observed scatter of a kind of event, relative to its a-priori "
+        "sigma, that is believed (with at least min_events_for_scatter of them)", lo=1e-4,
+        hi=1.0)
     firing_phase_rel: float = setting(
         0.1, "relative one-sigma of the axial firings' nutation phase (read off the smoothed "
         "states) in a spin fitted to zero crossings only: at low spin few crossings share the "

@@ -369,7 +369,8 @@ def fit_spin(
         for k in (0, 1):
             mine = (kind == k) & keep
             if mine.sum() >= settings.min_events_for_scatter:  # enough to measure the scatter
-                new_inflate[kind == k] = max(0.05, float(np.sqrt(np.mean(resid[mine] ** 2))))
+                new_inflate[kind == k] = max(settings.min_scatter,
+                                             float(np.sqrt(np.mean(resid[mine] ** 2))))
             elif mine.any():  # too few: the a-priori sigma, less the wobble the fit took out
                 least = settings.sun_wobble_residual if (k == 0 and extra) else 1.0
                 new_inflate[kind == k] = max(least, float(np.sqrt(np.mean(resid[mine] ** 2))))
