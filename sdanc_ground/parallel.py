@@ -19,6 +19,7 @@ import os
 import pickle
 import select
 import signal
+import struct
 import sys
 import threading
 import time
@@ -32,6 +33,7 @@ PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
 WATCHDOG_PERIOD_S = 0.5  # how often the fallback watchdog looks for its parent; a dead parent's
 # worker lingers at most this long
 READ_BLOCK = 1 << 20  # bytes read from a worker's result pipe at a time
+_HEAD = struct.Struct("<2sQQ")  # a result's head: b"ok", pickle length, out-of-band buffers
 
 
 def fork_pool(workers: int) -> ProcessPoolExecutor | None:
@@ -124,12 +126,13 @@ class Beside:
 
     def result(self) -> Any:
         """The job's value, from the worker if it delivers within the timeout, else rerun here."""
-        data = self._collect()
+        sent = self._collect()
         self._reap()
-        if data is None:
+        if sent is None:
             return self.fn(*self.args, *self._local_receive())
         self.ran_in_worker = True
-        return pickle.loads(data)
+        meta, buffers = sent
+        return pickle.loads(meta, buffers=buffers)
 
     def cancel(self) -> None:
         """Kill the worker and forget the job (the caller gave up on it: an error upstream)."""
@@ -150,28 +153,44 @@ class Beside:
         value = self._sent[0]
         return (lambda: value,)
 
-    def _collect(self) -> bytes | None:
-        """The pickled result, or None when the worker stalled or died without one."""
-        parts: list[bytes] = []
-        last = self._started
+    def _collect(self) -> tuple[bytearray, list[bytearray]] | None:
+        """The result as sent (``_send``: the pickle and its out-of-band buffers), or None when
+        the worker stalled or died without one."""
+        self._last = self._started
         try:
-            while True:
-                wait = self.timeout_s - (time.monotonic() - last)
-                if wait <= 0 or not select.select([self._fd], [], [], wait)[0]:
-                    os.kill(self.pid, signal.SIGKILL)
-                    return None
-                block = os.read(self._fd, READ_BLOCK)
-                if not block:
-                    break
-                parts.append(block)
-                last = time.monotonic()
+            head = bytearray(_HEAD.size)
+            if not self._read_into(head):
+                return None
+            tag, meta_size, count = _HEAD.unpack(head)
+            if tag != b"ok":
+                return None
+            sizes = bytearray(8 * count)
+            if not self._read_into(sizes):
+                return None
+            meta = bytearray(meta_size)
+            buffers = [bytearray(n) for n in struct.unpack(f"<{count}Q", sizes)]
+            if not all(self._read_into(b) for b in (meta, *buffers)):
+                return None
+            return meta, buffers
         finally:
             os.close(self._fd)
             self._fd = -1
-        data = b"".join(parts)
-        if not data.startswith(b"ok"):
-            return None
-        return data[2:]
+
+    def _read_into(self, target: bytearray) -> bool:
+        """Fill ``target`` from the worker's pipe; False when it stalls past the timeout (it is
+        killed) or closes the pipe first (it died)."""
+        view, pos = memoryview(target), 0
+        while pos < len(target):
+            wait = self.timeout_s - (time.monotonic() - self._last)
+            if wait <= 0 or not select.select([self._fd], [], [], wait)[0]:
+                os.kill(self.pid, signal.SIGKILL)
+                return False
+            got = os.readv(self._fd, [view[pos:pos + READ_BLOCK]])
+            if not got:
+                return False
+            pos += got
+            self._last = time.monotonic()
+        return True
 
     def _reap(self) -> None:
         os.waitpid(self.pid, 0)
@@ -179,20 +198,33 @@ class Beside:
 
 
 def _worker(parent: int, fd: int, fn: Callable[..., Any], args: tuple) -> None:
-    """The forked child: compute, send ``b"ok" + pickle``, exit without running the parent's
-    cleanup (atexit handlers, buffered files belong to the parent)."""
+    """The forked child: compute, send the result (``_send``), exit without running the
+    parent's cleanup (atexit handlers, buffered files belong to the parent)."""
     code = 1
     try:
         die_with_parent(parent)
-        payload = b"ok" + pickle.dumps(fn(*args), protocol=pickle.HIGHEST_PROTOCOL)
-        view = memoryview(payload)
-        while view:
-            view = view[os.write(fd, view):]
+        _send(fd, fn(*args))
         code = 0
     except BaseException:  # the caller reruns the job and meets the error itself
         code = 1
     finally:
         os._exit(code)
+
+
+def _send(fd: int, value: Any) -> None:
+    """Write ``value`` to the pipe: a head (``b"ok"``, the pickle's length, the number of
+    buffers), the buffers' lengths, the pickle, then the buffers. Pickle protocol 5 hands the
+    arrays' memory over out of band, so neither side ever holds a second copy of them (a 6 h
+    recording's columns are 160 MB)."""
+    buffers: list[pickle.PickleBuffer] = []
+    meta = pickle.dumps(value, protocol=5, buffer_callback=buffers.append)
+    raws = [b.raw() for b in buffers]
+    head = _HEAD.pack(b"ok", len(meta), len(raws)) + struct.pack(
+        f"<{len(raws)}Q", *(r.nbytes for r in raws))
+    for part in (head, meta, *raws):
+        view = memoryview(part).cast("B")
+        while view:
+            view = view[os.write(fd, view):]
 
 
 def _receive(fd: int) -> Any:

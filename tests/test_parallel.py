@@ -206,3 +206,26 @@ def test_cancel_kills_a_fed_worker_that_waits() -> None:
         assert _gone(job.pid)
         job.cancel()  # twice is harmless
     """)
+
+
+def _mixed(n: int) -> dict:
+    a = np.arange(4 * n, dtype=np.int64).reshape(n, 4)
+    return {"strided": a[:, 1], "bools": a[:, 0] % 3 == 0, "text": "x" * n, "empty": a[:0],
+            "nested": [a.T, (1.5, None)], "f32": a.astype(np.float32)}
+
+
+def test_worker_results_of_every_shape_come_back_whole() -> None:
+    """Arrays travel out of band (contiguous ones) or in the pickle (strided, empty): all equal."""
+    _run_fresh("""
+        from tests.test_parallel import _mixed
+        job = beside(_mixed, 300_000, timeout_s=60.0)
+        got, want = job.result(), _mixed(300_000)
+        assert job.ran_in_worker
+        assert got.keys() == want.keys() and got["text"] == want["text"]
+        for key in ("strided", "bools", "empty", "f32"):
+            assert got[key].dtype == want[key].dtype
+            np.testing.assert_array_equal(got[key], want[key])
+        np.testing.assert_array_equal(got["nested"][0], want["nested"][0])
+        assert got["nested"][1] == want["nested"][1]
+        got["f32"][0] = 7  # the arrays are the caller's own, writable
+    """)
