@@ -134,12 +134,16 @@ def _has_a_row(log: Path) -> bool:
 
 
 SIGINT_RUNS = 10
-"""Runs per power in the Ctrl-C test."""
-SIGINT_SETS = ("duration_s=20", *TINY_SETS[1:])
-"""The Ctrl-C test's runs are 20 s passes (a few seconds of replay each, 20 of them): the
-campaign cannot finish between the first row and the signal, even when a loaded machine
-delivers the rows in one late batch (``as_completed`` batches). With 6 s passes the whole
-campaign once finished within that window and the signal found nothing left to stop."""
+"""Runs per power in the Ctrl-C test: 20 runs of about a second, so that the campaign cannot
+finish between the first row and the signal even when a loaded machine delivers the rows in
+one late batch (``as_completed`` batches)."""
+
+
+def _as_from_a_terminal() -> None:
+    """In the child, before it runs: SIGINT as a terminal gives it. A suite started in the
+    background by a non-interactive shell (``make test &``) hands its children SIGINT ignored,
+    and Python then installs no KeyboardInterrupt for it: the signal would do nothing."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
@@ -147,8 +151,9 @@ def test_sigint_keeps_finished_rows_and_resume_completes(tmp_path) -> None:
     cmd = [str(Path(sys.executable).parent / "sdanc-ground")]
     args = ["campaign", "stability-margin", "--out", str(out), "--runs", str(SIGINT_RUNS),
             "--workers", "1",
-            "--quiet", *sum((["--set", s] for s in SIGINT_SETS), [])]
-    proc = subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            "--quiet", *sum((["--set", s] for s in TINY_SETS), [])]
+    proc = subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=_as_from_a_terminal)
     deadline = time.monotonic() + FIRST_ROW_WAIT_S
     while time.monotonic() < deadline and not _has_a_row(out / "runs.jsonl"):
         time.sleep(0.2)
