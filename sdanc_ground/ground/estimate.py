@@ -7,6 +7,7 @@ trusted after a failure. Nothing later in the pipeline goes back to it.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -57,10 +58,10 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     The smoother's prior is the telemetered onboard spin where housekeeping covers more than
     half of the pass, else the rerun's; the choice does not depend on the machine. With the
     telemetered prior the two are independent, so on two cores the rerun runs in forked
-    workers beside the smoother, one segment a core on a long pass (``rerun_split``: cut at
-    onboard snapshots, the joins checked, the result ``rerun``'s; a worker dies with this
-    process, and one that stalls past ``settings.worker`` is killed and its segment stepped
-    here).
+    workers beside the smoother (itself in a worker, so that this process never loads numba),
+    one rerun segment a core on a long pass (``rerun_split``: cut at onboard snapshots, the
+    joins checked, the result ``rerun``'s; a worker dies with this process, and one that stalls
+    past ``settings.worker`` is killed and its job done here, with the same result).
     Where the rerun fell back to one accelerometer the pass is smoothed again on what it
     trusted. After each gap or clock step the rerun restarts from the telemetered state
     (``resync.resync_plan``) and is resettling until it matches again; where the recording
@@ -86,10 +87,13 @@ def estimate(cycles: PassCycles, params: ControllerParams,
         best = best_estimate(cycles, prior, params, y_, settings.smoother, settings.spin_fit)
         return best, time.perf_counter() - t0
 
+    here = os.getpid()
+
     def smoothed_apart(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
-        # in the worker: its per-cycle temporaries (MBs each on a long pass) are mapped, so
-        # those of one round are gone before the next round's (its peak: one round, not all)
-        map_large_blocks(settings.worker.mapped_block_bytes)
+        if os.getpid() != here:  # in the worker (not rerun here after a stall): its per-cycle
+            # temporaries (MBs each on a long pass) are mapped, so those of one round are gone
+            # before the next round's (its peak: one round, not all)
+            map_large_blocks(settings.worker.mapped_block_bytes)
         return smoothed(prior, y_)
 
     def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
