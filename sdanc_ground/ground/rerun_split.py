@@ -79,20 +79,27 @@ def start(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
     def result() -> tuple[RerunTrack, float]:
         tables: list[np.ndarray] = []
         end: tuple[float, ...] | None = None
-        for j, (a, job) in enumerate(zip(args, jobs, strict=True)):
-            try:
-                table, state = job.result() if job is not None else rerun_segment(*a)
-            except ValueError:  # a snapshot that does not restore (damaged): not a segment
-                if not j:
-                    raise
-                table, state = np.empty((0, 0)), ()
-            if j and not (len(table) and same_state(end, a[-1])):
-                # the rerun left the onboard before this cut: step the rest on from its own state
-                table, _ = rerun_segment(*a[:5], a[5], cycles.n, end)
+        try:
+            for j, (a, job) in enumerate(zip(args, jobs, strict=True)):
+                jobs[j] = None  # collected (or stepped here) from now on
+                try:
+                    table, state = job.result() if job is not None else rerun_segment(*a)
+                except ValueError:  # a snapshot that does not restore (damaged): no segment
+                    if not j:
+                        raise
+                    table, state = np.empty((0, 0)), ()
+                if j and not (len(table) and same_state(end, a[-1])):
+                    # the rerun left the onboard before this cut: step the rest on from its
+                    # own state
+                    table, _ = rerun_segment(*a[:5], a[5], cycles.n, end)
+                    tables.append(table)
+                    break
                 tables.append(table)
-                break
-            tables.append(table)
-            end = state
+                end = state
+        finally:  # the segments after a failed join (or an error) are not wanted
+            for job in jobs:
+                if job is not None:
+                    job.cancel()
         return track(np.concatenate(tables), cycles), time.perf_counter() - t0
 
     return result

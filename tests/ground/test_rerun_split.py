@@ -8,7 +8,11 @@ thrown away). The worker processes are real forks.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import textwrap
 from dataclasses import fields, replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -96,3 +100,39 @@ def test_short_passes_are_not_cut(source):
     minimum = EstimatorSettings().worker.rerun_segment_min_s
     assert rerun_split.parts_for(cycles, minimum) == 1  # 240 s < 300 s
     assert rerun_split.parts_for(cycles, 100.0) == min(2, rerun_split.usable_cores())
+
+
+def test_segments_after_a_failed_join_are_not_left_running(source):
+    """A what-if split in 4 fails its first join: the segments after it are not wanted, and
+    every worker is reaped (none left running or a zombie). In a fresh process, where the
+    workers fork."""
+    body = f"""
+        import os
+        from dataclasses import replace
+        from pathlib import Path
+        from sdanc_ground.ground import rerun_split
+        from tests.ground.test_rerun_split import _cycles
+
+        def children():
+            out = []
+            for p in os.listdir("/proc"):
+                if p.isdigit():
+                    try:
+                        with open(f"/proc/{{p}}/stat") as f:
+                            if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                                out.append(int(p))
+                    except (FileNotFoundError, ProcessLookupError):
+                        pass
+            return out
+
+        cycles, params, tunables = _cycles(Path({str(source / "telemetry.mcap")!r}))
+        what_if = replace(tunables, k4_boost=tunables.k4_boost * 2.0 + 1.0)
+        wait = rerun_split.start(cycles, params, what_if, rerun_split.plan(cycles, (), (), 4),
+                                 120.0)
+        assert len(children()) == 4  # every segment forked
+        wait()
+        assert children() == [], children()
+    """
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(body)], capture_output=True,
+                          text=True, timeout=300, cwd=Path(__file__).resolve().parents[2])
+    assert done.returncode == 0, done.stderr
