@@ -51,7 +51,7 @@ def test_batched_fits_equal_one_fit_per_window(seed):
     seg = np.maximum.accumulate(np.where(np.isin(np.arange(n), gaps), np.arange(n), 0))
     ends = np.sort(rng.choice(n, 300, replace=False))
     fit = FitSpan(length_s=20.0, periods=3.0, max_s=60.0, min_s=5.0)
-    got = trailing_slopes(t, x, phase, lam, seg, ends, fit)
+    got = trailing_slopes(t, x, phase, lam, seg[ends], ends, fit)
     kinds = set()
     for k, e in enumerate(ends.tolist()):
         want = _reference(t, x, phase, lam, int(seg[e]), e, fit)
@@ -81,9 +81,9 @@ def test_a_fit_does_not_depend_on_the_other_windows():
     fit = FitSpan(length_s=20.0, periods=3.0, max_s=60.0, min_s=5.0)
     ends = np.arange(200, n, 37)
     early = ends[ends < n // 2]
-    alone = [trailing_slopes(t, x, phase, lam, seg, np.array([e]), fit) for e in early]
-    half = trailing_slopes(t, x, phase, lam, seg, early, fit)
-    whole = trailing_slopes(t, x, phase, lam, seg, ends, fit)
+    alone = [trailing_slopes(t, x, phase, lam, seg[[e]], np.array([e]), fit) for e in early]
+    half = trailing_slopes(t, x, phase, lam, seg[early], early, fit)
+    whole = trailing_slopes(t, x, phase, lam, seg[ends], ends, fit)
     for k in range(len(early)):
         assert alone[k].slope[0] == half.slope[k] == whole.slope[k]
         assert alone[k].sigma[0] == half.sigma[k] == whole.sigma[k]

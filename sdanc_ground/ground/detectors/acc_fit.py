@@ -46,11 +46,11 @@ one stacked SVD (at most max_s / dt / PAD_ROWS of them a pass)."""
 
 
 def trailing_slopes(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndarray,
-                    seg_start: np.ndarray, ends: np.ndarray, fit: FitSpan) -> Slopes:
+                    first: np.ndarray, ends: np.ndarray, fit: FitSpan) -> Slopes:
     """Slope of ``x`` (m/s, so m/s^2) over the trailing fit ending at each cycle of ``ends``,
-    not before that end's ``seg_start`` cycle, with the nutation ripple (cos and sin of the
-    integrated nutation ``phase``, rad, and their drift) fitted out when the fit spans a whole
-    period of the nutation rate ``lam`` (rad/s).
+    not before the cycle ``first`` gives for that end (its stretch's start), with the nutation
+    ripple (cos and sin of the integrated nutation ``phase``, rad, and their drift) fitted out
+    when the fit spans a whole period of the nutation rate ``lam`` (rad/s).
 
     The windows are solved in batches, each padded with zero rows (which change neither the
     least-squares solution nor its covariance) to a multiple of ``PAD_ROWS``, by one stacked
@@ -66,7 +66,7 @@ def trailing_slopes(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.nda
     rate = lam[ends]
     period = np.divide(2.0 * math.pi, rate, out=np.full(n, np.inf), where=rate > 0.0)
     length = np.minimum(np.maximum(fit.length_s, fit.periods * period), fit.max_s)
-    start = np.maximum(seg_start[ends], np.searchsorted(t, t[ends] - length))
+    start = np.maximum(np.asarray(first, dtype=np.int64), np.searchsorted(t, t[ends] - length))
     span = t[ends] - t[start]
     valid = (span >= fit.min_s) & (ends - start >= MIN_ROWS)
     ripple = span >= period
@@ -119,9 +119,7 @@ def trailing_slope(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndar
     """``trailing_slopes`` at one window end ``e`` whose stretch starts at cycle ``s0``:
     (slope, its one-sigma, first cycle used, ripple fitted), or None when the stretch is too
     short."""
-    seg = np.zeros(len(t), dtype=np.int64)
-    seg[e] = s0
-    one = trailing_slopes(t, x, phase, lam, seg, np.array([e]), fit)
+    one = trailing_slopes(t, x, phase, lam, np.array([s0]), np.array([e]), fit)
     if not one.valid[0]:
         return None
     return float(one.slope[0]), float(one.sigma[0]), int(one.start[0]), bool(one.ripple[0])

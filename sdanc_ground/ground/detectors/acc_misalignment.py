@@ -33,8 +33,8 @@ def detect_misalignment(view: DetectionView, pair: PairSignals, failed_from_s: f
     est = np.full(nw, np.nan)
     sig = np.full(nw, np.nan)
     wanted = (t[pair.ends] < failed_from_s) & (pair.spin[pair.ends] >= slow)
-    fits = trailing_slopes(t, half, pair.phase, pair.lam, pair.seg_start, pair.ends[wanted],
-                           span)
+    ends = pair.ends[wanted]
+    fits = trailing_slopes(t, half, pair.phase, pair.lam, pair.seg_start[ends], ends, span)
     for j, k in enumerate(np.flatnonzero(wanted).tolist()):
         if not (fits.valid[j] and fits.ripple[j]):
             continue

@@ -67,7 +67,7 @@ def _failures(view: DetectionView, pair: PairSignals) -> list[Anomaly]:
     span = FitSpan(cfg.fit_s, cfg.fit_periods, cfg.max_fit_s, cfg.min_fit_s)
     rate = np.zeros(nw)
     bound = np.full(nw, np.inf)
-    fits = trailing_slopes(t, cm, phase, lam, seg_start, ends, span)
+    fits = trailing_slopes(t, cm, phase, lam, seg_start[ends], ends, span)
     for k in np.flatnonzero(fits.valid).tolist():
         e, s, a, sigma = int(ends[k]), int(fits.start[k]), float(fits.slope[k]), \
             float(fits.sigma[k])

@@ -44,7 +44,7 @@ from telemetry_schemas import dbc_text
 from ... import __version__
 from ...telemetry.mcap_channels import METADATA_NAME, topic_of
 from ...telemetry.mcap_writer import McapWriter
-from ...telemetry.recording import Recording
+from ...telemetry.recording import CLOCK_KINDS, Recording
 from ..events import Anomaly
 from . import mcap_records as mr
 from .ground_channels import (
@@ -60,7 +60,7 @@ PRODUCT_METADATA_NAME = "sdanc_ground"
 FRAMING_DAMAGE = ("bad_crc", "truncated", "garbage", "oversized")
 """Decode issue kinds after which an MCAP is re-encoded from its frames rather than copied (the
 library would fail on them, or inflate an oversized chunk whole)."""
-CLOCK_TOPICS = (topic_of("acc_sample"), topic_of("housekeeping"))
+CLOCK_TOPICS = tuple(topic_of(kind) for kind in CLOCK_KINDS)
 """Telemetry channels that carry one message per control cycle with its ``sclk_ms``."""
 BLOCK_CYCLES = 1024
 """Cycles whose ground messages are built at once: large enough for the per-column bulk
