@@ -206,6 +206,22 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
     return np.where(nutation < max_nutation_rad, alpha, 0.0)
 
 
+def sink_end_sigma(t: np.ndarray, sink_alpha: np.ndarray, tau_s: np.ndarray,
+                   settings: SmootherSettings = SmootherSettings()) -> np.ndarray:
+    """The one-sigma of the sink's share of the spin acceleration (rad/s^2 per cycle) that the
+    pass's two ends add: the smoothed H_t^2 there carries the smoother's end transients
+    (``start_rel``, ``end_rel``, decaying at the filter's time constant ``tau_s``, s per cycle),
+    whose slope a centred 10 s window reads as a sink for half its length plus
+    ``sink_end_taus`` time constants; there the sink read is trusted to ``sink_end_rel`` of
+    itself, so the events overrule it."""
+    out = np.zeros(len(t))
+    if len(t):
+        start = t < t[0] + 5.0 + settings.sink_end_taus * float(tau_s[0])
+        end = t > t[-1] - 5.0 - settings.sink_end_taus * float(tau_s[-1])
+        out[start | end] = settings.sink_end_rel * np.abs(sink_alpha[start | end])
+    return out
+
+
 def axis_drift(t: np.ndarray, x: np.ndarray, impulse: np.ndarray, spin_torque: np.ndarray,
                spin: np.ndarray, sun_rate_offset: np.ndarray, inertia) -> np.ndarray:
     """How far the torques turned the momentum's direction since the pass start, rad, (n, 2) on
@@ -321,7 +337,9 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                                     sink_limit if round_ == 0 else math.pi / 2.0)
         above = np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
                            inertia.iz * spin) >= sink_limit
-        sink_sigma = np.where(above, smoother.sink_large_angle_rel * np.abs(sink_alpha), 0.0)
+        sink_sigma = np.hypot(np.where(above, smoother.sink_large_angle_rel
+                                       * np.abs(sink_alpha), 0.0),
+                              sink_end_sigma(t, sink_alpha, sm.tau_s, smoother))
         wt = np.hypot(sm.x[:, 0], sm.x[:, 1])
         gate = wt > 6.0 * model.quantum
         cross = crossings(t, sm.x[:, 0], gate)

@@ -33,6 +33,16 @@ class SmootherSettings:
         "estimate makes wrong by up to 10 % at 30 deg) expects no sink effect on the spin; later "
         "rounds, smoothed on the fitted spin, read it there too (sink_large_angle_rel)",
         unit="deg", lo=0.0, hi=90.0)
+    sink_end_taus: float = setting(
+        2.0, "the sink's share of the spin acceleration is read off the 10 s slope of the "
+        "smoothed H_t^2, which at the pass's ends carries the smoother's end transient "
+        "(start_rel, end_rel): over half the window plus this many filter time constants at "
+        "each end it is trusted only to sink_end_rel", lo=0.0)
+    sink_end_rel: float = setting(
+        1.0, "relative one-sigma of the sink's share of the spin acceleration near the pass's "
+        "ends (sink_end_taus), so the events there overrule an end transient read as a sink "
+        "(the spin over the last three sun pulses read z RMS 3.5 over 20 ground-accuracy runs "
+        "without it, 1.1 with it)", lo=0.0)
     sink_large_angle_rel: float = setting(
         0.5, "relative one-sigma of the sink's share of the spin acceleration above "
         "sink_model_max_nutation_deg (read there from the second round on): it is read off the "
@@ -103,9 +113,10 @@ class SpinFitSettings:
         20, "events of one kind needed before their observed scatter replaces their a-priori "
         "sigma", lo=2)
     min_scatter: float = setting(
-        0.05, "the smallest observed scatter of a kind of event, relative to its a-priori "
-        "sigma, that is believed (with at least min_events_for_scatter of them)", lo=1e-4,
-        hi=1.0)
+        0.01, "the smallest observed scatter of a kind of event, relative to its a-priori "
+        "sigma, that is believed (with at least min_events_for_scatter of them): the sun "
+        "pulses' scatter with the wobble fitted is 0.006-0.02 of it (40 campaign runs)",
+        lo=1e-4, hi=1.0)
     firing_phase_rel: float = setting(
         0.1, "relative one-sigma of the axial firings' nutation phase (read off the smoothed "
         "states) in a spin fitted to zero crossings only: at low spin few crossings share the "
@@ -115,10 +126,10 @@ class SpinFitSettings:
         "biases the crossing-only spin as long as the fit holds its level (knots 10 s apart at "
         "one slope: about three knot intervals)", unit="s", lo=0.1)
     sun_wobble_residual: float = setting(
-        0.03, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
+        0.015, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
         "(low spin: one a minute at 1 rpm), the share of their a-priori sigma (the unfitted "
-        "wobble, smoother.sun_jitter_per_rad) taken to remain: passes with many pulses show "
-        "0.03-0.05 of it; twice that for margin", lo=0.0, hi=1.0)
+        "wobble, smoother.sun_jitter_per_rad) taken to remain: the pulses' scatter with the "
+        "wobble fitted is 0.006-0.02 of it (40 campaign runs)", lo=0.0, hi=1.0)
     alpha_change_sigma: float = setting(
         2e-6, "how much the spin acceleration may wander between knots at constant thrust (the "
         "omega_x omega_y term of eq. 31 and the sink average out over a knot)", unit="rad/s^2",

@@ -7,9 +7,9 @@ calibration is benchmarks/bench_calibration.py.
 The low-spin end (ground-accuracy-low: 5-35 rpm spin-downs to the 1 rpm coast, a sun pulse a
 minute there, no dissipation) holds the same bounds for the nutation angle, the transverse rates
 and the power at 0 W (the start transient of the runs that begin with a nutation control arc,
-the rates' error model and the power's absolute term: docs/accuracy.md, "Low spin"). Its spin
-rate is only held to the upper bound and the mean: it reads over-covered there (RMS 0.55 over
-20 runs; docs/accuracy.md)."""
+the rates' error model and the power's absolute term: docs/accuracy.md, "Low spin"), and the
+spin rate too (the sun pulses' observed scatter believed down to 0.01 of their a-priori sigma,
+the sink's share of the spin acceleration trusted less at the pass's ends: docs/accuracy.md)."""
 
 from __future__ import annotations
 
@@ -17,8 +17,6 @@ import pandas as pd
 
 from sdanc_ground.campaign.outcome import (
     CALIBRATED,
-    CALIBRATION_MEAN,
-    CALIBRATION_RMS,
     calibration_table,
 )
 from sdanc_ground.campaign.run import run_one
@@ -46,8 +44,4 @@ def test_normalized_errors_are_calibrated(tmp_path):
 def test_low_spin_sigmas_are_calibrated(tmp_path):
     table = _table("ground-accuracy-low", LOW_RUNS, tmp_path).set_index("quantity")
     assert (table["runs"] == LOW_RUNS).all()
-    for quantity in ("nutation angle", "omega_x", "omega_y", "dissipated power"):
-        assert table.loc[quantity, "within"], table.to_string()
-    spin = table.loc["spin rate"]
-    assert spin["rms"] <= CALIBRATION_RMS[1] and abs(spin["mean"]) <= CALIBRATION_MEAN, \
-        table.to_string()
+    assert table["within"].all(), table.to_string()
