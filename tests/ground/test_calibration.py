@@ -13,6 +13,7 @@ the sink's share of the spin acceleration trusted less at the pass's ends: docs/
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from sdanc_ground.campaign.outcome import (
@@ -20,7 +21,7 @@ from sdanc_ground.campaign.outcome import (
     calibration_table,
 )
 from sdanc_ground.campaign.run import run_one
-from sdanc_ground.campaign.spec import load_spec
+from sdanc_ground.campaign.spec import load_spec, plan
 
 RUNS = 8
 LOW_RUNS = 8
@@ -45,3 +46,22 @@ def test_low_spin_sigmas_are_calibrated(tmp_path):
     table = _table("ground-accuracy-low", LOW_RUNS, tmp_path).set_index("quantity")
     assert (table["runs"] == LOW_RUNS).all()
     assert table["within"].all(), table.to_string()
+
+
+def test_the_spin_at_the_pass_end_is_not_bent_by_the_end_transient(passes):
+    """ground-accuracy run 0 (57 rpm, 0.9 W, the sun from 44 s to the end): over the last 5 s the
+    smoothed H_t^2 carries the smoother's end transient, whose slope would read as a sink and
+    bend the best spin off the last sun pulses. Trusted only to its own size there (the default),
+    the spin's z stays near 1; trusted as in the middle of the pass, it does not."""
+    p = plan(load_spec("ground-accuracy", runs=1), 0)
+    passes.sim("acc-run0", "nominal", p.overrides)
+    truth = passes.truth("acc-run0")
+
+    def last_z(overrides: tuple[str, ...], key: str) -> float:
+        rec = passes.replay("acc-run0", overrides=overrides, key=key).reconstruction
+        t = rec.t.to_numpy()
+        z = (rec.best_spin_rpm - np.interp(t, truth.t, truth.spin_rpm)) / rec.sigma_spin_rpm
+        return float(np.sqrt(np.mean(z[t > t[-1] - 5.0] ** 2)))
+
+    assert last_z((), "acc-run0") < 1.5
+    assert last_z(("smoother.sink_end_rel=0",), "acc-run0-trusted") > 3.0
