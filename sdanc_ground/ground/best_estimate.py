@@ -326,15 +326,19 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     table = GainTable.build(inertia, model, h, 0.8 * float(spin.min()), 1.25 * float(spin.max()))
     # the spin thrusters only spin down: their torque opposes the spin, N m along body z
     spin_torque = -params.spin_torque_nm * cycles.spin_on.astype(float)
-    for round_ in range(smoother.iterations):
+    sink_limit = math.radians(smoother.sink_model_max_nutation_deg)
+
+    def spin_round(spin: np.ndarray, first: bool) -> tuple:
+        """One round: smooth on ``spin``, fit the spin to the events. Returns the fit and what
+        the events-only fit reuses; the round's per-cycle temporaries (the smoothed states
+        among them) are gone before the next round smooths again."""
         # the first round smooths on the prior spin (at large nutation the onboard estimate can
         # be far off): the H_t^2 growth it reads there would only echo that error back. Later
         # rounds read the sink at any angle, above the limit with a relative sigma, so the
         # crossings overrule a growth that a spin error made
-        sink_limit = math.radians(smoother.sink_model_max_nutation_deg)
         sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
         sink_alpha = sink_spin_rate(t, sm.x, u, spin, inertia,
-                                    sink_limit if round_ == 0 else math.pi / 2.0)
+                                    sink_limit if first else math.pi / 2.0)
         above = np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
                            inertia.iz * spin) >= sink_limit
         sink_sigma = np.hypot(np.where(above, smoother.sink_large_angle_rel
@@ -345,7 +349,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         cross = crossings(t, sm.x[:, 0], gate)
         # timing error of a crossing: the state's sigma over the slope of omega_x there
         slope = np.maximum(wt * spin * inertia.nutation_ratio(), 1e-9)
-        sig_cross = float(np.median(sm.sigma[:, 0] / slope)) if len(t) else h
+        sig_cross = max(float(np.median(sm.sigma[:, 0] / slope)) if len(t) else h, 1e-4)
         ht2 = (inertia.ix * sm.x[:, 0]) ** 2 + (inertia.iy * sm.x[:, 1]) ** 2
         hz = inertia.iz * spin
         offset = (np.sqrt(ht2 + hz * hz) - hz) / inertia.transverse
@@ -355,16 +359,20 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         wobble = (np.column_stack([inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]])
                   / hz[:, None] - axis_drift(t, sm.x, u * inertia.iy, spin_torque, spin, offset,
                                              inertia))
-        fit = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
+        fit = fit_spin(t, spin, sun_s, cross, sig_cross, inertia.nutation_ratio(),
                        switches, cycles.spin_on, sun_rate_offset=offset, sun_jitter_rad=jitter,
                        firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
                                                  spin * inertia.nutation_ratio(), h, inertia),
                        sink_alpha=sink_alpha, sink_sigma=sink_sigma,
                        sun_wobble=wobble, settings=spin_fit)
+        return fit, cross, sig_cross, offset, jitter, wobble
+
+    for round_ in range(smoother.iterations):
+        fit, cross, sig_cross, offset, jitter, wobble = spin_round(spin, round_ == 0)
         spin = np.abs(fit.spin).clip(1e-3)
     # the same events, nothing assumed of the firings: where they did not act as commanded, the
     # sink share above (H_t^2 less their commanded effect) bends the best spin to them
-    events_only = fit_spin(t, spin, sun_s, cross, max(sig_cross, 1e-4), inertia.nutation_ratio(),
+    events_only = fit_spin(t, spin, sun_s, cross, sig_cross, inertia.nutation_ratio(),
                            switches, np.ones(len(t), dtype=bool), sun_rate_offset=offset,
                            sun_jitter_rad=jitter, sun_wobble=wobble, settings=spin_fit)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))

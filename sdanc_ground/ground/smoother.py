@@ -187,6 +187,9 @@ def smooth(
     else:
         prior, post, out, innov = [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * n
         smoother_kernel.passes(*(v.tolist() for v in inputs), prior, post, out, innov)
-    sigma = np.sqrt(table.p_smooth_diag[idx])
-    return Smoothed(np.array(out).reshape(n, 4), sigma, np.array(innov, dtype=float),
-                    np.sqrt(table.p_noise_diag[idx]), table.tau_s[idx])
+    del prior, post  # the filter's states: only the backward pass needs them
+    # the square roots taken on the table's rows, not on every cycle's copy of them; asarray
+    # keeps the compiled passes' arrays as they are (the Python passes' lists become arrays)
+    return Smoothed(np.asarray(out, dtype=float).reshape(n, 4),
+                    np.sqrt(table.p_smooth_diag)[idx], np.asarray(innov, dtype=float),
+                    np.sqrt(table.p_noise_diag)[idx], table.tau_s[idx])

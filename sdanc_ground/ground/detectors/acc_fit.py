@@ -35,9 +35,10 @@ class Slopes:
     valid: np.ndarray
 
 
-BATCH_ROWS = 1 << 19
-"""Padded rows of the windows solved at once (a batch's design matrices take 6 x 8 bytes a
-row: 24 MB)."""
+BATCH_ROWS = 1 << 18
+"""Padded rows of the windows solved at once: a batch holds about 25 arrays of 8 bytes a row
+(the design and its SVD factors, 6 columns each; the indices, masks and columns), 50 MB; twice
+that was the detection stage's peak on a 6 h pass."""
 MIN_ROWS = 8
 """No fit from fewer than this many cycles past the first."""
 PAD_ROWS = 64
