@@ -165,10 +165,15 @@ def sink_residual(wx: np.ndarray, wy: np.ndarray, impulse: np.ndarray, inertia) 
     return ht2 - np.concatenate(([0.0], np.cumsum(firing)[:-1]))
 
 
+SINK_WINDOW_S = 10.0
+"""The centred window of the sink's slope of H_t^2 (``_slope_10s``) and of its mean, s."""
+
+
 def _slope_10s(t: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """The least-squares slope of g over a centred 10 s window at each sample (g's unit / s)."""
+    """The least-squares slope of g over a centred ``SINK_WINDOW_S`` window at each sample (g's
+    unit / s)."""
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    n = max(3, int(round(10.0 / h)))
+    n = max(3, int(round(SINK_WINDOW_S / h)))
     ts, gs = pd.Series(t), pd.Series(g)
     slope = (gs.rolling(n, center=True, min_periods=3).cov(ts)
              / ts.rolling(n, center=True, min_periods=3).var()).to_numpy()
@@ -183,7 +188,7 @@ def sink_growth_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, inertia) -> np
     g = sink_residual(x[:, 0], x[:, 1], u * inertia.iy, inertia)
     ht2 = (inertia.ix * x[:, 0]) ** 2 + (inertia.iy * x[:, 1]) ** 2
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    mean = pd.Series(ht2).rolling(max(3, int(round(10.0 / h))), center=True,
+    mean = pd.Series(ht2).rolling(max(3, int(round(SINK_WINDOW_S / h))), center=True,
                                   min_periods=1).mean().to_numpy()
     return _slope_10s(t, g) / np.maximum(2.0 * mean, 1e-300)
 
@@ -208,17 +213,24 @@ def sink_spin_rate(t: np.ndarray, x: np.ndarray, u: np.ndarray, spin: np.ndarray
 
 def sink_end_sigma(t: np.ndarray, sink_alpha: np.ndarray, tau_s: np.ndarray,
                    settings: SmootherSettings = SmootherSettings()) -> np.ndarray:
-    """The one-sigma of the sink's share of the spin acceleration (rad/s^2 per cycle) that the
-    pass's two ends add: the smoothed H_t^2 there carries the smoother's end transients
-    (``start_rel``, ``end_rel``, decaying at the filter's time constant ``tau_s``, s per cycle),
-    whose slope a centred 10 s window reads as a sink for half its length plus
-    ``sink_end_taus`` time constants; there the sink read is trusted to ``sink_end_rel`` of
-    itself, so the events overrule it."""
+    """The one-sigma of the sink's share of the spin acceleration ``sink_alpha`` (rad/s^2 per
+    cycle) that the pass's two ends add (the caller adds it in quadrature to the large-angle
+    term). The smoothed H_t^2 there carries the smoother's end transients (``start_rel``,
+    ``end_rel``), which decay at the filter's time constant ``tau_s`` (s per cycle) as in
+    ``transverse_model_rel``: until they have decayed by ``sink_end_taus`` time constants, and
+    for half the slope's window (``SINK_WINDOW_S``) beyond, the sink read is trusted only to
+    ``sink_end_rel`` of itself, so the events overrule it. The zone is a few seconds at high spin
+    (7 s at 57 rpm) and minutes at 1-2 rpm, where one time constant lasts 90-240 s."""
     out = np.zeros(len(t))
-    if len(t):
-        start = t < t[0] + 5.0 + settings.sink_end_taus * float(tau_s[0])
-        end = t > t[-1] - 5.0 - settings.sink_end_taus * float(tau_s[-1])
-        out[start | end] = settings.sink_end_rel * np.abs(sink_alpha[start | end])
+    if not len(t):
+        return out
+    h = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    decay = np.cumsum(h / np.maximum(tau_s, h))
+    half = 0.5 * SINK_WINDOW_S
+    start_end = t[np.flatnonzero(decay - decay[0] < settings.sink_end_taus)[-1]] + half
+    end_start = t[np.flatnonzero(decay[-1] - decay < settings.sink_end_taus)[0]] - half
+    zone = (t <= start_end) | (t >= end_start)
+    out[zone] = settings.sink_end_rel * np.abs(sink_alpha[zone])
     return out
 
 

@@ -36,13 +36,14 @@ class SmootherSettings:
     sink_end_taus: float = setting(
         2.0, "the sink's share of the spin acceleration is read off the 10 s slope of the "
         "smoothed H_t^2, which at the pass's ends carries the smoother's end transient "
-        "(start_rel, end_rel): over half the window plus this many filter time constants at "
-        "each end it is trusted only to sink_end_rel", lo=0.0)
+        "(start_rel, end_rel): until it has decayed by this many filter time constants (to "
+        "e^-2 of itself), and half the window beyond, it is trusted only to sink_end_rel",
+        lo=0.0)
     sink_end_rel: float = setting(
         1.0, "relative one-sigma of the sink's share of the spin acceleration near the pass's "
         "ends (sink_end_taus), so the events there overrule an end transient read as a sink "
-        "(the spin over the last three sun pulses read z RMS 3.5 over 20 ground-accuracy runs "
-        "without it, 1.1 with it)", lo=0.0)
+        "(with spin_fit.min_scatter 0.01, the spin over the last three sun pulses read z RMS "
+        "3.5 over 20 ground-accuracy runs without it, 1.1 with it)", lo=0.0)
     sink_large_angle_rel: float = setting(
         0.5, "relative one-sigma of the sink's share of the spin acceleration above "
         "sink_model_max_nutation_deg (read there from the second round on): it is read off the "
@@ -115,8 +116,8 @@ class SpinFitSettings:
     min_scatter: float = setting(
         0.01, "the smallest observed scatter of a kind of event, relative to its a-priori "
         "sigma, that is believed (with at least min_events_for_scatter of them): the sun "
-        "pulses' scatter with the wobble fitted is 0.006-0.02 of it (40 campaign runs)",
-        lo=1e-4, hi=1.0)
+        "pulses' scatter with the wobble fitted is 0.006-0.02 of it (40 campaign runs); at 0.05 "
+        "the ground-accuracy spin read z RMS 0.80, at 0.01 0.95", lo=1e-4, hi=1.0)
     firing_phase_rel: float = setting(
         0.1, "relative one-sigma of the axial firings' nutation phase (read off the smoothed "
         "states) in a spin fitted to zero crossings only: at low spin few crossings share the "
@@ -129,7 +130,8 @@ class SpinFitSettings:
         0.015, "with the wobble fitted (sun_wobble) and fewer than min_events_for_scatter pulses "
         "(low spin: one a minute at 1 rpm), the share of their a-priori sigma (the unfitted "
         "wobble, smoother.sun_jitter_per_rad) taken to remain: the pulses' scatter with the "
-        "wobble fitted is 0.006-0.02 of it (40 campaign runs)", lo=0.0, hi=1.0)
+        "wobble fitted is 0.006-0.02 of it (40 campaign runs); the low-spin runs with 6-18 "
+        "pulses read z RMS 0.2-0.4 at 0.03, 0.4-0.75 at 0.015", lo=0.0, hi=1.0)
     alpha_change_sigma: float = setting(
         2e-6, "how much the spin acceleration may wander between knots at constant thrust (the "
         "omega_x omega_y term of eq. 31 and the sink average out over a knot)", unit="rad/s^2",

@@ -49,7 +49,7 @@ def test_low_spin_sigmas_are_calibrated(tmp_path):
 
 
 def test_the_spin_at_the_pass_end_is_not_bent_by_the_end_transient(passes):
-    """ground-accuracy run 0 (57 rpm, 0.9 W, the sun from 44 s to the end): over the last 5 s the
+    """ground-accuracy run 0 (57 rpm, 0.29 W, the sun from 43 s to the end): over the last 5 s the
     smoothed H_t^2 carries the smoother's end transient, whose slope would read as a sink and
     bend the best spin off the last sun pulses. Trusted only to its own size there (the default),
     the spin's z stays near 1; trusted as in the middle of the pass, it does not."""
