@@ -54,7 +54,10 @@ def usable_cores() -> int:
 
 
 def _can_fork(workers: int) -> bool:
-    return workers >= 1 and (os.cpu_count() or 1) >= 2 and threading.active_count() == 1
+    """Forking pays only with a second core this process may run on (its affinity, not the
+    machine's count: a container pinned to one core of many gains nothing), and is safe only
+    from a process without threads."""
+    return workers >= 1 and usable_cores() >= 2 and threading.active_count() == 1
 
 
 def die_with_parent(parent_pid: int) -> None:

@@ -109,6 +109,19 @@ def test_beside_refuses_to_fork_a_threaded_process() -> None:
     """)
 
 
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
+def test_beside_does_not_fork_onto_a_single_allowed_core() -> None:
+    """A process pinned to one core (as in a container limited to one of the machine's cores)
+    runs the job itself: a worker would only share that core."""
+    _run_fresh("""
+        from sdanc_ground.parallel import usable_cores
+        assert os.cpu_count() >= 2
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+        assert usable_cores() == 1
+        assert beside(_table, 10, timeout_s=5.0) is None
+    """)
+
+
 def _orphan_check(script: str) -> None:
     """Run ``script`` as a parent that prints its worker's pid; SIGKILL it; the worker must go."""
     parent = subprocess.Popen([sys.executable, "-c", textwrap.dedent(script)],
