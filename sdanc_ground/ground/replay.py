@@ -167,7 +167,7 @@ def replay(
                                                                overrides)
     cycles = assemble(recording.columns, params.acc_counter_bits, str(input_path),
                       placement=recording.placement)
-    telemetry, report = None, None
+    telemetry, report, tables = None, None, None
     if not (copies_input(recording) and input_path.is_file()):
         # reconstruction.mcap re-encodes the frames: a worker does it now, from its own copy
         telemetry = start_telemetry(out_dir, recording,
@@ -203,6 +203,8 @@ def replay(
                          anomalies=anomalies, decode=recording.report, recording=recording,
                          metadata=metadata, input_path=input_path, summary=summary)
     except BaseException:
+        if tables is not None:
+            tables.cancel()
         if report is not None:
             report.cancel()  # a worker still waiting for the anomalies would wait forever
         if telemetry is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,47 @@ def test_results_do_not_depend_on_the_workers(passes, monkeypatch, tmp_path):
     for name in ("anomalies.json", "reconstruction.csv"):
         assert (tmp_path / "pool" / name).read_bytes().replace(b"pool", b"") == \
             (tmp_path / "alone" / name).read_bytes().replace(b"alone", b""), name
+
+
+def test_an_error_during_detection_leaves_no_worker(passes, tmp_path):
+    """The tables and the report are started in workers before the detectors run; when a
+    detector raises, the replay raises it and every worker is killed and reaped (none left
+    running or a zombie). In a fresh process, where the workers fork."""
+    path = passes.sim("fix", "fixture") / "telemetry.mcap"
+    body = f"""
+        import os
+        from pathlib import Path
+        from sdanc_ground.ground import replay as r
+
+        def children():
+            out = []
+            for p in os.listdir("/proc"):
+                if p.isdigit():
+                    try:
+                        with open(f"/proc/{{p}}/stat") as f:
+                            if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                                out.append(int(p))
+                    except (FileNotFoundError, ProcessLookupError):
+                        pass
+            return out
+
+        started = []
+        def failing(view):
+            started.append(len(children()))  # the tables' and the report's workers
+            raise RuntimeError("detector failed")
+        r.run_detectors = failing
+        try:
+            r.replay(Path({str(path)!r}), Path({str(tmp_path / "out")!r}))
+        except RuntimeError as exc:
+            assert str(exc) == "detector failed"
+        else:
+            raise AssertionError("the detector's error was lost")
+        assert started == [2], started
+        assert children() == [], children()
+    """
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(body)], capture_output=True,
+                          text=True, timeout=300, cwd=Path(__file__).resolve().parents[2])
+    assert done.returncode == 0, done.stderr
 
 
 @pytest.mark.parametrize("fraction", [0.3, 0.6, 0.9])

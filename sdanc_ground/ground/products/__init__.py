@@ -17,7 +17,6 @@ import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -47,21 +46,32 @@ class Products:
     seconds: Mapping[str, float] = field(default_factory=dict)
 
 
-Pending = Callable[[], Any]
-"""Waits for a product started ahead (``start_tables``) and returns what its writer returned."""
+class TablesJob:
+    """The CSV and Parquet tables being written (``start_tables``)."""
+
+    def __init__(self, reconstruction: pd.DataFrame, out_dir: Path, timeout_s: float) -> None:
+        self._args = (reconstruction, out_dir)
+        self._job = beside(_timed_tables, reconstruction, out_dir, timeout_s=timeout_s)
+
+    def wait(self) -> tuple[tuple[Path, Path], float]:
+        """((csv path, parquet path), wall seconds) once written (written here where no worker
+        could be forked, or it stalled past its timeout)."""
+        job, self._job = self._job, None
+        return _timed_tables(*self._args) if job is None else job.result()
+
+    def cancel(self) -> None:
+        """Stop writing them (the caller gave up: an error upstream); the worker is reaped."""
+        if self._job is not None:
+            self._job.cancel()
+            self._job = None
 
 
 def start_tables(reconstruction: pd.DataFrame, out_dir: Path,
-                 timeout_s: float = WorkerSettings().report_s) -> Pending:
+                 timeout_s: float = WorkerSettings().report_s) -> TablesJob:
     """Start writing the CSV and Parquet tables in a forked worker (the table is all they need,
-    so they are written while the detectors run); returns the function that waits for them:
-    ((csv path, parquet path), wall seconds). Where no worker can be forked, or it stalls past
-    ``timeout_s``, that function writes them itself."""
+    so they are written while the detectors run); ``TablesJob.wait`` takes them."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    job = beside(_timed_tables, reconstruction, out_dir, timeout_s=timeout_s)
-    if job is None:
-        return partial(_timed_tables, reconstruction, out_dir)
-    return job.result
+    return TablesJob(reconstruction, out_dir, timeout_s)
 
 
 def _timed_tables(reconstruction: pd.DataFrame, out_dir: Path) -> tuple[tuple[Path, Path], float]:
@@ -181,7 +191,7 @@ def _timed_draw(out_dir: Path, title: str, rec: pd.DataFrame,
 def write(
     out_dir: Path,
     *,
-    tables: Pending,
+    tables: TablesJob,
     report: ReportJob,
     telemetry: TelemetryCopy | None,
     reconstruction: pd.DataFrame,
@@ -194,7 +204,7 @@ def write(
 ) -> Products:
     """Write every product of one replay into ``out_dir`` (created if missing).
 
-    tables: the wait for the CSV and Parquet tables (``start_tables``) and report: the report
+    tables: the CSV and Parquet tables being written (``start_tables``) and report: the report
     being drawn (``start_report``), both of the same reconstruction; telemetry: the input's
     frames re-encoded (``start_telemetry``; None where the input MCAP is copied as it is; the
     file is deleted once used); reconstruction: the
@@ -219,7 +229,7 @@ def write(
     finally:
         if telemetry is not None:
             telemetry.discard()
-    (csv, parquet), seconds["tables"] = tables()
+    (csv, parquet), seconds["tables"] = tables.wait()
     page, seconds["report"] = report.result()
     return Products(csv, parquet, doc, page, mcap, seconds)
 
@@ -233,5 +243,5 @@ def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: 
     return out
 
 
-__all__ = ["Pending", "Products", "ReportJob", "TelemetryCopy", "start_report", "start_tables",
+__all__ = ["Products", "ReportJob", "TablesJob", "TelemetryCopy", "start_report", "start_tables",
            "start_telemetry", "write"]
