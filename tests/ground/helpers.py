@@ -1,8 +1,9 @@
-"""Helpers shared by the ground tests: a BLF made beside a simulated MCAP, and the comparison of
-a replay's products with a golden fixture's."""
+"""Helpers shared by the ground tests: a BLF made beside a simulated MCAP, the comparison of a
+replay's products with a golden fixture's, and this process's child processes."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -32,3 +33,17 @@ def assert_same_reconstruction(got: Path, want: Path) -> None:
         else:
             assert (a == b).all(), col
 
+
+
+def children() -> list[int]:
+    """The pids of this process's children, running or zombies (from /proc)."""
+    out = []
+    for p in os.listdir("/proc"):
+        if p.isdigit():
+            try:
+                with open(f"/proc/{p}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                        out.append(int(p))
+            except (FileNotFoundError, ProcessLookupError):
+                pass
+    return out

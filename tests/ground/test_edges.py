@@ -91,21 +91,9 @@ def test_an_error_during_detection_leaves_no_worker(passes, tmp_path):
     running or a zombie). In a fresh process, where the workers fork."""
     path = passes.sim("fix", "fixture") / "telemetry.mcap"
     body = f"""
-        import os
         from pathlib import Path
         from sdanc_ground.ground import replay as r
-
-        def children():
-            out = []
-            for p in os.listdir("/proc"):
-                if p.isdigit():
-                    try:
-                        with open(f"/proc/{{p}}/stat") as f:
-                            if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
-                                out.append(int(p))
-                    except (FileNotFoundError, ProcessLookupError):
-                        pass
-            return out
+        from tests.ground.helpers import children
 
         started = []
         def failing(view):

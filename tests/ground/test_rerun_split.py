@@ -107,23 +107,11 @@ def test_segments_after_a_failed_join_are_not_left_running(source):
     every worker is reaped (none left running or a zombie). In a fresh process, where the
     workers fork."""
     body = f"""
-        import os
         from dataclasses import replace
         from pathlib import Path
         from sdanc_ground.ground import rerun_split
         from tests.ground.test_rerun_split import _cycles
-
-        def children():
-            out = []
-            for p in os.listdir("/proc"):
-                if p.isdigit():
-                    try:
-                        with open(f"/proc/{{p}}/stat") as f:
-                            if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
-                                out.append(int(p))
-                    except (FileNotFoundError, ProcessLookupError):
-                        pass
-            return out
+        from tests.ground.helpers import children
 
         cycles, params, tunables = _cycles(Path({str(source / "telemetry.mcap")!r}))
         what_if = replace(tunables, k4_boost=tunables.k4_boost * 2.0 + 1.0)
