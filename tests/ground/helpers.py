@@ -34,7 +34,6 @@ def assert_same_reconstruction(got: Path, want: Path) -> None:
             assert (a == b).all(), col
 
 
-
 def children() -> list[int]:
     """The pids of this process's children, running or zombies (from /proc)."""
     out = []
