@@ -36,9 +36,10 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class EngineConfig:
-    """retries: how often a task that raised is tried again (a run's own failure never raises:
-    this covers the infrastructure, e.g. a full scratch disk). connect_timeout_s: how long to
-    wait for an existing scheduler before giving up (s)."""
+    """retries: how often a task that raised is tried again (a run's own failure never raises,
+    ``run.RUN_FAILURES``: this covers the infrastructure, e.g. a lost worker, and coding errors,
+    which still end as a failed row). connect_timeout_s: how long to wait for an existing
+    scheduler before giving up (s)."""
 
     retries: int = 2
     connect_timeout_s: float = 20.0

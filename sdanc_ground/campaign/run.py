@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..errors import SdancError
 from ..ground.replay import replay
 from ..simulate import save_run, simulate
 from .outcome import GROUND_COLUMNS, TRUTH_COLUMNS, ground_outcome, truth_outcome
@@ -25,6 +26,13 @@ ENGINE_COLUMNS = {"run_s": "float64", "run_cpu_s": "float64", "wall_s": "float64
 ``run_s`` and ``run_cpu_s`` the wall-clock and CPU time (s) of the run itself (simulate, save,
 replay, judge), ``wall_s`` the whole task (scratch space and kept files too), ``worker`` its
 address."""
+
+RUN_FAILURES = (SdancError, OSError, ArithmeticError, ValueError)
+"""What a run of a dispersed campaign may legitimately raise, recorded as a failed row: the
+project's own errors (a scenario refused, the plant leaving its model's domain, an unreadable
+recording), the disk, and numerical failures (numpy's LinAlgError is a ValueError). Anything else
+is a coding error: it leaves the task, so tests see it, and the engine still records the run as
+failed once its retries are spent (``engine.run_tasks``)."""
 
 WARM_MODULES = ("sdanc_ground.campaign.run", "sdanc_ground.campaign.batch",
                 "matplotlib.backends.backend_agg", "pyarrow.pandas_compat")
@@ -82,14 +90,14 @@ def worker_name() -> str:
 
 def run_task(spec: CampaignSpec, index: int, campaign_dir: str) -> dict[str, Any]:
     """A Dask task: run ``index`` in scratch space and return its full row (never raises for a
-    failure of the run itself; that becomes a failed row)."""
+    failure of the run itself, ``RUN_FAILURES``: that becomes a failed row)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix=f"sdanc-{run_dir_name(index)}-") as scratch:
         work = Path(scratch) / "run"
         r0, c0 = time.perf_counter(), time.thread_time()
         try:
             row = run_one(spec, index, work)
-        except Exception as exc:  # a run that raises is recorded, the campaign goes on
+        except RUN_FAILURES as exc:  # the run failed: recorded, the campaign goes on
             row = failed_row(spec, index, f"{type(exc).__name__}: {exc}")
         row["run_s"] = time.perf_counter() - r0
         row["run_cpu_s"] = time.thread_time() - c0

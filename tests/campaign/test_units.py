@@ -103,3 +103,28 @@ def test_progress_line_counts_and_rate() -> None:
     assert "4/10 runs" in line and "1 failed" in line and "runs/min" in line and "ETA" in line
     assert stream.getvalue().count("\r") == 2
     assert "4/10 runs (2 now, 1 failed)" in p.finish("campaign x")
+
+
+def test_a_failing_run_is_a_row_and_a_coding_error_is_not_hidden(monkeypatch, tmp_path):
+    """run_task records what a run may legitimately raise (here the plant's domain error) as a
+    failed row with its error line; a coding error (a TypeError) leaves the task instead."""
+    from sdanc_ground.campaign import run
+    from sdanc_ground.errors import SdancError
+    from tests.campaign.conftest import tiny_spec
+
+    spec = tiny_spec(1)
+
+    def domain(*args):
+        raise SdancError("energy-sink model left its domain")
+
+    monkeypatch.setattr(run, "run_one", domain)
+    row = run.run_task(spec, 0, str(tmp_path))
+    assert row["status"] == "failed"
+    assert row["error"] == "SdancError: energy-sink model left its domain"
+
+    def bug(*args):
+        raise TypeError("unsupported operand")
+
+    monkeypatch.setattr(run, "run_one", bug)
+    with pytest.raises(TypeError, match="unsupported operand"):
+        run.run_task(spec, 0, str(tmp_path))
