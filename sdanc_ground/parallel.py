@@ -246,6 +246,28 @@ def beside_fed(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside |
     return Beside(fn, args, timeout_s, fed=True)
 
 
+class Here:
+    """A job no worker could be forked for (``ahead``): ``result`` runs it in this process."""
+
+    ran_in_worker = False
+
+    def __init__(self, fn: Callable[..., Any], args: tuple) -> None:
+        self.fn, self.args = fn, args
+
+    def result(self) -> Any:
+        return self.fn(*self.args)
+
+    def cancel(self) -> None:
+        """Nothing has run yet: nothing to stop."""
+
+
+def ahead(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | Here:
+    """``beside``, or where no worker can be forked the job to run here: either way
+    ``result()`` gives ``fn(*args)`` and ``cancel()`` drops the job (the caller gave up)."""
+    job = beside(fn, *args, timeout_s=timeout_s)
+    return Here(fn, args) if job is None else job
+
+
 def beside(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | None:
     """Start ``fn(*args)`` in a forked worker that dies with this process; None where forking is
     unsafe or pointless (the caller then runs ``fn`` itself). ``timeout_s``: the longest the

@@ -109,6 +109,23 @@ def test_beside_refuses_to_fork_a_threaded_process() -> None:
     """)
 
 
+def test_ahead_runs_the_job_here_where_no_worker_can_be_forked() -> None:
+    """``ahead`` is ``beside`` or, in a process with threads, the job run here on ``result``:
+    the same value either way."""
+    _run_fresh("""
+        import threading
+        from sdanc_ground.parallel import Here, ahead
+        forked = ahead(_table, 10, timeout_s=30.0)
+        assert np.array_equal(forked.result(), _table(10)) and forked.ran_in_worker
+        stop = threading.Event()
+        threading.Thread(target=stop.wait, daemon=True).start()
+        here = ahead(_table, 10, timeout_s=30.0)
+        assert isinstance(here, Here)
+        assert np.array_equal(here.result(), _table(10)) and not here.ran_in_worker
+        stop.set()
+    """)
+
+
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="needs CPU affinity (Linux)")
 def test_beside_does_not_fork_onto_a_single_allowed_core() -> None:
     """A process pinned to one core (as in a container limited to one of the machine's cores)

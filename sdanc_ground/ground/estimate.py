@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..memory import map_large_blocks
-from ..parallel import beside
+from ..parallel import ahead
 from ..params import ControllerParams
 from . import rerun_split
 from .best_estimate import BestEstimate, best_estimate, measurement
@@ -99,8 +99,7 @@ def estimate(cycles: PassCycles, params: ControllerParams,
     def smooth_from(prior: np.ndarray, y_: np.ndarray) -> tuple[BestEstimate, float]:
         """The best estimate, smoothed in a worker: this process then never loads numba (100 MB
         of memory; the smoother is compiled on long passes) and only waits meanwhile."""
-        job = beside(smoothed_apart, prior, y_, timeout_s=timeout_s)
-        return job.result() if job is not None else smoothed(prior, y_)
+        return ahead(smoothed_apart, prior, y_, timeout_s=timeout_s).result()
 
     timeout_s = settings.worker.floor_s + settings.worker.per_cycle_s * cycles.n
     parts = rerun_split.parts_for(cycles, settings.worker.rerun_segment_min_s)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..parallel import beside, usable_cores
+from ..parallel import ahead, usable_cores
 from ..params import ControllerParams
 from ..sdanc.tunables import SdancTunables
 from .cycles import PassCycles
@@ -74,7 +74,7 @@ def start(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
              None if j == 0 else snapshots[bounds[j] - 1])
             for j, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:], strict=True))]
     per_segment_s = timeout_s / max(len(args), 1) + math.sqrt(timeout_s)
-    jobs = [beside(rerun_segment, *a, timeout_s=per_segment_s) for a in args]
+    jobs = [ahead(rerun_segment, *a, timeout_s=per_segment_s) for a in args]
 
     def result() -> tuple[RerunTrack, float]:
         tables: list[np.ndarray] = []
@@ -83,7 +83,7 @@ def start(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
             for j, (a, job) in enumerate(zip(args, jobs, strict=True)):
                 jobs[j] = None  # collected (or stepped here) from now on
                 try:
-                    table, state = job.result() if job is not None else rerun_segment(*a)
+                    table, state = job.result()
                 except ValueError:  # a snapshot that does not restore (damaged): no segment
                     if not j:
                         raise

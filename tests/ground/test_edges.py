@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sdanc_ground.ground import products, rerun_split
+from sdanc_ground import parallel
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.telemetry.frames import AccSample, SpinThrusterState
 from tests.ground.conftest import kinds
@@ -72,9 +72,7 @@ def test_results_do_not_depend_on_the_workers(passes, monkeypatch, tmp_path):
     cli = Path(sys.executable).with_name("sdanc-ground")
     subprocess.run([str(cli), "replay", str(path), "--out", str(tmp_path / "pool"), "--quiet",
                     *cut], check=True, capture_output=True, timeout=600)
-    for module, name in ((rerun_split, "beside"), (products, "beside"),
-                         (products, "beside_fed")):
-        monkeypatch.setattr(module, name, lambda *args, **kw: None)
+    monkeypatch.setattr(parallel, "_can_fork", lambda workers: False)  # every job done here
     alone = replay(path, tmp_path / "alone", overrides=(cut[1],)).reconstruction
     pooled = pd.read_parquet(tmp_path / "pool" / "reconstruction.parquet")
     pd.testing.assert_frame_equal(pooled, pd.read_parquet(tmp_path / "alone" /

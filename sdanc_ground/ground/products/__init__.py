@@ -22,7 +22,7 @@ from typing import Any
 
 import pandas as pd
 
-from ...parallel import beside, beside_fed
+from ...parallel import Beside, Here, ahead, beside, beside_fed
 from ...telemetry.recording import Recording
 from ...telemetry.report import DecodeReport
 from ..estimator_settings import WorkerSettings
@@ -46,32 +46,14 @@ class Products:
     seconds: Mapping[str, float] = field(default_factory=dict)
 
 
-class TablesJob:
-    """The CSV and Parquet tables being written (``start_tables``)."""
-
-    def __init__(self, reconstruction: pd.DataFrame, out_dir: Path, timeout_s: float) -> None:
-        self._args = (reconstruction, out_dir)
-        self._job = beside(_timed_tables, reconstruction, out_dir, timeout_s=timeout_s)
-
-    def wait(self) -> tuple[tuple[Path, Path], float]:
-        """((csv path, parquet path), wall seconds) once written (written here where no worker
-        could be forked, or it stalled past its timeout)."""
-        job, self._job = self._job, None
-        return _timed_tables(*self._args) if job is None else job.result()
-
-    def cancel(self) -> None:
-        """Stop writing them (the caller gave up: an error upstream); the worker is reaped."""
-        if self._job is not None:
-            self._job.cancel()
-            self._job = None
-
-
 def start_tables(reconstruction: pd.DataFrame, out_dir: Path,
-                 timeout_s: float = WorkerSettings().report_s) -> TablesJob:
+                 timeout_s: float = WorkerSettings().report_s) -> Beside | Here:
     """Start writing the CSV and Parquet tables in a forked worker (the table is all they need,
-    so they are written while the detectors run); ``TablesJob.wait`` takes them."""
+    so they are written while the detectors run); its ``result()``: ((csv path, parquet path),
+    wall seconds), written here where no worker could be forked or it stalled past
+    ``timeout_s``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return TablesJob(reconstruction, out_dir, timeout_s)
+    return ahead(_timed_tables, reconstruction, out_dir, timeout_s=timeout_s)
 
 
 def _timed_tables(reconstruction: pd.DataFrame, out_dir: Path) -> tuple[tuple[Path, Path], float]:
@@ -191,7 +173,7 @@ def _timed_draw(out_dir: Path, title: str, rec: pd.DataFrame,
 def write(
     out_dir: Path,
     *,
-    tables: TablesJob,
+    tables: Beside | Here,
     report: ReportJob,
     telemetry: TelemetryCopy | None,
     reconstruction: pd.DataFrame,
@@ -229,7 +211,7 @@ def write(
     finally:
         if telemetry is not None:
             telemetry.discard()
-    (csv, parquet), seconds["tables"] = tables.wait()
+    (csv, parquet), seconds["tables"] = tables.result()
     page, seconds["report"] = report.result()
     return Products(csv, parquet, doc, page, mcap, seconds)
 
@@ -243,5 +225,5 @@ def _timed(seconds: dict[str, float], name: str, fn: Callable[..., Any], *args: 
     return out
 
 
-__all__ = ["Products", "ReportJob", "TablesJob", "TelemetryCopy", "start_report", "start_tables",
+__all__ = ["Products", "ReportJob", "TelemetryCopy", "start_report", "start_tables",
            "start_telemetry", "write"]
