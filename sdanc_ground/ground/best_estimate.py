@@ -376,12 +376,20 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                        firing_phase=firing_phase(sm.x, u, cycles.axial_on_ms / 1000.0,
                                                  spin * inertia.nutation_ratio(), h, inertia),
                        sink_alpha=sink_alpha, sink_sigma=sink_sigma,
-                       sun_wobble=wobble, settings=spin_fit)
-        return fit, cross, sig_cross, offset, jitter, wobble
+                       sun_wobble=wobble, large_angle=above, settings=spin_fit)
+        return fit, cross, sig_cross, offset, jitter, wobble, bool(above.any())
 
-    for round_ in range(smoother.iterations):
-        fit, cross, sig_cross, offset, jitter, wobble = spin_round(spin, round_ == 0)
-        spin = np.abs(fit.spin).clip(1e-3)
+    # at least ``iterations`` rounds; where the nutation passes the sink model's limit, until
+    # the spin has converged (the first round expected no sink there) or large_angle_iterations
+    large, rounds = False, 0
+    while True:
+        fit, cross, sig_cross, offset, jitter, wobble, above = spin_round(spin, rounds == 0)
+        new = np.abs(fit.spin).clip(1e-3)
+        moved = float(np.max(np.abs(new - spin) / np.maximum(fit.sigma, 1e-12))) if len(t) else 0.0
+        spin, rounds, large = new, rounds + 1, large or above
+        if rounds >= smoother.iterations and (not large or moved < smoother.converged_sigmas
+                                              or rounds >= smoother.large_angle_iterations):
+            break
     # the same events, nothing assumed of the firings: where they did not act as commanded, the
     # sink share above (H_t^2 less their commanded effect) bends the best spin to them
     events_only = fit_spin(t, spin, sun_s, cross, sig_cross, inertia.nutation_ratio(),

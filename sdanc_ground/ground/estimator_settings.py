@@ -28,6 +28,15 @@ class SmootherSettings:
     iterations: int = setting(
         2, "smooth / fit rounds before the last smoothing: the second round moves the spin by "
         "far less than its sigma", lo=1, hi=10)
+    large_angle_iterations: int = setting(
+        8, "smooth / fit rounds at most where the nutation passes sink_model_max_nutation_deg: "
+        "the first round expects no sink there, so the second starts from a spin 20 % wrong at "
+        "38 deg on the unstable 4 W pass, and the rounds converge slowly (its 38 deg window's "
+        "power: +8.9 % after 3 rounds, +2.6 % after 5); they stop once the spin moves by less "
+        "than converged_sigmas", lo=1, hi=20)
+    converged_sigmas: float = setting(
+        0.1, "a large-angle pass's rounds have converged when no sample's spin moved by more "
+        "than this share of its sigma in the last round", lo=0.0)
     sink_model_max_nutation_deg: float = setting(
         10.0, "above this nutation the first round (smoothed on the prior spin, which the onboard "
         "estimate makes wrong by up to 10 % at 30 deg) expects no sink effect on the spin; later "
@@ -139,6 +148,17 @@ class SpinFitSettings:
     knot_spacing_s: float = setting(
         10.0, "longest knot interval where events are dense: a constant thrust is exact between "
         "switches, 10 s follows the sink's slow change", unit="s", lo=0.1)
+    large_angle_knot_spacing_s: float = setting(
+        2.0, "knot interval where the nutation is above smoother.sink_model_max_nutation_deg, "
+        "stretched to hold large_angle_events_per_knot events: the sink there bends the spin "
+        "(on the unstable 4 W pass its acceleration goes from -0.09 to -0.38 rad/s^2 within "
+        "10 s at 36-58 deg), and a 10 s chord misses that curve by tenths of rad/s, so the "
+        "crossings it cannot fit were rejected and the 38 deg window's power read +10 %",
+        unit="s", lo=0.1)
+    large_angle_events_per_knot: int = setting(
+        2, "events a knot interval holds at least where the nutation is large (one per knot "
+        "follows each crossing's timing error: the 4 W pass's spin then erred by 1.8 rad/s at "
+        "its end)", lo=1)
     max_knot_spacing_s: float = setting(
         120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
         unit="s", lo=1.0)

@@ -35,21 +35,36 @@ def test_thrust_error_is_fitted_not_read_as_dissipation(passes, error):
     assert np.max(np.abs(z)) < 3.0
 
 
-def test_power_within_2_percent_at_the_large_angles_of_an_unstable_pass(passes):
-    """4 W run until the nutation passes 58 deg: 5 s windows within 2 % of the window-mean truth
-    up to 31 deg (the spin fit follows the sink's spin change there), within the stated sigma
-    beyond (+10 % at 38 deg, where the spin halves within 10 s)."""
+def _large_angle_windows(passes, *overrides):
+    """The 4 W pass run until the nutation passes 58 deg, in 5 s windows: the estimate, its
+    relative error and z against the plant's power averaged over each window."""
     name = "diss-acc4-large"
     passes.sim(name, "dissipation-3w", ("dissipation.power_w=4.0", "duration_s=121"))
-    win = passes.replay(name, overrides=("detectors.dissipation.coast_window_s=5",)
-                        ).view.analysis.dissipation
+    win = passes.replay(name, key=f"{name}{'-'.join(overrides)}", overrides=(
+        "detectors.dissipation.coast_window_s=5", *overrides)).view.analysis.dissipation
     truth = passes.truth(name)
     t, p = truth.t.to_numpy(), truth.dissipation_w.to_numpy()
     true_p = np.array([p[(t >= a) & (t <= b)].mean()
                        for a, b in zip(win.t_start, win.t_end, strict=True)])
-    rel = win.power_w / true_p - 1.0
-    z = (win.power_w - true_p) / win.sigma_w
-    large = win.nutation_deg > 20.0
-    assert win.nutation_deg.max() > 35.0 and large.sum() >= 3
-    assert np.max(np.abs(rel[win.nutation_deg < 32.0])) < 0.02
+    return win, win.power_w / true_p - 1.0, (win.power_w - true_p) / win.sigma_w
+
+
+def test_power_within_2_percent_at_the_large_angles_of_an_unstable_pass(passes):
+    """Every 5 s window within 2 % of the window-mean truth up to 38 deg, where the spin falls
+    by a third within 10 s: the spin fit's knots follow the crossings there, and the rounds run
+    until the spin has converged."""
+    win, rel, z = _large_angle_windows(passes)
+    assert win.nutation_deg.max() > 35.0 and (win.nutation_deg > 20.0).sum() >= 3
+    assert np.max(np.abs(rel)) < 0.02
     assert np.max(np.abs(z)) < 3.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("overrides", [("spin_fit.large_angle_knot_spacing_s=10",
+                                        "spin_fit.large_angle_events_per_knot=6"),
+                                       ("smoother.large_angle_iterations=2",)])
+def test_large_angles_need_the_dense_knots_and_the_converged_rounds(passes, overrides):
+    """The same pass with 10 s knots at every angle, or with only two rounds, misses 2 % at
+    31 deg or beyond (+9 % at 38 deg; +2.6 % at 31 deg)."""
+    win, rel, _ = _large_angle_windows(passes, *overrides)
+    assert np.max(np.abs(rel[win.nutation_deg > 30.0])) > 0.02

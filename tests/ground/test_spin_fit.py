@@ -31,6 +31,19 @@ def test_knots_include_switches_and_follow_event_density():
     assert np.min(np.diff(sparse)[:-1]) >= 119.0
 
 
+def test_knots_follow_the_events_where_the_spin_bends():
+    events = np.arange(0.0, 100.0, 1.5)  # zero crossings 1.5 s apart
+    plain = make_knots(0.0, 100.0, np.array([]), 10.0, events)
+    bent = make_knots(0.0, 100.0, np.array([]), 10.0, events,
+                      bent=(np.array([60.0]), np.array([100.0]), 2.0, 2))
+    # before the bent span the same knots, and one at its start
+    assert np.array_equal(bent[bent < 60.0], plain[plain < 60.0]) and 60.0 in bent
+    inside = np.diff(bent[bent >= 60.0])
+    # two events a knot (3 s), the last piece up to 1.5 x
+    assert np.all(inside[:-1] == 3.0) and inside[-1] <= 4.5
+    assert np.min(np.diff(plain)[:-1]) >= 10.0
+
+
 def test_fit_from_sun_pulses_and_crossings():
     h = 0.05
     t = np.arange(0, 400, h)

@@ -63,12 +63,6 @@ class DissipationConfig:
     max_fit_nutation_deg: float = setting(8.0, "the thrust level is fitted below this nutation "
                                           "(above, the estimated amplitude degrades)", unit="deg",
                                           lo=0.0, hi=90.0)
-    large_angle_deg: float = setting(51.0, "the power's relative model error adds (theta / "
-                                     "this) ** large_angle_power: within 2 % up to 31 deg, then "
-                                     "+10 % at 38 deg (the spin halves in the unstable pass's "
-                                     "last 10 s)", unit="deg", lo=1.0, hi=90.0)
-    large_angle_power: float = setting(8.0, "how steeply that large-angle error grows with the "
-                                       "nutation (0.10 at 38 deg, 0.02 at 31 deg)", lo=1.0)
     edge_s: float = setting(5.0, "the smoother's start and end transients: no window and no "
                             "thrust fit this close to the pass's ends", unit="s", lo=0.0)
     model_floor: float = setting(0.03, "relative sigma floor of the power: what the smoothed "

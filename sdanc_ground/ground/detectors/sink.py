@@ -105,8 +105,8 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
 
     Per window a straight-line fit of H_t^2, less the firings' share at the fitted thrust level,
     against R(t) gives lambda and its uncertainty; the sigma adds the thrust level's share and
-    the relative model error ``cfg.model_floor`` plus (theta / ``cfg.large_angle_deg``) **
-    ``cfg.large_angle_power``, and an absolute term that holds at 0 W: the smoothed rates'
+    the relative model error ``cfg.model_floor`` (which covers the unstable pass's large angles:
+    +1.3 % at 38 deg), and an absolute term that holds at 0 W: the smoothed rates'
     amplitude error drifting within the window, read as a growth of H_t^2 at the relative rate
     ``cfg.amplitude_drift_rad_s2`` / Omega (1/s), i.e. a power |D| times that. Windows with
     filled cycles, or within ``cfg.edge_s`` of the pass's ends, are skipped.
@@ -141,10 +141,9 @@ def dissipation_windows(t: np.ndarray, filled: np.ndarray, wx: np.ndarray, wy: n
         # how lambda moves with g: the slope of the firings' share against R in this window
         share = float(rr @ (lin[a:b] + 2.0 * g * sq[a:b])) / den
         th2 = float(np.mean(theta2[a:b]))
-        model = cfg.model_floor + (math.sqrt(th2) / math.radians(cfg.large_angle_deg)) \
-            ** cfg.large_angle_power
         s_drift = float(np.mean(drift_w[a:b])) / max(th2, 1e-12)  # as a lambda, W / rad^2
-        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (model * lam) ** 2 + s_drift**2)
+        s_lam = math.sqrt(s_stat**2 + (share * sg) ** 2 + (cfg.model_floor * lam) ** 2
+                          + s_drift**2)
         rows.append((t[a], t[b - 1], lam * th2, s_lam * th2, math.degrees(math.sqrt(th2)),
                      lam * ref2, s_lam * ref2))
     cols = np.array(rows, dtype=float).reshape(-1, 7).T
