@@ -24,13 +24,15 @@ from .estimator_settings import SmootherSettings, SpinFitSettings
 from .events import runs
 from .smoother import GainTable, SmootherModel, smooth, transition
 from .spin_fit import _cumulative, fit_spin
+from .spin_ripple import spin_ripple
 
 
 @dataclass(frozen=True)
 class BestEstimate:
     """The ground best estimate per cycle (SI) with one-sigma uncertainties.
 
-    omega_x, omega_y: rad/s; spin_rate: rad/s; alpha_z: rad/s^2; misalignment: rad;
+    omega_x, omega_y: rad/s; spin_rate: the body's spin, rad/s (the fitted nutation-period mean
+    plus its ripple, ``spin_ripple``); alpha_z: the fit's, rad/s^2; misalignment: rad;
     nutation_rad: rad; sigma_*: the one-sigma of each; innovation: the smoother's forward
     residual, rad/s. sun_intervals, crossing_intervals, rejected_events: what the spin fit used.
     events_spin_rate: rad/s, the spin fitted to the same events with nothing assumed of the
@@ -397,8 +399,10 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                            sun_jitter_rad=jitter, sun_wobble=wobble, settings=spin_fit)
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
+    # the body's own spin: the fitted one is its mean over a nutation period (``spin_ripple``)
+    body_spin = (spin + spin_ripple(wx, wy, spin, inertia)).clip(1e-3)
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
-    hz = inertia.iz * spin
+    hz = inertia.iz * body_spin
     nut = np.arctan2(ht, hz)
     # the smoother's error from the quantization (its gains' own noise model assumes process
     # noise the plant does not have: 5-18x the errors at 10-25 rpm) and the model errors it
@@ -420,7 +424,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     sig_nut = np.hypot(np.hypot(noise_ht / np.hypot(ht, hz), amplitude * nut),
                        nut * sig_spin / spin)
     return BestEstimate(
-        omega_x=wx, omega_y=wy, spin_rate=spin, alpha_z=fit.alpha,
+        omega_x=wx, omega_y=wy, spin_rate=body_spin, alpha_z=fit.alpha,
         misalignment=-sm.x[:, 3] * km / params.acc_radius_m, nutation_rad=nut,
         sigma_omega_x=sig_wx, sigma_omega_y=sig_wy,
         sigma_spin_rate=sig_spin, sigma_nutation_rad=sig_nut,

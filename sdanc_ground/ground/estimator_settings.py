@@ -111,10 +111,6 @@ class SpinFitSettings:
     crossing_systematic: float = setting(
         1e-5, "relative one-sigma floor of a spin fitted to zero crossings only (the firing "
         "phase residue; calibrated over the ground-accuracy campaign)", lo=0.0)
-    sun_systematic: float = setting(
-        2e-6, "relative one-sigma floor of a spin fitted to sun pulses (the nutation term of "
-        "their rate; the fit's own sigma alone reads z RMS 1.09 over the ground-accuracy "
-        "campaign)", lo=0.0)
     sink_model_s: float = setting(
         2.0, "one-sigma error of a spin fitted to zero crossings only, per rad/s^2 of the "
         "energy sink's share of the spin acceleration (that share is read off the smoothed "

@@ -416,7 +416,8 @@ def fit_spin(
     # systematic floors: what the scatter cannot show, relative to the spin rate. Fitted to
     # zero crossings only: the firing phase residue and the energy sink's share of the spin
     # acceleration, which the fit takes from the smoothed states (sink_alpha); with sun pulses:
-    # the nutation model of their rate, and over a short span the pulses' own precision.
+    # over a short span the pulses' own precision (the spin's ripple with the nutation, which a
+    # floor here once covered, is estimated: ``spin_ripple``).
     floor = np.full(len(t), settings.crossing_systematic)
     if sink_alpha is not None:
         floor = np.hypot(floor, settings.sink_model_s * np.abs(sink_alpha)
@@ -426,7 +427,6 @@ def fit_spin(
         sa, sb = _merge_spans(edges[:-1][keep_sun], edges[1:][keep_sun])
         i = np.searchsorted(sa, t, side="right") - 1
         in_sun = (i >= 0) & (t <= sb[np.maximum(i, 0)])
-        floor[in_sun] = settings.sun_systematic
         # a short sun span: the spin its pulses alone give (a line through N phases of one-sigma
         # s over T seconds: s sqrt(12 / N) / T), which the crossings before it, biased by what
         # the floors above cover, can pull through the fit's constant thrust acceleration. s is
@@ -437,8 +437,7 @@ def fit_spin(
             alone = (float(np.median(sun_sigma[here])) * scatter * math.sqrt(12.0 / here.sum())
                      / (hi - lo))
             mine = in_sun & (t >= lo) & (t <= hi)
-            floor[mine] = np.hypot(settings.sun_systematic,
-                                   alone / np.maximum(np.abs(prior_spin[mine]), 1e-3))
+            floor[mine] = alone / np.maximum(np.abs(prior_spin[mine]), 1e-3)
     if firing_phase is not None:
         floor[~in_sun] = np.hypot(floor[~in_sun], settings.firing_phase_rel
                                   * _firing_phase_rate(t, firing_phase,

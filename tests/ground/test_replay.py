@@ -115,6 +115,11 @@ def test_accuracy_on_the_paper_scenarios(passes, scenario):
     best_err = np.abs(rec.best_spin_rpm[conv] - spin) / spin
     assert rerun_err.max() < 0.005
     assert best_err.max() < 0.001
+    # the sigma holds at 30 deg too: the fitted spin is a nutation-period mean, and the body's
+    # own spin ripples about it by 0.03 rpm there (z RMS 25 on paper-fig4-5 before the ripple
+    # was estimated)
+    z = (rec.best_spin_rpm[conv] - spin) / rec.sigma_spin_rpm[conv]
+    assert np.sqrt(np.mean(z**2)) < 2.0
     nut = truth.nutation_deg[conv]
     best_nut = np.abs(rec.best_nutation_deg[conv] - nut)
     rerun_nut = np.abs(rec.nutation_deg[conv] - nut)
