@@ -319,6 +319,27 @@ def gap_spin_sigma(spin: np.ndarray, sigma: np.ndarray, filled: np.ndarray) -> n
     return out
 
 
+def gap_rates_sigma(wt: np.ndarray, filled: np.ndarray, tau_s: np.ndarray, h: float,
+                    settings: SmootherSettings = SmootherSettings()) -> np.ndarray:
+    """The one-sigma (rad/s) a telemetry gap leaves in omega_x, omega_y per cycle. Inside a gap
+    the smoother reads the accumulators joined across it as data, so its rates there are not
+    the body's: ``gap_rel`` of the larger rate amplitude (wt, rad/s) within three filter time
+    constants of the gap's edges, decaying at the time constant (``tau_s``, s per cycle; h the
+    cycle, s) on either side of it (the forward pass carries it after the gap, the backward
+    pass before it); 0 away from gaps."""
+    out = np.zeros(len(wt))
+    decay = np.cumsum(h / np.maximum(tau_s, h))  # filter time constants from the start
+    for i, j in runs(filled):
+        near = slice(int(np.searchsorted(decay, decay[i] - 3.0)),
+                     int(np.searchsorted(decay, decay[j - 1] + 3.0, side="right")))
+        amp = settings.gap_rel * float(np.max(wt[near]))
+        lo = int(np.searchsorted(decay, decay[i] - 20.0))
+        hi = int(np.searchsorted(decay, decay[j - 1] + 20.0, side="right"))
+        d = np.concatenate((decay[i] - decay[lo:i], np.zeros(j - i), decay[j:hi] - decay[j - 1]))
+        out[lo:hi] = np.maximum(out[lo:hi], amp * np.exp(-d))
+    return out
+
+
 def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: ControllerParams,
                   y: np.ndarray, smoother: SmootherSettings = SmootherSettings(),
                   spin_fit: SpinFitSettings = SpinFitSettings()) -> BestEstimate:
@@ -415,14 +436,16 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     noise_x, noise_y = np.hypot(sm.sigma_noise[:, 0], fire), np.hypot(sm.sigma_noise[:, 1], fire)
     sig_wx = np.hypot(noise_x, np.hypot(smoother.omega_x_model_rel, rel) * wt)
     sig_wy = np.hypot(noise_y, np.hypot(smoother.omega_y_model_rel, rel) * wt)
+    gap = gap_rates_sigma(wt, cycles.filled, sm.tau_s, h, smoother)
+    sig_wx, sig_wy = np.hypot(sig_wx, gap), np.hypot(sig_wy, gap)
     sig_spin = gap_spin_sigma(spin, fit.sigma, cycles.filled)
     # the nutation angle: the rates' noise and firing errors and their amplitude errors (of the
-    # sink's lag only its amplitude share), and the spin error in Iz * omega_z
+    # sink's lag only its amplitude share), a gap's, and the spin error in Iz * omega_z
     noise_ht = np.hypot(inertia.ix * noise_x, inertia.iy * noise_y) / math.sqrt(2.0)
     amplitude = np.hypot(np.hypot(smoother.nutation_model_rel, shared),
                          smoother.sink_amplitude_share * sink)
-    sig_nut = np.hypot(np.hypot(noise_ht / np.hypot(ht, hz), amplitude * nut),
-                       nut * sig_spin / spin)
+    sig_nut = np.hypot(np.hypot(np.hypot(noise_ht, inertia.transverse * gap) / np.hypot(ht, hz),
+                                amplitude * nut), nut * sig_spin / spin)
     return BestEstimate(
         omega_x=wx, omega_y=wy, spin_rate=body_spin, alpha_z=fit.alpha,
         misalignment=-sm.x[:, 3] * km / params.acc_radius_m, nutation_rad=nut,

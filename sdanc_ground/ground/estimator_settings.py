@@ -96,6 +96,12 @@ class SmootherSettings:
         0.084, "the same at the pass's last sample: the smoothed state there is the filter's, "
         "which has not seen its latest errors corrected (measured 2-30 % by run; the same fit)",
         lo=0.0)
+    gap_rel: float = setting(
+        1.0, "relative one-sigma of omega_x, omega_y inside a telemetry gap, of the rates' "
+        "amplitude at its edges, decaying at the filter's time constant either side: the "
+        "smoother reads the accumulators joined across the gap as data (garbage.blf, a 7 s gap "
+        "at 60 rpm: the nutation read 0.03-0.26 deg for a true 2.9, at a sigma of 5e-4 deg; "
+        "1.95 for 2.67 just after it)", lo=0.0)
     sun_jitter_per_rad: float = setting(
         0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "
         "tan(elevation)): 0.5 covers sun elevations up to about 25 deg", unit="rad/rad", lo=0.0)

@@ -94,3 +94,22 @@ def test_best_spin_across_a_gap_over_the_stop(passes, tmp_path, length_s):
     assert np.max(np.abs(best[after] / true_rpm[after] - 1.0)) < 5e-3
     inside = rec.filled.to_numpy()
     assert np.max(np.abs(best[inside] - true_rpm[inside]) / sigma[inside]) < 3.0
+
+
+@pytest.mark.parametrize(("name", "start_s", "length_s"), [("high", 20.0, 20.0),
+                                                            ("eclipse", 100.0, 60.0)])
+def test_the_rates_sigma_holds_in_and_around_a_gap(passes, tmp_path, name, start_s, length_s):
+    """Inside a gap the smoother reads the accumulators joined across it as data: the stated
+    sigmas of omega_x, omega_y and the nutation cover what that leaves, in the gap and while
+    the filter recovers after it (z RMS in the thousands before ``gap_rates_sigma``)."""
+    result = _only_the_gap(passes, tmp_path, name, start_s, length_s)
+    rec = result.reconstruction
+    truth = passes.truth(f"sweep-{name}")
+    t = rec.t.to_numpy()
+    near = (t > start_s - 10.0) & (t < start_s + length_s + 10.0)
+    for best, sigma, true in (("best_omega_x", "sigma_omega_x", "omega_x"),
+                              ("best_omega_y", "sigma_omega_y", "omega_y"),
+                              ("best_nutation_deg", "sigma_nutation_deg", "nutation_deg")):
+        z = (rec[best].to_numpy() - np.interp(t, truth.t.to_numpy(), truth[true].to_numpy())) \
+            / rec[sigma].to_numpy()
+        assert np.sqrt(np.mean(z[near] ** 2)) < 2.0, (best, np.sqrt(np.mean(z[near] ** 2)))
