@@ -21,9 +21,9 @@ from ..params import ControllerParams
 from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
 from .estimator_settings import SmootherSettings, SpinFitSettings
-from .events import runs
+from .gap_sigma import gap_rates_sigma, gap_spin_sigma
 from .smoother import GainTable, SmootherModel, smooth, transition
-from .spin_fit import _cumulative, fit_spin
+from .spin_fit import SpinFit, _cumulative, fit_spin
 from .spin_ripple import spin_ripple
 
 
@@ -38,7 +38,9 @@ class BestEstimate:
     events_spin_rate: rad/s, the spin fitted to the same events with nothing assumed of the
     commanded firings (no firing phase, no sink share read off H_t^2 less their effect, the
     slope free while coasting): the evidence the firings are judged on, which the best spin,
-    fitted on the assumption that they acted, cannot be (``detectors.firing``).
+    fitted on the assumption that they acted, cannot be (``detectors.firing``). rounds: the
+    smooth / fit rounds run; converged: False where a large-angle pass stopped at
+    ``SmootherSettings.large_angle_iterations`` with its spin still moving.
     """
 
     omega_x: np.ndarray
@@ -57,6 +59,8 @@ class BestEstimate:
     crossing_intervals: int
     rejected_events: int
     events_spin_rate: np.ndarray
+    rounds: int = 0
+    converged: bool = True
 
 
 def measurement(cycles: PassCycles, params: ControllerParams, source: np.ndarray | None = None
@@ -308,36 +312,24 @@ def firing_error(u: np.ndarray, tau_s: np.ndarray, h: float,
     return settings.firing_rel * (c[np.minimum(i + half + 1, len(u))] - c[np.maximum(i - half, 0)])
 
 
-def gap_spin_sigma(spin: np.ndarray, sigma: np.ndarray, filled: np.ndarray) -> np.ndarray:
-    """The spin sigma with what a telemetry gap hides (rad/s): inside a gap the fit can only join
-    its two edges, while the spin may have taken any path between them (the thrusters may have
-    stopped anywhere in it): half the change across the gap, at one sigma."""
-    out = sigma.copy()
-    for i, j in runs(filled):
-        delta = abs(float(spin[min(j, len(spin) - 1)] - spin[max(i - 1, 0)]))
-        out[i:j] = np.hypot(out[i:j], 0.5 * delta)
-    return out
+_TINY_SIGMA = 1e-12
+"""rad/s: a floor of divisors (a spin sigma, a rate amplitude) against division by zero."""
 
 
-def gap_rates_sigma(wt: np.ndarray, filled: np.ndarray, tau_s: np.ndarray, h: float,
-                    settings: SmootherSettings = SmootherSettings()) -> np.ndarray:
-    """The one-sigma (rad/s) a telemetry gap leaves in omega_x, omega_y per cycle. Inside a gap
-    the smoother reads the accumulators joined across it as data, so its rates there are not
-    the body's: ``gap_rel`` of the larger rate amplitude (wt, rad/s) within three filter time
-    constants of the gap's edges, decaying at the time constant (``tau_s``, s per cycle; h the
-    cycle, s) on either side of it (the forward pass carries it after the gap, the backward
-    pass before it); 0 away from gaps."""
-    out = np.zeros(len(wt))
-    decay = np.cumsum(h / np.maximum(tau_s, h))  # filter time constants from the start
-    for i, j in runs(filled):
-        near = slice(int(np.searchsorted(decay, decay[i] - 3.0)),
-                     int(np.searchsorted(decay, decay[j - 1] + 3.0, side="right")))
-        amp = settings.gap_rel * float(np.max(wt[near]))
-        lo = int(np.searchsorted(decay, decay[i] - 20.0))
-        hi = int(np.searchsorted(decay, decay[j - 1] + 20.0, side="right"))
-        d = np.concatenate((decay[i] - decay[lo:i], np.zeros(j - i), decay[j:hi] - decay[j - 1]))
-        out[lo:hi] = np.maximum(out[lo:hi], amp * np.exp(-d))
-    return out
+@dataclass(frozen=True)
+class _Round:
+    """One smooth / fit round: the fit, what the events-only fit reuses (crossings s and their
+    timing sigma s, the sun rate offset rad/s, the pulses' jitter rad and wobble rad), whether
+    any settled sample's nutation was above the sink model's limit, and the settled samples."""
+
+    fit: SpinFit
+    cross: np.ndarray
+    sig_cross: float
+    offset: np.ndarray
+    jitter: np.ndarray
+    wobble: np.ndarray
+    large: bool
+    settled: np.ndarray
 
 
 def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: ControllerParams,
@@ -363,7 +355,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     spin_torque = -params.spin_torque_nm * cycles.spin_on.astype(float)
     sink_limit = math.radians(smoother.sink_model_max_nutation_deg)
 
-    def spin_round(spin: np.ndarray, first: bool) -> tuple:
+    def spin_round(spin: np.ndarray, first: bool) -> _Round:
         """One round: smooth on ``spin``, fit the spin to the events. Returns the fit and what
         the events-only fit reuses; the round's per-cycle temporaries (the smoothed states
         among them) are gone before the next round smooths again."""
@@ -374,8 +366,12 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
         sink_alpha = sink_spin_rate(t, sm.x, u, spin, inertia,
                                     sink_limit if first else math.pi / 2.0)
-        above = np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
-                           inertia.iz * spin) >= sink_limit
+        above = (np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
+                            inertia.iz * spin) >= sink_limit) & ~cycles.filled
+        # where the smoothed state is settled: past its end transients, outside gaps
+        decay = np.cumsum(h / np.maximum(sm.tau_s, h))
+        settled = ((decay - decay[0] >= smoother.sink_end_taus)
+                   & (decay[-1] - decay >= smoother.sink_end_taus) & ~cycles.filled)
         sink_sigma = np.hypot(np.where(above, smoother.sink_large_angle_rel
                                        * np.abs(sink_alpha), 0.0),
                               sink_end_sigma(t, sink_alpha, sm.tau_s, smoother))
@@ -400,19 +396,24 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
                                                  spin * inertia.nutation_ratio(), h, inertia),
                        sink_alpha=sink_alpha, sink_sigma=sink_sigma,
                        sun_wobble=wobble, large_angle=above, settings=spin_fit)
-        return fit, cross, sig_cross, offset, jitter, wobble, bool(above.any())
+        return _Round(fit, cross, sig_cross, offset, jitter, wobble, bool(above.any()),
+                      settled if settled.any() else ~cycles.filled)
 
     # at least ``iterations`` rounds; where the nutation passes the sink model's limit, until
-    # the spin has converged (the first round expected no sink there) or large_angle_iterations
-    large, rounds = False, 0
+    # the spin has converged where the state is settled (the first round expected no sink
+    # there) or large_angle_iterations
+    large, rounds, converged = False, 0, True
     while True:
-        fit, cross, sig_cross, offset, jitter, wobble, above = spin_round(spin, rounds == 0)
-        new = np.abs(fit.spin).clip(1e-3)
-        moved = float(np.max(np.abs(new - spin) / np.maximum(fit.sigma, 1e-12))) if len(t) else 0.0
-        spin, rounds, large = new, rounds + 1, large or above
-        if rounds >= smoother.iterations and (not large or moved < smoother.converged_sigmas
+        r = spin_round(spin, rounds == 0)
+        fit, new = r.fit, np.abs(r.fit.spin).clip(1e-3)
+        moved = np.abs(new - spin)[r.settled] / np.maximum(fit.sigma[r.settled], _TINY_SIGMA)
+        spin, rounds, large = new, rounds + 1, large or r.large
+        converged = not large or (float(moved.max()) if len(moved) else 0.0) \
+            < smoother.converged_sigmas
+        if rounds >= smoother.iterations and (converged
                                               or rounds >= smoother.large_angle_iterations):
             break
+    cross, sig_cross, offset, jitter, wobble = r.cross, r.sig_cross, r.offset, r.jitter, r.wobble
     # the same events, nothing assumed of the firings: where they did not act as commanded, the
     # sink share above (H_t^2 less their commanded effect) bends the best spin to them
     events_only = fit_spin(t, spin, sun_s, cross, sig_cross, inertia.nutation_ratio(),
@@ -421,7 +422,8 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     sm = smooth(y, u, spin, inertia, h, table, initial_state(t, y, u, spin, params))
     wx, wy = sm.x[:, 0], sm.x[:, 1]
     # the body's own spin: the fitted one is its mean over a nutation period (``spin_ripple``)
-    body_spin = (spin + spin_ripple(wx, wy, spin, inertia)).clip(1e-3)
+    ripple = spin_ripple(wx, wy, spin, inertia)
+    body_spin = (spin + ripple).clip(1e-3)
     ht = np.hypot(inertia.ix * wx, inertia.iy * wy)
     hz = inertia.iz * body_spin
     nut = np.arctan2(ht, hz)
@@ -438,7 +440,10 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
     sig_wy = np.hypot(noise_y, np.hypot(smoother.omega_y_model_rel, rel) * wt)
     gap = gap_rates_sigma(wt, cycles.filled, sm.tau_s, h, smoother)
     sig_wx, sig_wy = np.hypot(sig_wx, gap), np.hypot(sig_wy, gap)
-    sig_spin = gap_spin_sigma(spin, fit.sigma, cycles.filled)
+    # the ripple is quadratic in the rates: twice their relative error (at most all of it)
+    rates_rel = np.minimum(np.hypot(sig_wx, sig_wy) / np.maximum(wt, _TINY_SIGMA), 1.0)
+    sig_spin = np.hypot(gap_spin_sigma(spin, fit.sigma, cycles.filled),
+                        2.0 * rates_rel * np.abs(ripple))
     # the nutation angle: the rates' noise and firing errors and their amplitude errors (of the
     # sink's lag only its amplitude share), a gap's, and the spin error in Iz * omega_z
     noise_ht = np.hypot(inertia.ix * noise_x, inertia.iy * noise_y) / math.sqrt(2.0)
@@ -454,4 +459,5 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         sigma_misalignment=sm.sigma[:, 3] * km / params.acc_radius_m,
         innovation=sm.innovation, sun_intervals=fit.n_sun, crossing_intervals=fit.n_crossings,
         rejected_events=fit.rejected, events_spin_rate=np.abs(events_only.spin).clip(1e-3),
+        rounds=rounds, converged=converged,
     )

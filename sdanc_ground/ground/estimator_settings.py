@@ -31,12 +31,13 @@ class SmootherSettings:
     large_angle_iterations: int = setting(
         8, "smooth / fit rounds at most where the nutation passes sink_model_max_nutation_deg: "
         "the first round expects no sink there, so the second starts from a spin 20 % wrong at "
-        "38 deg on the unstable 4 W pass, and the rounds converge slowly (its 38 deg window's "
-        "power: +8.9 % after 3 rounds, +2.6 % after 5); they stop once the spin moves by less "
-        "than converged_sigmas", lo=1, hi=20)
+        "38 deg on the unstable 4 W pass, and the rounds converge slowly (its 31 deg window's "
+        "power: +2.6 % after 2 rounds, +0.9 % once converged, after 6); they stop once the spin "
+        "moves by less than converged_sigmas", lo=1, hi=20)
     converged_sigmas: float = setting(
-        0.1, "a large-angle pass's rounds have converged when no sample's spin moved by more "
-        "than this share of its sigma in the last round", lo=0.0)
+        0.1, "a large-angle pass's rounds have converged when no settled sample's spin (past the "
+        "smoother's end transients, sink_end_taus, and outside gaps) moved by more than this "
+        "share of its sigma in the last round", lo=0.0)
     sink_model_max_nutation_deg: float = setting(
         10.0, "above this nutation the first round (smoothed on the prior spin, which the onboard "
         "estimate makes wrong by up to 10 % at 30 deg) expects no sink effect on the spin; later "
@@ -102,6 +103,9 @@ class SmootherSettings:
         "smoother reads the accumulators joined across the gap as data (garbage.blf, a 7 s gap "
         "at 60 rpm: the nutation read 0.03-0.26 deg for a true 2.9, at a sigma of 5e-4 deg; "
         "1.95 for 2.67 just after it)", lo=0.0)
+    gap_edge_taus: float = setting(
+        3.0, "the rates' amplitude a gap's sigma takes is the largest within this many filter "
+        "time constants of the gap's edges: beyond them the smoother has recovered", lo=0.0)
     sun_jitter_per_rad: float = setting(
         0.5, "one-sigma wobble of a sun pulse's spin phase per rad of nutation (theta * "
         "tan(elevation)): 0.5 covers sun elevations up to about 25 deg", unit="rad/rad", lo=0.0)
@@ -161,6 +165,10 @@ class SpinFitSettings:
         2, "events a knot interval holds at least where the nutation is large (one per knot "
         "follows each crossing's timing error: the 4 W pass's spin then erred by 1.8 rad/s at "
         "its end)", lo=1)
+    large_angle_join_s: float = setting(
+        10.0, "stretches of large nutation this close are one span of dense knots: the nutation "
+        "angle of an asymmetric body swings at twice the nutation rate and flickers across the "
+        "limit", unit="s", lo=0.0)
     max_knot_spacing_s: float = setting(
         120.0, "longest knot interval where events are sparse (low spin: minutes per crossing)",
         unit="s", lo=1.0)

@@ -241,5 +241,7 @@ def summary_rows(input_path: Path, recording: Recording, rec: pd.DataFrame,
                       f"{counts['info']} info"),
         ("events used by the spin fit", f"{best.sun_intervals} sun intervals, "
                                         f"{best.crossing_intervals} crossing intervals, "
-                                        f"{best.rejected_events} rejected"),
+                                        f"{best.rejected_events} rejected; {best.rounds} "
+                                        "smooth/fit rounds"
+                                        + ("" if best.converged else ", not converged")),
     ]

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .estimator_settings import SpinFitSettings
-from .events import runs
+from .knots import joined_spans, make_knots
 
 
 @dataclass(frozen=True)
@@ -75,54 +75,6 @@ def _hats(t: np.ndarray, knots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, n - 2)
     w = (t - knots[seg]) / (knots[seg + 1] - knots[seg])
     return seg, 1.0 - w, w
-
-
-def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
-               events: np.ndarray | None = None, per_knot: int = 6,
-               max_spacing_s: float = 120.0,
-               bent: tuple[np.ndarray, np.ndarray, float, int] | None = None) -> np.ndarray:
-    """Knots at the pass ends and every spin-thruster switch, at most spacing_s apart where
-    events are dense; where they are sparse (low spin rates: a sun pulse a minute at 1 rpm) a
-    knot interval is stretched to hold ``per_knot`` events, up to ``max_spacing_s``.
-
-    Between switches the spin-down acceleration is constant, so long intervals lose nothing.
-    Where the spin bends (``bent``: the spans' starts and ends, s, and the spacing and events a
-    knot used there), knots follow the events more closely, from a knot at each span's start.
-    """
-    bent_a, bent_b, bent_sp, bent_pk = bent if bent is not None else (np.zeros(0), np.zeros(0),
-                                                                       spacing_s, per_knot)
-    fixed = np.unique(np.concatenate(([t0, t1], switches[(switches > t0) & (switches < t1)],
-                                      bent_a[(bent_a > t0) & (bent_a < t1)])))
-    ev = np.sort(events) if events is not None else np.zeros(0)
-    knots = [fixed[0]]
-    for a, b in zip(fixed[:-1], fixed[1:], strict=True):
-        start = a
-        while True:
-            i = int(np.searchsorted(bent_a, start, side="right")) - 1
-            sp, pk = (bent_sp, bent_pk) if i >= 0 and start < bent_b[i] else (spacing_s, per_knot)
-            if b - start <= sp:
-                break
-            lo = int(np.searchsorted(ev, start, side="right"))
-            need = ev[lo + pk - 1] if lo + pk - 1 < len(ev) else np.inf
-            step = min(max(sp, need - start), max_spacing_s)
-            if b - start - step < 0.5 * sp:
-                break
-            start += step
-            knots.append(start)
-        knots.append(b)
-    return np.asarray(knots)
-
-
-def _spans(t: np.ndarray, state: np.ndarray, gap_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and ends (s) of the runs of True in ``state`` on the grid t, runs less than gap_s
-    apart joined (a nutation near a limit flickers across it)."""
-    joined: list[list[int]] = []
-    for i, j in runs(state):
-        if joined and t[i] - t[joined[-1][1] - 1] < gap_s:
-            joined[-1][1] = j
-        else:
-            joined.append([i, j])
-    return t[[i for i, _ in joined]], t[[j - 1 for _, j in joined]]
 
 
 def _cumulative(t: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -277,7 +229,7 @@ def fit_spin(
     """
     bent = None
     if large_angle is not None and large_angle.any():
-        bent = (*_spans(t, large_angle, settings.knot_spacing_s),
+        bent = (*joined_spans(t, large_angle, settings.large_angle_join_s),
                 settings.large_angle_knot_spacing_s, settings.large_angle_events_per_knot)
     knots = make_knots(float(t[0]), float(t[-1]), switches_s, settings.knot_spacing_s,
                        np.concatenate([sun_edges_s, crossings_s]),

@@ -40,23 +40,26 @@ def _large_angle_windows(passes, *overrides):
     relative error and z against the plant's power averaged over each window."""
     name = "diss-acc4-large"
     passes.sim(name, "dissipation-3w", ("dissipation.power_w=4.0", "duration_s=121"))
-    win = passes.replay(name, key=f"{name}{'-'.join(overrides)}", overrides=(
-        "detectors.dissipation.coast_window_s=5", *overrides)).view.analysis.dissipation
+    view = passes.replay(name, key=f"{name}{'-'.join(overrides)}", overrides=(
+        "detectors.dissipation.coast_window_s=5", *overrides)).view
+    win = view.analysis.dissipation
     truth = passes.truth(name)
     t, p = truth.t.to_numpy(), truth.dissipation_w.to_numpy()
     true_p = np.array([p[(t >= a) & (t <= b)].mean()
                        for a, b in zip(win.t_start, win.t_end, strict=True)])
-    return win, win.power_w / true_p - 1.0, (win.power_w - true_p) / win.sigma_w
+    return view.best, win, win.power_w / true_p - 1.0, (win.power_w - true_p) / win.sigma_w
 
 
 def test_power_within_2_percent_at_the_large_angles_of_an_unstable_pass(passes):
     """Every 5 s window within 2 % of the window-mean truth up to 38 deg, where the spin falls
     by a third within 10 s: the spin fit's knots follow the crossings there, and the rounds run
     until the spin has converged."""
-    win, rel, z = _large_angle_windows(passes)
+    best, win, rel, z = _large_angle_windows(passes)
     assert win.nutation_deg.max() > 35.0 and (win.nutation_deg > 20.0).sum() >= 3
     assert np.max(np.abs(rel)) < 0.02
     assert np.max(np.abs(z)) < 3.0
+    # the rounds went on past the two of a small-angle pass, and stopped converged
+    assert 2 < best.rounds < 8 and best.converged
 
 
 @pytest.mark.slow
@@ -66,5 +69,5 @@ def test_power_within_2_percent_at_the_large_angles_of_an_unstable_pass(passes):
 def test_large_angles_need_the_dense_knots_and_the_converged_rounds(passes, overrides):
     """The same pass with 10 s knots at every angle, or with only two rounds, misses 2 % at
     31 deg or beyond (+9 % at 38 deg; +2.6 % at 31 deg)."""
-    win, rel, _ = _large_angle_windows(passes, *overrides)
+    _, win, rel, _ = _large_angle_windows(passes, *overrides)
     assert np.max(np.abs(rel[win.nutation_deg > 30.0])) > 0.02

@@ -113,3 +113,6 @@ def test_the_rates_sigma_holds_in_and_around_a_gap(passes, tmp_path, name, start
         z = (rec[best].to_numpy() - np.interp(t, truth.t.to_numpy(), truth[true].to_numpy())) \
             / rec[sigma].to_numpy()
         assert np.sqrt(np.mean(z[near] ** 2)) < 2.0, (best, np.sqrt(np.mean(z[near] ** 2)))
+    # and no more than an error could be: the rates err by at most twice their amplitude
+    amplitude = np.hypot(np.interp(t, truth.t, truth.omega_x), np.interp(t, truth.t, truth.omega_y))
+    assert np.max(rec.sigma_omega_x.to_numpy()[near]) < 2.0 * np.max(amplitude[near])

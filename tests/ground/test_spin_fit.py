@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 
-from sdanc_ground.ground.spin_fit import _antiderivative_basis, _hats, fit_spin, make_knots
+from sdanc_ground.ground.knots import make_knots
+from sdanc_ground.ground.spin_fit import _antiderivative_basis, _hats, fit_spin
 from sdanc_ground.params import Inertia
 
 INERTIA = Inertia(5000.0, 5000.0, 3000.0)
@@ -42,6 +43,19 @@ def test_knots_follow_the_events_where_the_spin_bends():
     # two events a knot (3 s), the last piece up to 1.5 x
     assert np.all(inside[:-1] == 3.0) and inside[-1] <= 4.5
     assert np.min(np.diff(plain)[:-1]) >= 10.0
+
+
+def test_bent_spans_at_the_edges_give_increasing_knots_and_no_empty_interval():
+    events = np.arange(0.0, 100.0, 1.5)
+    for starts, ends in ((0.0, 100.0), (60.0, 75.0), (99.9, 100.0), (50.0, 50.0), (33.35, 40.0)):
+        knots = make_knots(0.0, 100.0, np.array([33.3]), 10.0, events,
+                           bent=(np.array([starts]), np.array([ends]), 2.0, 2))
+        assert knots[0] == 0.0 and knots[-1] == 100.0 and 33.3 in knots
+        assert np.all(np.diff(knots) >= 1.0), (starts, np.diff(knots).min())
+    # a span starting just after a switch is dense from the switch on
+    near = make_knots(0.0, 100.0, np.array([33.3]), 10.0, events,
+                      bent=(np.array([33.35]), np.array([45.0]), 2.0, 2))
+    assert 33.35 not in near and np.sum((near > 33.3) & (near < 45.0)) >= 3
 
 
 def test_fit_from_sun_pulses_and_crossings():
