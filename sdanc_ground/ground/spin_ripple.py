@@ -15,8 +15,8 @@ from ..params import Inertia
 
 
 def spin_ripple(wx: np.ndarray, wy: np.ndarray, spin: np.ndarray, inertia: Inertia) -> np.ndarray:
-    """omega_z less its nutation-period mean, rad/s, from the rates wx, wy and the fitted
-    (period-mean) spin, rad/s.
+    """The spin's magnitude |omega_z| less its nutation-period mean, rad/s, from the rates wx,
+    wy and the fitted (period-mean) spin, rad/s (the ground's spin is a magnitude throughout).
 
     Over a nutation (eqs. 12-13: wx' = A Omega wy, wy' = B Omega wx) the rates trace an ellipse
     wx = a cos(phi), wy = b sin(phi) with b^2 = -B/A a^2, and a^2 = wx^2 - (A/B) wy^2 at every
