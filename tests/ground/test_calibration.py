@@ -7,9 +7,10 @@ calibration is benchmarks/bench_calibration.py.
 The low-spin end (ground-accuracy-low: 5-35 rpm spin-downs to the 1 rpm coast, a sun pulse a
 minute there, no dissipation) holds the same bounds for the nutation angle, the transverse rates
 and the power at 0 W (the start transient of the runs that begin with a nutation control arc,
-the rates' error model and the power's absolute term: docs/accuracy-history.md, "Low spin"), and the
-spin rate too (the sun pulses' observed scatter believed down to 0.01 of their a-priori sigma,
-the sink's share of the spin acceleration trusted less at the pass's ends: docs/accuracy-history.md)."""
+the rates' error model and the power's absolute term: docs/accuracy-history.md, "Low spin"),
+and the spin rate too (the sun pulses' observed scatter believed down to 0.01 of their a-priori
+sigma, the sink's share of the spin acceleration trusted less at the pass's ends: the same
+file)."""
 
 from __future__ import annotations
 
