@@ -22,7 +22,7 @@ from ..sdanc.gain_comp import axial_acceleration
 from .cycles import PassCycles
 from .estimator_settings import SmootherSettings, SpinFitSettings
 from .gap_sigma import gap_rates_sigma, gap_spin_sigma
-from .smoother import GainTable, SmootherModel, smooth, transition
+from .smoother import GainTable, SmootherModel, smooth, time_constants, transition
 from .spin_fit import SpinFit, _cumulative, fit_spin
 from .spin_ripple import spin_ripple
 
@@ -231,7 +231,7 @@ def sink_end_sigma(t: np.ndarray, sink_alpha: np.ndarray, tau_s: np.ndarray,
     if not len(t):
         return out
     h = float(t[1] - t[0]) if len(t) > 1 else 1.0
-    decay = np.cumsum(h / np.maximum(tau_s, h))
+    decay = time_constants(tau_s, h)
     half = 0.5 * SINK_WINDOW_S
     start_end = t[np.flatnonzero(decay - decay[0] < settings.sink_end_taus)[-1]] + half
     end_start = t[np.flatnonzero(decay[-1] - decay < settings.sink_end_taus)[0]] - half
@@ -292,7 +292,7 @@ def transverse_model_rel(spin: np.ndarray, growth: np.ndarray, tau_s: np.ndarray
     ``tau_s`` (s per cycle; h the cycle, s). spin in rad/s per cycle.
     """
     om = np.maximum(np.abs(spin), 1e-3)
-    decay = np.cumsum(h / np.maximum(tau_s, h))
+    decay = time_constants(tau_s, h)
     ends = np.hypot(settings.start_rel * np.exp(-(decay - decay[0])),
                     settings.end_rel * np.exp(-(decay[-1] - decay)))
     return (settings.sink_lag_rad * np.abs(growth) / om,
@@ -369,7 +369,7 @@ def best_estimate(cycles: PassCycles, prior_spin: np.ndarray, params: Controller
         above = (np.arctan2(np.hypot(inertia.ix * sm.x[:, 0], inertia.iy * sm.x[:, 1]),
                             inertia.iz * spin) >= sink_limit) & ~cycles.filled
         # where the smoothed state is settled: past its end transients, outside gaps
-        decay = np.cumsum(h / np.maximum(sm.tau_s, h))
+        decay = time_constants(sm.tau_s, h)
         settled = ((decay - decay[0] >= smoother.sink_end_taus)
                    & (decay[-1] - decay >= smoother.sink_end_taus) & ~cycles.filled)
         sink_sigma = np.hypot(np.where(above, smoother.sink_large_angle_rel

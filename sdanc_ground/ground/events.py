@@ -80,6 +80,18 @@ def runs(state: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
+def merged_runs(t: np.ndarray, state: np.ndarray, gap_s: float) -> list[tuple[int, int]]:
+    """The runs of True in ``state`` (``runs``), those whose gap on the sample times ``t`` (s:
+    from the last sample of one to the first of the next) is at most ``gap_s`` joined."""
+    merged: list[list[int]] = []
+    for i, j in runs(state):
+        if merged and t[i] - t[merged[-1][1] - 1] <= gap_s:
+            merged[-1][1] = j
+        else:
+            merged.append([i, j])
+    return [(i, j) for i, j in merged]
+
+
 def events_from_state(
     t: np.ndarray,
     state: np.ndarray,
@@ -103,13 +115,7 @@ def events_from_state(
     (t[i], t[j - 1]); ``severity`` may be ``severity(i, j)`` too (an event a telemetry gap
     explains is info).
     """
-    spans = runs(state)
-    merged: list[list[int]] = []
-    for i, j in spans:
-        if merged and t[i] - t[merged[-1][1] - 1] <= merge_gap_s:
-            merged[-1][1] = j
-        else:
-            merged.append([i, j])
+    merged = merged_runs(t, state, merge_gap_s)
     one = _dt(t) if sample_s is None else sample_s
     out = []
     for i, j in merged:

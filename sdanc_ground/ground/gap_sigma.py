@@ -7,6 +7,7 @@ import numpy as np
 
 from .estimator_settings import SmootherSettings
 from .events import runs
+from .smoother import time_constants
 
 _NEGLIGIBLE_TAUS = 20.0
 """Filter time constants past which a decaying gap term (e^-20) is left out."""
@@ -33,7 +34,7 @@ def gap_rates_sigma(wt: np.ndarray, filled: np.ndarray, tau_s: np.ndarray, h: fl
     backward pass before it); 0 away from gaps. Where two gaps' terms overlap the larger is
     taken (each already stands for the whole amplitude)."""
     out = np.zeros(len(wt))
-    decay = np.cumsum(h / np.maximum(tau_s, h))  # filter time constants from the start
+    decay = time_constants(tau_s, h)
     for i, j in runs(filled):
         near = slice(int(np.searchsorted(decay, decay[i] - settings.gap_edge_taus)),
                      int(np.searchsorted(decay, decay[j - 1] + settings.gap_edge_taus,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .events import runs
+from .events import merged_runs
 
 
 def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
@@ -55,12 +55,7 @@ def make_knots(t0: float, t1: float, switches: np.ndarray, spacing_s: float,
 
 
 def joined_spans(t: np.ndarray, state: np.ndarray, gap_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Starts and ends (s) of the runs of True in ``state`` on the grid t, runs less than gap_s
+    """Starts and ends (s) of the runs of True in ``state`` on the grid t, runs at most gap_s
     apart joined (a nutation near a limit flickers across it)."""
-    joined: list[list[int]] = []
-    for i, j in runs(state):
-        if joined and t[i] - t[joined[-1][1] - 1] < gap_s:
-            joined[-1][1] = j
-        else:
-            joined.append([i, j])
+    joined = merged_runs(t, state, gap_s)
     return t[[i for i, _ in joined]], t[[j - 1 for _, j in joined]]

@@ -138,6 +138,13 @@ class GainTable:
         return np.rint(pos).astype(np.int64)
 
 
+def time_constants(tau_s: np.ndarray, h: float) -> np.ndarray:
+    """The filter time constants elapsed from the first cycle to each, on a grid of cycle h (s)
+    with the filter's time constant ``tau_s`` (s) per cycle: an error the filter is left with at
+    one cycle has decayed by exp(-(difference)) at another."""
+    return np.cumsum(h / np.maximum(tau_s, h))
+
+
 @dataclass(frozen=True)
 class Smoothed:
     """Smoothed TRE states per cycle (n, 4), their one-sigma by the smoother's noise model
