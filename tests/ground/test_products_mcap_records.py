@@ -76,3 +76,58 @@ def test_copies_every_message_and_adds_indexed_chunks(options, tmp_path):
     times = [m[1] for m in ordered]
     assert len(ordered) == len(copied) and times == sorted(times)
     assert all(c.message_index_offsets for c in summary.chunk_indexes)
+
+
+def _copy_with_ground(source, copy):
+    """Copy ``source`` with ground messages among its chunks; returns the McapOut used."""
+    with open(source, "rb") as f:
+        schemas, channels, _ = _scan(f)
+    ground_times = np.arange(900, 20_000, 10, dtype=np.int64)
+    n = len(ground_times)
+    ground = iter([_Block(np.full(n, 9, dtype=np.uint16), np.arange(n), ground_times,
+                          [b'{"k":%d,"pad":"%s"}' % (i, b"x" * 400) for i in range(n)])])
+    with open(source, "rb") as f, open(copy, "wb") as stream:
+        out = mr.McapOut(stream, library="test")
+        for schema in schemas.values():
+            out.schema(schema)
+        for channel in channels.values():
+            out.channel(channel)
+        out.channel(mr.Channel(id=9, topic="/ground", message_encoding="json", schema_id=1,
+                               metadata={}))
+        _copy_data(f, out, ground)
+        out.metadata("m", {"a": "b"})
+        out.finish()
+    return out
+
+
+def test_chunks_compressed_ahead_keep_the_file_as_written_in_line(tmp_path, monkeypatch):
+    """New chunks compressed in the background thread, several in flight, are written exactly
+    where the synchronous writer (none in flight) puts them: the same bytes."""
+    source = tmp_path / "in.mcap"
+    _write_input(source)
+    files = {}
+    for ahead in (0, 1, 8):
+        monkeypatch.setattr(mr, "COMPRESS_AHEAD", ahead)
+        files[ahead] = tmp_path / f"out{ahead}.mcap"
+        out = _copy_with_ground(source, files[ahead])
+        assert out._pool is None and not out._queue  # finish stopped the thread
+    data = {ahead: path.read_bytes() for ahead, path in files.items()}
+    assert data[0] == data[1] == data[8]
+    summary, copied, _ = _messages(files[8])
+    assert summary.statistics.chunk_count > 5  # new chunks among the copied ones
+    assert sum(1 for m in copied if m[0] == "/ground") == len(range(900, 20_000, 10))
+
+
+def test_a_failed_write_stops_the_compression_thread(tmp_path):
+    """close() after a failure ends the thread (a later fork must see one thread only)."""
+    import threading
+
+    before = threading.active_count()
+    with open(tmp_path / "x.mcap", "wb") as stream:
+        out = mr.McapOut(stream, library="test")
+        builder = mr.ChunkBuilder()
+        builder.add(np.array([1], dtype=np.uint16), np.array([0]), np.array([5]), [b"{}"])
+        out.new_chunk(builder)
+        assert threading.active_count() == before + 1
+        out.close()
+    assert threading.active_count() == before and not out._queue

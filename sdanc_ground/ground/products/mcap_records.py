@@ -21,8 +21,11 @@ from __future__ import annotations
 import io
 import struct
 import zlib
-from collections.abc import Iterator, Mapping
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import partial, wraps
 from typing import BinaryIO
 
 import numpy as np
@@ -49,6 +52,9 @@ CHUNK_SIZE = 1 << 20
 ZSTD_LEVEL = 1
 """zstd level of new chunks: on the ground messages both faster and smaller than the library's
 level 3 (measured on a 1 h pass: 4.1 against 4.9 MB per 20 MB of JSON, half the CPU time)."""
+COMPRESS_AHEAD = 2
+"""New chunks compressed in the background thread while the caller builds the next (zstd and
+crc32 release the GIL): more only holds more chunks, since the caller is the slower side."""
 RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end time, uncompressed size, uncompressed crc
@@ -209,8 +215,33 @@ class ChunkBuilder:
         self.size += len(record)
 
 
+def _in_order(method: Callable[..., None]) -> Callable[..., None]:
+    """A McapOut method that writes records: run now, or after the new chunks still being
+    compressed (their records come first in the file)."""
+
+    @wraps(method)
+    def call(self: McapOut, *args) -> None:
+        if self._queue:
+            self._queue.append((None, partial(method, self, *args)))
+            self._drain()
+        else:
+            method(self, *args)
+
+    return call
+
+
+def _compressed(compressor: zstandard.ZstdCompressor, records: bytes) -> tuple[bytes, int]:
+    """A new chunk's compressed records and the CRC of the uncompressed ones (in the thread)."""
+    return compressor.compress(records), zlib.crc32(records)
+
+
 class McapOut(RecordOutput):
-    """Writes one MCAP file to a binary stream: records in order, then ``finish``."""
+    """Writes one MCAP file to a binary stream: records in order, then ``finish`` (or ``close``
+    on failure: either stops the compression thread).
+
+    New chunks are compressed in one background thread, ``COMPRESS_AHEAD`` at most in flight,
+    while the caller goes on; every record is still written in the order of the calls (a record
+    asked for after a new chunk waits in a queue until that chunk is written)."""
 
     def __init__(self, stream: BinaryIO, library: str) -> None:
         self.stream = stream
@@ -225,17 +256,22 @@ class McapOut(RecordOutput):
         self.counts: dict[int, int] = {}
         self.first_time: int | None = None  # the earliest message log time so far, ns
         self.last_time = 0  # the latest, ns
+        self._pool: ThreadPoolExecutor | None = None
+        self._queue: deque[tuple[Future | None, Callable[..., None]]] = deque()
         self._put(MAGIC)
         self._record(Header(profile="", library=library))
 
+    @_in_order
     def schema(self, schema: Schema) -> None:
         self.schemas.append(schema)
         self._record(schema)
 
+    @_in_order
     def channel(self, channel: Channel) -> None:
         self.channels.append(channel)
         self._record(channel)
 
+    @_in_order
     def attachment(self, body: bytes) -> None:
         """Copy an Attachment record (its body as read) and index it."""
         a = parse(Opcode.ATTACHMENT, body)
@@ -245,10 +281,12 @@ class McapOut(RecordOutput):
             offset=start, length=self.offset - start, create_time=a.create_time,
             log_time=a.log_time, data_size=len(a.data), name=a.name, media_type=a.media_type))
 
+    @_in_order
     def metadata(self, name: str, values: Mapping[str, str]) -> None:
         start, length = self._record(Metadata(name=name, metadata=dict(values)))
         self.metadata_indexes.append(MetadataIndex(offset=start, length=length, name=name))
 
+    @_in_order
     def copy_chunk(self, body: bytes, head: ChunkHead, indexes: list[bytes]) -> None:
         """Copy a Chunk record as it is (``body`` as read) with its MessageIndex records
         (``indexes``, their bodies as read; rebuilt from the messages when there are none)."""
@@ -270,21 +308,52 @@ class McapOut(RecordOutput):
         self._chunk_index(start, chunk_length, index_start, head, offsets)
 
     def new_chunk(self, builder: ChunkBuilder) -> None:
-        """Compress and write the messages gathered in ``builder`` (nothing if it is empty)."""
+        """Compress and write the messages gathered in ``builder`` (nothing if it is empty):
+        compressed in the background, written in its place among the records."""
         if not builder.parts:
             return
         records = b"".join(builder.parts)
-        compressed = self.compressor.compress(records)
         index = {channel: np.concatenate(parts) for channel, parts in builder.index.items()}
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(1, thread_name_prefix="mcap-zstd")
+        job = self._pool.submit(_compressed, self.compressor, records)
+        self._queue.append((job, partial(self._write_chunk, len(records), index)))
+        self._drain()
+
+    def _write_chunk(self, size: int, index: Mapping[int, np.ndarray],
+                     compressed: bytes, crc: int) -> None:
         first = min(int(entries[:, 0].min()) for entries in index.values())
         last = max(int(entries[:, 0].max()) for entries in index.values())
-        head = ChunkHead(first, last, len(records), "zstd", len(compressed), 0)
+        head = ChunkHead(first, last, size, "zstd", len(compressed), 0)
         start = self.offset
-        body = b"".join((
-            _CHUNK_HEAD.pack(first, last, len(records), zlib.crc32(records)),
-            _U32.pack(4), b"zstd", _U64.pack(len(compressed)), compressed))
+        body = b"".join((_CHUNK_HEAD.pack(first, last, size, crc), _U32.pack(4), b"zstd",
+                         _U64.pack(len(compressed)), compressed))
         self._put(RECORD_HEAD.pack(Opcode.CHUNK, len(body)) + body)
         self._indexes(start, head, index)
+
+    def _drain(self, everything: bool = False) -> None:
+        """Write the queue's head while it is ready: every record asked for before, in order.
+        Waits for the oldest chunk once more than ``COMPRESS_AHEAD`` are in flight (or for
+        all, ``everything``)."""
+        while self._queue:
+            job, write = self._queue[0]
+            if job is not None and not job.done():
+                in_flight = sum(j is not None for j, _ in self._queue)
+                if not everything and in_flight <= COMPRESS_AHEAD:
+                    return
+            self._queue.popleft()
+            if job is None:
+                write()
+            else:
+                write(*job.result())
+
+    def close(self) -> None:
+        """Stop the compression thread (the records still queued are dropped: after a failure;
+        ``finish`` writes them first)."""
+        self._queue.clear()
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
 
     def _indexes(self, start: int, head: ChunkHead, index: Mapping[int, np.ndarray]) -> None:
         """Write the MessageIndex records of the chunk written from ``start``: index maps each
@@ -313,7 +382,9 @@ class McapOut(RecordOutput):
             compressed_size=head.compressed_size, uncompressed_size=head.uncompressed_size))
 
     def finish(self) -> None:
-        """DataEnd, the summary section and the Footer."""
+        """The records still queued, DataEnd, the summary section and the Footer."""
+        self._drain(everything=True)
+        self.close()
         self._record(DataEnd(data_section_crc=self.crc))
         stats = Statistics(
             message_count=sum(self.counts.values()), schema_count=len(self.schemas),

@@ -110,23 +110,27 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
         cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
         with open(source, "rb") as f, open(path, "wb") as stream:
             out = mr.McapOut(stream, library=f"sdanc-ground/{__version__}")
-            for schema in schemas.values():
-                out.schema(schema)
-            for channel in channels.values():
-                out.channel(channel)
-            ids = _ground_definitions(out, max(schemas, default=0), max(channels, default=0))
-            ground = _ground_messages(ids, rec, anomalies, cycle_times, input_path.name)
-            _copy_data(f, out, ground)
-            if metadata:
-                out.metadata(METADATA_NAME, metadata)
-            out.metadata(PRODUCT_METADATA_NAME, {
-                "software_version": __version__,
-                "input": input_path.name,
-                "input_format": recording.format,
-                "telemetry": "copied from the input" if copied
-                else "re-encoded from the decoded frames",
-            })
-            out.finish()
+            try:
+                for schema in schemas.values():
+                    out.schema(schema)
+                for channel in channels.values():
+                    out.channel(channel)
+                ids = _ground_definitions(out, max(schemas, default=0),
+                                          max(channels, default=0))
+                ground = _ground_messages(ids, rec, anomalies, cycle_times, input_path.name)
+                _copy_data(f, out, ground)
+                if metadata:
+                    out.metadata(METADATA_NAME, metadata)
+                out.metadata(PRODUCT_METADATA_NAME, {
+                    "software_version": __version__,
+                    "input": input_path.name,
+                    "input_format": recording.format,
+                    "telemetry": "copied from the input" if copied
+                    else "re-encoded from the decoded frames",
+                })
+                out.finish()
+            finally:
+                out.close()  # the compression thread ends on every path
     return path
 
 
