@@ -50,15 +50,8 @@ def firing_effect(cycles: PassCycles, spin: np.ndarray, y: np.ndarray, params: C
     t = cycles.t
     h = cycles.cycle_ms / 1000.0
     du = cycles.axial_impulse(params.axial_torque_nm) / params.inertia.iy
-    # response of x1 (omega_x) to the commanded impulses alone, from zero
-    resp = np.zeros(len(t))
-    x1 = x2 = 0.0
     lam_all = spin * math.sqrt(-a * b)
-    spin_l, du_l = spin.tolist(), du.tolist()
-    for i in range(1, len(t)):  # sequential propagation: plain scalars
-        p11, p12, p21, p22, _ = transition(a, b, spin_l[i - 1], h)
-        x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2 + du_l[i - 1]
-        resp[i] = x1
+    resp = impulse_response(a, b, spin, du, h)
     rows = []
     win = max(int(cfg.window_s / h), cfg.min_window_cycles)
     phase = np.cumsum(lam_all) * h
@@ -82,6 +75,36 @@ def firing_effect(cycles: PassCycles, spin: np.ndarray, y: np.ndarray, params: C
                      firings / win))
     cols = np.array(rows, dtype=float).reshape(-1, 7).T
     return FiringEffect(cols[0], cols[1], cols[2], cols[3], cols[4], cols[5].astype(int), cols[6])
+
+
+def impulse_response(a: float, b: float, spin: np.ndarray, du: np.ndarray,
+                     h: float) -> np.ndarray:
+    """omega_x's response (rad/s) to the impulses ``du`` alone (rad/s on omega_y after each
+    cycle, from rest), through the smoother's per-cycle transitions at ``spin`` (rad/s) and the
+    cycle ``h`` (s).
+
+    Each transition turns (omega_x, q) by theta = lambda h, q = omega_y a / sqrt(-ab) (an
+    ellipse made a circle), so with z = omega_x + i q and the phase Phi_k = sum of the thetas
+    before cycle k, z_k e^{i Phi_k} is the running sum of the impulses' i a / sqrt(-ab) du
+    e^{i Phi}: one cumulative sum instead of a loop over the cycles (the same values to
+    rounding). Where a transition is too small to be a turn (theta < 1e-9 rad: no spin), the
+    loop steps ``transition`` itself."""
+    root = math.sqrt(-a * b)
+    theta = spin * root * h
+    n = len(spin)
+    if n and np.all(theta >= 1e-9):
+        phi = np.concatenate(([0.0], np.cumsum(theta[:-1])))
+        kick = np.zeros(n, dtype=complex)
+        kick[1:] = 1j * (a / root) * du[:-1] * np.exp(1j * phi[1:])
+        return (np.cumsum(kick) * np.exp(-1j * phi)).real
+    resp = np.zeros(n)
+    x1 = x2 = 0.0
+    spin_l, du_l = spin.tolist(), du.tolist()
+    for i in range(1, n):  # sequential propagation: plain scalars
+        p11, p12, p21, p22, _ = transition(a, b, spin_l[i - 1], h)
+        x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2 + du_l[i - 1]
+        resp[i] = x1
+    return resp
 
 
 def _measurable(eff: FiringEffect, cfg: ThrustersConfig) -> np.ndarray:
