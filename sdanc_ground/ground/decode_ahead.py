@@ -8,6 +8,11 @@ recording travels back pickled through a pipe, so this is done only for inputs u
 ``worker.decode_ahead_max_mb``; a larger one, or a machine with one core, is decoded in the
 replay itself. A decode that fails in the worker is done again in the caller, where it raises
 its own error (the same one-line message and exit code).
+
+A finished MCAP is decoded in two halves, each in a worker (``telemetry.mcap_halves``: the data
+section cut at its middle chunk), so both cores decode while this process imports; where either
+half reports anything the file is decoded whole here, so every damage report comes from the one
+sequential walk.
 """
 
 from __future__ import annotations
@@ -16,9 +21,12 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
+from ..errors import UsageError
 from ..parallel import beside
+from ..telemetry.mcap_halves import McapHalf, decode_half, join_halves, middle_chunk
 from ..telemetry.recording import Recording
-from ..telemetry.stream import open_stream
+from ..telemetry.sequence import check_sequence
+from ..telemetry.stream import open_stream, reading_limits
 from .estimator_settings import WorkerSettings
 
 
@@ -34,5 +42,48 @@ def decode_ahead(path: Path, max_chunk_mb: float | None,
     if size is None or size > settings.decode_ahead_max_mb * (1 << 20):
         return None
     decode = partial(open_stream, path, max_chunk_mb=max_chunk_mb)
-    job = beside(decode, timeout_s=settings.floor_s + settings.per_byte_s * size)
+    timeout_s = settings.floor_s + settings.per_byte_s * size
+    halves = _in_halves(path, max_chunk_mb, timeout_s)
+    if halves is not None:
+        return halves
+    job = beside(decode, timeout_s=timeout_s)
     return None if job is None else job.result
+
+
+def _in_halves(path: Path, max_chunk_mb: float | None,
+               timeout_s: float) -> Callable[[], Recording] | None:
+    """Start decoding a finished MCAP in two halves, one a worker; the function that joins
+    them (or decodes the file whole where a half reported anything), or None where the file
+    cannot be cut or no worker can be forked."""
+    try:
+        max_bytes = reading_limits(max_chunk_mb, None).max_chunk_bytes
+        cut = middle_chunk(path)
+    except (UsageError, OSError):
+        return None  # the caller's own decode raises the error
+    if cut is None:
+        return None
+    first = beside(partial(_half, path, max_bytes, 0, cut), timeout_s=timeout_s)
+    if first is None:
+        return None
+    second = beside(partial(_half, path, max_bytes, cut, None), timeout_s=timeout_s)
+    if second is None:
+        first.cancel()
+        return None
+
+    def joined() -> Recording:
+        a, b = first.result(), second.result()
+        rec = None if a is None or b is None else join_halves(path, max_bytes, a, b, cut)
+        if rec is None:
+            return open_stream(path, max_chunk_mb=max_chunk_mb)
+        rec.placement = check_sequence(rec.columns, rec.report)
+        return rec
+
+    return joined
+
+
+def _half(path: Path, max_bytes: int, start: int, stop: int | None) -> McapHalf | None:
+    """One half's walk, or None where it failed (the file is then decoded whole)."""
+    try:
+        return decode_half(path, max_bytes, start, stop)
+    except Exception:  # noqa: BLE001 - any failure: the whole decode reports it properly
+        return None

@@ -44,7 +44,7 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Metadata, Schema, Statistics
 
 from ..errors import InputUnreadableError
-from .columns import KIND_CODE, ColumnsBuilder
+from .columns import KIND_CODE, ColumnsBuilder, FrameColumns
 from .inflate import InflateError, inflate
 from .inputs import InputLimits
 from .mcap_channels import (
@@ -119,6 +119,8 @@ class _Decoder:
         self.summary_start: int | None = None
         self.has_footer = False
         self.data_end_seen = False
+        self.data_end: tuple[int, int | None] | None = None  # DataEnd's offset and stored CRC
+        self.check_data_crc = True  # False: a part of the file (the CRC spans the whole)
         self.crc = 0
         self.size = size
         self.resync = Resync(f, size, False)
@@ -128,13 +130,17 @@ class _Decoder:
     def run(self) -> Recording:
         self._read_summary()
         self._walk(self.f)
+        return self.finish(self.out.build())
+
+    def finish(self, columns: FrameColumns) -> Recording:
+        """The Recording of the decoded ``columns``: what the damage cost, counted from the
+        summary where the walk could not count it, in the report."""
         self.loss.count_unknown_chunks(self.f, self.chunk_index)
         self.loss.reconcile(self.stats)
         report = DecodeReport(
             source=self.path, format="mcap", schema_version=self.metadata.get("schema_version")
         )
         self.loss.fill(report)
-        columns = self.out.build()
         report.frames_by_kind = columns.counts()
         if not len(columns):
             why = "; ".join(f"{i.kind} at {i.where}" for i in self.loss.issues[:3]) \
@@ -161,15 +167,21 @@ class _Decoder:
 
     # ----------------------------------------------------------------- data section walk
 
-    def _walk(self, f) -> None:
+    def _walk(self, f, start: int = 0, stop: int | None = None) -> None:
+        """Read the records from the file's start (or from the record at ``start``) up to the
+        summary (or to ``stop``, a record's offset)."""
         size = self.size
         end = self.summary_start if self.summary_start is not None else size
-        f.seek(0)
-        head = f.read(8)
-        self.crc = zlib.crc32(head)
-        pos: int | None = 8
-        if head != MAGIC:
-            pos = self._garbage(0, end, "not the MCAP magic")
+        if stop is not None:
+            end = min(end, stop)
+        pos: int | None = start
+        if start == 0:
+            f.seek(0)
+            head = f.read(8)
+            self.crc = zlib.crc32(head)
+            pos = 8
+            if head != MAGIC:
+                pos = self._garbage(0, end, "not the MCAP magic")
         while pos is not None and pos < end:
             if end - pos < 9:
                 self._truncated(pos, f"{end - pos} bytes of a record header")
@@ -263,15 +275,21 @@ class _Decoder:
 
     def _data_end(self, pos: int, body: bytes) -> None:
         self.data_end_seen = True
-        if len(body) >= 4 and not self.loss.issues:
-            stored = struct.unpack_from("<I", body)[0]
-            if stored and stored != self.crc:
-                self.loss.add(
-                    "bad_crc",
-                    f"byte {pos}",
-                    "data section CRC mismatch: bytes outside "
-                    "the chunks changed (every chunk that was read passed its own CRC)",
-                )
+        self.data_end = (pos, struct.unpack_from("<I", body)[0] if len(body) >= 4 else None)
+        if self.check_data_crc:
+            self.check_data_section(self.crc)
+
+    def check_data_section(self, crc: int) -> None:
+        """Compare the DataEnd's CRC (when it has one and nothing was reported damaged) with
+        ``crc``, the CRC of the bytes before it."""
+        pos, stored = self.data_end or (0, None)
+        if stored and not self.loss.issues and stored != crc:
+            self.loss.add(
+                "bad_crc",
+                f"byte {pos}",
+                "data section CRC mismatch: bytes outside "
+                "the chunks changed (every chunk that was read passed its own CRC)",
+            )
 
     # ----------------------------------------------------------------- damage
 

@@ -105,7 +105,7 @@ def open_stream(path: str | Path, *, max_chunk_mb: float | None = None,
     Keeps every intact frame it can reach, reports everything else in ``Recording.report``;
     raises InputUnreadableError (one line naming the file) when nothing can be decoded.
     """
-    limits = _limits(max_chunk_mb, limits)
+    limits = reading_limits(max_chunk_mb, limits)
     src = open_input(path, limits)
     try:
         fmt = _format(src)
@@ -124,7 +124,7 @@ def _read_mcap(src: Input, limits: InputLimits) -> Recording:
     return rec
 
 
-def _limits(max_chunk_mb: float | None, limits: InputLimits | None) -> InputLimits:
+def reading_limits(max_chunk_mb: float | None, limits: InputLimits | None) -> InputLimits:
     limits = limits or InputLimits()
     if max_chunk_mb is not None:
         if not (isinstance(max_chunk_mb, int | float) and 0 < max_chunk_mb < 1 << 20):
@@ -271,7 +271,7 @@ def scan_stream(path: str | Path, *, max_chunk_mb: float | None = None,
     the frames held only as columns (tens of bytes a frame) and a report that lists at most
     ``MAX_ISSUES_PER_KIND`` issues of a kind, so that a file where every frame is damaged stays
     bounded. Same arguments and errors as ``open_stream``."""
-    limits = _limits(max_chunk_mb, limits)
+    limits = reading_limits(max_chunk_mb, limits)
     src = open_input(path, limits)
     try:
         fmt = _format(src)

@@ -42,9 +42,9 @@ class Msg:
 Edit = Callable[[list[Msg]], list[Msg]]
 
 
-def rewrite_mcap(src: Path, dst: Path, edit: Edit) -> Path:
+def rewrite_mcap(src: Path, dst: Path, edit: Edit, chunk_size: int = 1024 * 1024) -> Path:
     """Copy ``src`` to ``dst`` with ``edit`` applied to its messages (schemas, channels,
-    metadata and attachments kept)."""
+    metadata and attachments kept), in chunks of ``chunk_size`` bytes (the library's default)."""
     with open(src, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
@@ -57,7 +57,7 @@ def rewrite_mcap(src: Path, dst: Path, edit: Edit) -> Path:
         attachments = list(make_reader(f).iter_attachments())
     msgs = edit(msgs)
     with open(dst, "wb") as out:
-        w = Writer(out)
+        w = Writer(out, chunk_size=chunk_size)
         w.start(profile="", library="tests")
         schema_ids = {}
         for sid, schema in summary.schemas.items():

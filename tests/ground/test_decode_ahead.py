@@ -1,6 +1,7 @@
 """The decode started ahead of the analysis imports (``ground/decode_ahead``): a real forked
 worker gives the recording the replay's own decode gives, its errors reach the caller as they
-would, and inputs over the cap are left to the replay."""
+would, and inputs over the cap are left to the replay. A finished MCAP decoded in two halves
+gives the sequential decode's recording, clean or damaged (damage makes it decode whole)."""
 
 from __future__ import annotations
 
@@ -27,6 +28,20 @@ def _run_fresh(body: str) -> None:
         from sdanc_ground.errors import InputUnreadableError
         from sdanc_ground.ground.decode_ahead import decode_ahead
         from sdanc_ground.telemetry.stream import open_stream
+
+        def same(got, want):
+            assert got.report == want.report and got.metadata == want.metadata
+            assert np.array_equal(got.columns.kinds, want.columns.kinds)
+            for kind, fields in want.columns.fields.items():
+                for field, values in fields.items():
+                    assert np.array_equal(got.columns.fields[kind][field], values), (kind, field)
+            assert np.array_equal(got.columns.log_times_ns, want.columns.log_times_ns)
+            if want.placement is None:
+                assert got.placement is None
+            else:
+                for name in want.placement.__dataclass_fields__:
+                    assert np.array_equal(getattr(got.placement, name),
+                                          getattr(want.placement, name)), name
     """
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(prelude) + textwrap.dedent(body)],
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
@@ -39,13 +54,7 @@ def test_the_worker_decodes_what_open_stream_decodes(name):
         path = Path({str(GOLDEN / name)!r})
         wait = decode_ahead(path, None)
         assert wait is not None
-        got, want = wait(), open_stream(path)
-        assert got.report == want.report and got.metadata == want.metadata
-        assert np.array_equal(got.columns.kinds, want.columns.kinds)
-        for kind, fields in want.columns.fields.items():
-            for field, values in fields.items():
-                assert np.array_equal(got.columns.fields[kind][field], values), (kind, field)
-        assert np.array_equal(got.columns.log_times_ns, want.columns.log_times_ns)
+        same(wait(), open_stream(path))
     """)
 
 
@@ -69,3 +78,69 @@ def test_inputs_over_the_cap_and_non_files_are_left_to_the_replay(tmp_path):
     assert decode_ahead(GOLDEN / "run.mcap", None, capped) is None
     assert decode_ahead(tmp_path / "missing.mcap", None) is None
     assert decode_ahead(tmp_path, None) is None  # a directory
+
+
+def _chunks(path: Path) -> list[int]:
+    """Offsets of the chunks of a finished MCAP, from its summary (read by the mcap library)."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return sorted(c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes)
+
+
+def _halves_used(path: Path) -> bool:
+    from sdanc_ground.telemetry.mcap_halves import middle_chunk
+
+    return middle_chunk(path) is not None
+
+
+def test_an_mcap_in_two_halves_is_the_sequential_decode(tmp_path):
+    """Our file, and the same messages written by the mcap library (its own chunking, with the
+    channels inside the chunks): cut at the middle chunk, joined, they decode as one walk."""
+    from tests.ground.recording_edits import rewrite_mcap
+
+    theirs = rewrite_mcap(GOLDEN / "run.mcap", tmp_path / "theirs.mcap", lambda msgs: msgs,
+                          chunk_size=64 * 1024)
+    for path in (GOLDEN / "run.mcap", theirs):
+        assert len(_chunks(path)) >= 2 and _halves_used(path)
+        _run_fresh(f"""
+            from sdanc_ground.ground import decode_ahead as da
+            from sdanc_ground.telemetry import mcap_halves
+            path = Path({str(path)!r})
+            joined = []
+            real = mcap_halves.join_halves
+            da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
+            got = decode_ahead(path, None)()
+            assert joined and joined[0] is not None  # the halves were joined, not redone
+            same(got, open_stream(path))
+        """)
+
+
+def test_damage_in_either_half_is_reported_as_the_sequential_walk_reports_it(tmp_path):
+    """Raw byte edits: a chunk's compressed bytes in the second half (its CRC fails), and the
+    DataEnd's stored CRC (only the whole data section's CRC can tell): the report, frames and
+    counts are the sequential decode's."""
+    data = bytearray((GOLDEN / "run.mcap").read_bytes())
+    chunks = _chunks(GOLDEN / "run.mcap")
+    late = chunks[-1]
+    broken = bytearray(data)
+    broken[late + 200] ^= 0xFF  # inside the compressed records
+    (tmp_path / "chunk.mcap").write_bytes(bytes(broken))
+    from mcap.reader import make_reader
+
+    with open(GOLDEN / "run.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    data_end = max(c.chunk_start_offset + c.chunk_length + c.message_index_length
+                   for c in summary.chunk_indexes)
+    crc = bytearray(data)
+    while crc[data_end] != 0x0F:  # DataEnd: after the last chunk's indexes, attachments...
+        data_end += 9 + int.from_bytes(crc[data_end + 1:data_end + 9], "little")
+    crc[data_end + 9] ^= 0x01  # its stored data section CRC
+    (tmp_path / "crc.mcap").write_bytes(bytes(crc))
+    for name, kind in (("chunk.mcap", "bad_crc"), ("crc.mcap", "bad_crc")):
+        _run_fresh(f"""
+            path = Path({str(tmp_path / name)!r})
+            got, want = decode_ahead(path, None)(), open_stream(path)
+            same(got, want)
+            assert {kind!r} in {{i.kind for i in want.report.issues}}
+        """)
