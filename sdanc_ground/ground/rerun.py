@@ -112,12 +112,14 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
         if len(rows) == ROW_BLOCK:  # every value fits a float64 exactly (bools, counts, ms)
             blocks.append(np.array(rows, dtype=np.float64))
             rows.clear()
-        out, debug = controller.step(inp)
+        # the debug record is not built (a tenth of a cycle): the two values of it kept here
+        # are the controller's own state after the step
+        out, _ = controller.step(inp, debug=False)
+        residual, source = controller.tre.residual, controller.acc.source
         if k in restore:
             controller.restore(restore[k], inp.sclk_ms)
             out = controller.output()
-            debug = replace(debug, residual=controller.tre.residual,
-                            acc_source=controller.acc.source)
+            residual, source = controller.tre.residual, controller.acc.source
         elif k in resync:
             state_k = resync_state(cycles, k)
             if state_k is None:
@@ -128,7 +130,7 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
             out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
             out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
             out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
-            debug.residual, debug.acc_source,
+            residual, source,
         ))
     blocks.append(np.array(rows, dtype=np.float64).reshape(-1, len(RERUN_COLUMNS)))
     return np.concatenate(blocks), () if controller.t0_ms is None else controller.snapshot()

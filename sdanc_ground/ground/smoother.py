@@ -24,11 +24,14 @@ from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 from ..params import Inertia
 from . import smoother_kernel
 
-COMPILE_FROM_CYCLES = 120_000
-"""Cycles (1.7 h at 20 Hz) from which ``smooth`` runs the compiled passes. Measured on the loaded
-2-core machine: numba's load is 2-2.5 s a process (import and cached code), the Python passes
-cost about 10 us a cycle and the compiled ones 0.5 us, and a replay smooths 3 times
-(``SmootherSettings.iterations`` + 1): compiling pays from about 80k cycles."""
+COMPILE_FROM_CYCLES = 50_000
+"""Cycles (42 min at 20 Hz) from which ``smooth`` runs the compiled passes. Measured on the
+2-core machine (2026-12-20, a 10-million-step loop at 0.34 s), three passes as a replay runs
+them: 0.17 s in Python against 0.39 s compiled at 20k cycles, 0.64 s against 0.40 s at 72k (a
+1 h pass). The compiled cost is nearly all fixed (numba's load and the first call's dispatch
+from the cache, 0.38 s a process), the Python one 8.9 us a cycle for the three passes: they
+meet near 43k cycles (on the loaded machine of an earlier session numba's load took 2-2.5 s,
+and this was 120k)."""
 
 
 @dataclass(frozen=True)
