@@ -52,8 +52,8 @@ def decode_ahead(path: Path, max_chunk_mb: float | None,
 
 def _in_halves(path: Path, max_chunk_mb: float | None,
                timeout_s: float) -> Callable[[], Recording] | None:
-    """Start decoding a finished MCAP in two halves, one a worker; the function that joins
-    them (or decodes the file whole where a half reported anything), or None where the file
+    """Start decoding a finished MCAP in two halves, each in a worker; the function that joins
+    them (or decodes the file whole where they cannot be joined), or None where the file
     cannot be cut or no worker can be forked."""
     try:
         max_bytes = reading_limits(max_chunk_mb, None).max_chunk_bytes
@@ -62,17 +62,22 @@ def _in_halves(path: Path, max_chunk_mb: float | None,
         return None  # the caller's own decode raises the error
     if cut is None:
         return None
-    first = beside(partial(_half, path, max_bytes, 0, cut), timeout_s=timeout_s)
+    at, end = cut
+    first = beside(partial(_half, path, max_bytes, 0, at), timeout_s=timeout_s)
     if first is None:
         return None
-    second = beside(partial(_half, path, max_bytes, cut, None), timeout_s=timeout_s)
+    second = beside(partial(_half, path, max_bytes, at, None), timeout_s=timeout_s)
     if second is None:
         first.cancel()
         return None
 
     def joined() -> Recording:
         a, b = first.result(), second.result()
-        rec = None if a is None or b is None else join_halves(path, max_bytes, a, b, cut)
+        try:
+            rec = None if a is None or b is None else join_halves(path, max_bytes, a, b, at,
+                                                                   end)
+        except OSError:
+            rec = None  # the whole decode reports it, in one line
         if rec is None:
             return open_stream(path, max_chunk_mb=max_chunk_mb)
         rec.placement = check_sequence(rec.columns, rec.report)

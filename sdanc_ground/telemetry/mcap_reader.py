@@ -34,6 +34,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from collections import Counter
 from io import BytesIO
 from os import PathLike
 from typing import BinaryIO
@@ -120,7 +121,11 @@ class _Decoder:
         self.has_footer = False
         self.data_end_seen = False
         self.data_end: tuple[int, int | None] | None = None  # DataEnd's offset and stored CRC
+        self.issues_at_data_end = 0  # issues reported before the DataEnd
         self.check_data_crc = True  # False: a part of the file (the CRC spans the whole)
+        self.top_records: Counter[int] = Counter()  # records walked outside chunks, by opcode
+        self.walked_to: int | None = None  # where the walk ended, when it reached its end
+        self.new_definitions = False  # a schema or channel the summary did not define
         self.crc = 0
         self.size = size
         self.resync = Resync(f, size, False)
@@ -213,11 +218,12 @@ class _Decoder:
             body = f.read(length)
             if opcode != Opcode.MESSAGE_INDEX:
                 self.loss.pending = None
+            self.top_records[opcode] += 1
             if opcode == Opcode.DATA_END:
                 self._data_end(pos, body)
             self.crc = zlib.crc32(body, zlib.crc32(header, self.crc))
             try:
-                stop = self._record(pos, opcode, body)
+                footer = self._record(pos, opcode, body)
             except PARSE_ERRORS as exc:  # a body that does not parse as its record type
                 pos = self._garbage(
                     pos,
@@ -225,9 +231,10 @@ class _Decoder:
                     f"{opname(opcode)} record does not parse ({type(exc).__name__}: {exc})",
                 )
                 continue
-            if stop:
+            if footer:
                 return
             pos = body_end
+        self.walked_to = pos
         if self.summary_start is not None or self.has_footer:
             return
         if pos is None:
@@ -267,6 +274,7 @@ class _Decoder:
         record = Schema.read(stream) if opcode == Opcode.SCHEMA else Channel.read(stream)
         if (opcode, record.id) in self.verified:
             return
+        self.new_definitions = True
         if opcode == Opcode.SCHEMA:
             self.schemas[record.id] = record
         else:
@@ -276,6 +284,7 @@ class _Decoder:
     def _data_end(self, pos: int, body: bytes) -> None:
         self.data_end_seen = True
         self.data_end = (pos, struct.unpack_from("<I", body)[0] if len(body) >= 4 else None)
+        self.issues_at_data_end = len(self.loss.issues)
         if self.check_data_crc:
             self.check_data_section(self.crc)
 

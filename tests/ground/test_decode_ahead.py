@@ -94,26 +94,98 @@ def _halves_used(path: Path) -> bool:
     return middle_chunk(path) is not None
 
 
-def test_an_mcap_in_two_halves_is_the_sequential_decode(tmp_path):
-    """Our file, and the same messages written by the mcap library (its own chunking, with the
-    channels inside the chunks): cut at the middle chunk, joined, they decode as one walk."""
-    from tests.ground.recording_edits import rewrite_mcap
+JOINED = ("ours", "plain", "foreign", "stats@late", "footer@late")
+"""The variants whose halves are joined; the others are decoded whole (with the library's
+``repeat_schemas=False`` no schema is in the summary, so ``schema@late``'s first half defines
+the ordinary ones)."""
 
-    theirs = rewrite_mcap(GOLDEN / "run.mcap", tmp_path / "theirs.mcap", lambda msgs: msgs,
-                          chunk_size=64 * 1024)
-    for path in (GOLDEN / "run.mcap", theirs):
-        assert len(_chunks(path)) >= 2 and _halves_used(path)
-        _run_fresh(f"""
-            from sdanc_ground.ground import decode_ahead as da
-            from sdanc_ground.telemetry import mcap_halves
-            path = Path({str(path)!r})
-            joined = []
-            real = mcap_halves.join_halves
-            da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
-            got = decode_ahead(path, None)()
-            assert joined and joined[0] is not None  # the halves were joined, not redone
-            same(got, open_stream(path))
-        """)
+
+def _library_copy(path: Path, variant: str = "plain") -> Path:
+    """The golden pass's messages rewritten by the mcap library in 16 KiB chunks, with one odd
+    but legal thing in the first half: ``stats`` a Statistics record in the data section (and
+    none in the summary), ``footer`` a Footer record there, ``dataend`` a second DataEnd,
+    ``schema`` a schema the summary lacks (a non-JSON one, for a channel used after the cut),
+    ``nochan`` channels defined only inside the chunks; ``foreign`` (nothing odd) a topic of
+    another tool's throughout, which the contract does not define. ``<kind>@late``: the odd
+    record in the second half instead (the schema registered there)."""
+    variant, _, where = variant.partition("@")
+    from mcap.data_stream import RecordBuilder
+    from mcap.reader import make_reader
+    from mcap.records import DataEnd, Footer, Statistics
+    from mcap.writer import Writer
+
+    def raw(record) -> bytes:
+        builder = RecordBuilder()
+        record.write(builder)
+        return builder.end()
+
+    with open(GOLDEN / "run.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        msgs = [(c.topic, m.data, m.log_time) for _, c, m in reader.iter_messages(
+            log_time_order=False)]
+        f.seek(0)
+        meta = list(make_reader(f).iter_metadata())
+    with open(path, "wb") as out:
+        w = Writer(out, chunk_size=16 * 1024, use_statistics=variant != "stats",
+                   repeat_schemas=variant != "schema", repeat_channels=variant != "nochan")
+        w.start(profile="", library="tests")
+        sids = {sid: w.register_schema(s.name, s.encoding, s.data)
+                for sid, s in summary.schemas.items()}
+        cids = {c.topic: w.register_channel(c.topic, c.message_encoding, sids[c.schema_id],
+                                            c.metadata) for c in summary.channels.values()}
+        topic0 = next(iter(cids))
+        foreign = w.register_channel("/vendor/status", "json", next(iter(sids.values())), {})
+        odd_at = 3 * len(msgs) // 4 if where == "late" else 20
+        if variant == "schema" and where != "late":
+            cids["late"] = w.register_channel(topic0, "json",
+                                              w.register_schema("bad", "protobuf", b"x"), {})
+        injected = {"stats": Statistics(message_count=len(msgs) + 5, schema_count=0,
+                                        channel_count=0, attachment_count=0, metadata_count=0,
+                                        chunk_count=0, message_start_time=0,
+                                        message_end_time=0, channel_message_counts={}),
+                    "footer": Footer(summary_start=0, summary_offset_start=0, summary_crc=0),
+                    "dataend": DataEnd(data_section_crc=12345)}.get(variant)
+        for i, (topic, data, t) in enumerate(msgs):
+            if i == odd_at and injected is not None:
+                w.flush()  # the chunk so far out, then the record between two chunks
+                out.write(raw(injected))
+            if i == odd_at and variant == "schema" and where == "late":
+                cids["late"] = w.register_channel(topic0, "json",
+                                                  w.register_schema("bad", "protobuf", b"x"), {})
+            late = variant == "schema" and topic == topic0 and i > max(odd_at, len(msgs) // 2 + 200)
+            w.add_message(cids["late" if late else topic], log_time=t, publish_time=t,
+                          data=data, sequence=i)
+            if variant == "foreign" and i % 50 == 0:
+                w.add_message(foreign, log_time=t, publish_time=t, data=b'{"ok":1}', sequence=i)
+        for md in meta:
+            w.add_metadata(md.name, md.metadata)
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize("variant", ["ours", "plain", "foreign", "stats", "footer", "dataend",
+                                     "schema", "nochan", "stats@late", "footer@late",
+                                     "dataend@late", "schema@late"])
+def test_an_mcap_in_two_halves_is_the_sequential_decode(variant, tmp_path):
+    """Our golden file and the mcap library's copies of it: cut at the middle chunk, each gives
+    the sequential decode's recording; the clean ones by joining the halves, the odd ones
+    (each legal, each read differently by a walk that starts at the cut) by the whole decode."""
+    path = GOLDEN / "run.mcap" if variant == "ours" else \
+        _library_copy(tmp_path / f"{variant.replace('@', '-')}.mcap", variant)
+    assert len(_chunks(path)) >= 2 and _halves_used(path)
+    _run_fresh(f"""
+        from sdanc_ground.ground import decode_ahead as da
+        path = Path({str(path)!r})
+        joined = []
+        real = da.join_halves
+        da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
+        got = decode_ahead(path, None)()
+        assert len(joined) == 1 and (joined[0] is not None) == {variant in JOINED}
+        want = open_stream(path)
+        same(got, want)
+        assert {variant != "foreign"} or "unknown_id" in {{i.kind for i in want.report.issues}}
+    """)
 
 
 def test_damage_in_either_half_is_reported_as_the_sequential_walk_reports_it(tmp_path):

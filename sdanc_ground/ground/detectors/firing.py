@@ -87,7 +87,8 @@ def impulse_response(a: float, b: float, spin: np.ndarray, du: np.ndarray,
     ellipse made a circle), so with z = omega_x + i q and the phase Phi_k = sum of the thetas
     before cycle k, z_k e^{i Phi_k} is the running sum of the impulses' i a / sqrt(-ab) du
     e^{i Phi}: one cumulative sum instead of a loop over the cycles (the same values to
-    rounding). Where a transition is too small to be a turn (theta < 1e-9 rad: no spin), the
+    rounding: within 1e-11 of the response's size at 20k cycles, 1e-9 at 432k, as the phase
+    grows). Where a transition is too small to be a turn (theta < 1e-9 rad: no spin), the
     loop steps ``transition`` itself."""
     root = math.sqrt(-a * b)
     theta = spin * root * h
