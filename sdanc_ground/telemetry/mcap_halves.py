@@ -6,16 +6,19 @@ at the chunk nearest its middle, each half is walked by its own ``_Decoder`` (th
 a forked worker: ``ground/decode_ahead``), and their columns are joined in file order. The data
 section's CRC spans both halves: the first half's CRC is continued over the second's bytes here.
 
-The second half's walk starts from the state the sequential walk has at the cut when the
-first half leaves nothing behind but its frames: the summary's schemas and channels, no issue
-pending. So the first half must be ordinary (``McapHalf.ordinary``): reach the cut, define no
-schema or channel the summary lacks, meet no Footer, DataEnd or Statistics record, and report
-no issue but ``unknown_id`` (messages of a channel the contract does not define, counted per
-chunk). The second half may then meet anything (damage, definitions, a Footer), as the
-sequential walk would from the cut, and its issues, Statistics and DataEnd are taken as they
-are; only two DataEnd records in it are not joined (each is checked against the CRC so far).
-Otherwise the caller decodes the file whole. Joined, the result is the sequential decode's
-(the tests compare the two, on clean and damaged files).
+The second half's walk is the sequential walk's own from the cut on where the state it starts
+from is the same: the first half leaves nothing behind but its frames (the summary's schemas
+and channels, no issue pending), and the record at the cut is a chunk decoded with no issue
+but ``unknown_id`` (which sets the per-chunk message accounting afresh in both walks). So the
+first half must be ordinary (``McapHalf.ordinary``): reach the cut exactly, define no schema or
+channel the summary lacks, meet no Footer, DataEnd or Statistics record, and report no issue
+but ``unknown_id`` (messages of a channel the contract does not define, counted per chunk); its
+records are judged against the whole data section, as in a walk that goes on past the cut.
+The second half must start clean (``McapHalf.starts_clean``), and may then meet anything
+(damage, definitions, a Footer), as the sequential walk would, its issues, Statistics and
+DataEnd taken as they are; only two DataEnd records in it are not joined (each is checked
+against the CRC so far). Otherwise the caller decodes the file whole. Joined, the result is the
+sequential decode's (the tests compare the two, on clean and damaged files).
 """
 
 from __future__ import annotations
@@ -48,8 +51,9 @@ class McapHalf:
     records, the CRC of its bytes (the first half: from the file's start), the DataEnd's
     (offset, stored CRC) where it met one, where its walk ended (None: it stopped early), the
     records it walked outside chunks by opcode, whether it met a schema or channel the summary
-    lacks, the Statistics it counts against (the summary's, else one met in the walk) and how
-    many of its issues came before its DataEnd."""
+    lacks, the Statistics it counts against (the summary's, else one met in the walk), how
+    many of its issues came before its DataEnd, and (a half from a record) that record's opcode
+    and the kinds of the issues it raised."""
 
     columns: FrameColumns
     issues: list[Issue]
@@ -62,6 +66,13 @@ class McapHalf:
     new_definitions: bool
     stats: Statistics | None
     issues_at_data_end: int
+    first_record: tuple[int, tuple[str, ...]] | None
+
+    def starts_clean(self) -> bool:
+        """True when this (second) half's first record was a chunk decoded with no issue but
+        ``JOINABLE_ISSUES`` (which sets the per-chunk message accounting afresh)."""
+        return (self.first_record is not None and self.first_record[0] == Opcode.CHUNK
+                and all(kind in JOINABLE_ISSUES for kind in self.first_record[1]))
 
     def ordinary(self, end: int) -> bool:
         """True when this (first) half leaves the sequential walk at ``end`` in the state a walk
@@ -99,7 +110,7 @@ def decode_half(path: Path, max_chunk_bytes: int, start: int, stop: int | None) 
         d._walk(f, start, stop)
         return McapHalf(d.out.build(), d.loss.issues, d.loss.messages_seen, d.metadata, d.crc,
                         d.data_end, d.walked_to, d.top_records, d.new_definitions, d.stats,
-                        d.issues_at_data_end)
+                        d.issues_at_data_end, d.first_record)
 
 
 def join_halves(path: Path, max_chunk_bytes: int, first: McapHalf, second: McapHalf,
@@ -107,7 +118,8 @@ def join_halves(path: Path, max_chunk_bytes: int, first: McapHalf, second: McapH
     """The Recording of both halves (``cut``: where the second started; ``end``: where the
     summary starts), or None where they cannot be joined (the caller then decodes the file
     whole)."""
-    if not first.ordinary(cut) or second.top_records[Opcode.DATA_END] > 1:
+    if not (first.ordinary(cut) and second.starts_clean()) \
+            or second.top_records[Opcode.DATA_END] > 1:
         return None
     columns = ColumnsBuilder()
     columns.add_columns(first.columns)

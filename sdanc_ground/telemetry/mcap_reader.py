@@ -126,6 +126,8 @@ class _Decoder:
         self.top_records: Counter[int] = Counter()  # records walked outside chunks, by opcode
         self.walked_to: int | None = None  # where the walk ended, when it reached its end
         self.new_definitions = False  # a schema or channel the summary did not define
+        # a walk from a record: that record's opcode and the kinds of the issues it raised
+        self.first_record: tuple[int, tuple[str, ...]] | None = None
         self.crc = 0
         self.size = size
         self.resync = Resync(f, size, False)
@@ -174,11 +176,11 @@ class _Decoder:
 
     def _walk(self, f, start: int = 0, stop: int | None = None) -> None:
         """Read the records from the file's start (or from the record at ``start``) up to the
-        summary (or to ``stop``, a record's offset)."""
+        summary (or until the next record would start at or past ``stop``: the records are
+        judged against the whole data section still, so they read as in a walk that goes on)."""
         size = self.size
         end = self.summary_start if self.summary_start is not None else size
-        if stop is not None:
-            end = min(end, stop)
+        limit = end if stop is None else min(end, stop)
         pos: int | None = start
         if start == 0:
             f.seek(0)
@@ -187,7 +189,7 @@ class _Decoder:
             pos = 8
             if head != MAGIC:
                 pos = self._garbage(0, end, "not the MCAP magic")
-        while pos is not None and pos < end:
+        while pos is not None and pos < limit:
             if end - pos < 9:
                 self._truncated(pos, f"{end - pos} bytes of a record header")
                 return
@@ -222,6 +224,7 @@ class _Decoder:
             if opcode == Opcode.DATA_END:
                 self._data_end(pos, body)
             self.crc = zlib.crc32(body, zlib.crc32(header, self.crc))
+            issues = len(self.loss.issues)
             try:
                 footer = self._record(pos, opcode, body)
             except PARSE_ERRORS as exc:  # a body that does not parse as its record type
@@ -231,6 +234,8 @@ class _Decoder:
                     f"{opname(opcode)} record does not parse ({type(exc).__name__}: {exc})",
                 )
                 continue
+            if pos == start and start:
+                self.first_record = opcode, tuple(i.kind for i in self.loss.issues[issues:])
             if footer:
                 return
             pos = body_end

@@ -216,3 +216,80 @@ def test_damage_in_either_half_is_reported_as_the_sequential_walk_reports_it(tmp
             same(got, want)
             assert {kind!r} in {{i.kind for i in want.report.issues}}
         """)
+
+
+def _top_records(data: bytes) -> list[tuple[int, int, int]]:
+    """(offset, opcode, length) of the data section's records, walked by their lengths."""
+    import struct
+
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 29 + 9)[0]
+    out, p = [], 8
+    while p < summary_start:
+        opcode, length = struct.unpack_from("<BQ", data, p)
+        out.append((p, opcode, length))
+        p += 9 + length
+    return out
+
+
+def _edited_at_the_cut(source: Path, dest: Path, edit: str) -> Path:
+    """Raw-byte edits around the cut of the halves (``middle_chunk``), each leaving the first
+    half looking ordinary up to the cut: ``accounting`` the last MessageIndex before the cut
+    counts no messages and the cut chunk's own one of that channel counts one, the cut chunk
+    turned to garbage (opcode 0); ``unknown`` that MessageIndex turned into a record of an
+    unknown opcode, the cut chunk turned to garbage; ``index`` the summary's chunk index
+    pointing at that MessageIndex instead of the chunk (summary CRC recomputed: no damage)."""
+    import struct
+    import zlib
+
+    from sdanc_ground.telemetry.mcap_halves import middle_chunk
+
+    data = bytearray(source.read_bytes())
+    cut, _ = middle_chunk(source)
+    records = _top_records(bytes(data))
+    k = next(i for i, r in enumerate(records) if r[0] == cut)
+    last_index = records[k - 1]
+    assert last_index[1] == 0x07  # a MessageIndex of the chunk before the cut
+    channel = struct.unpack_from("<H", data, last_index[0] + 9)[0]
+    if edit == "accounting":
+        struct.pack_into("<I", data, last_index[0] + 11, 0)
+        own = next(r for r in records[k + 1:] if r[1] == 0x07 and struct.unpack_from(
+            "<H", data, r[0] + 9)[0] == channel)
+        struct.pack_into("<I", data, own[0] + 11, 16)
+        data[cut] = 0x00
+    elif edit == "unknown":
+        data[last_index[0]] = 0x42
+        data[cut] = 0x00
+    elif edit == "index":
+        footer = len(data) - 8 - 29
+        start, offsets, _ = struct.unpack_from("<QQI", data, footer + 9)
+        p = start
+        while p < footer:
+            opcode, length = struct.unpack_from("<BQ", data, p)
+            if opcode == 0x08 and struct.unpack_from("<Q", data, p + 9 + 16)[0] == cut:
+                struct.pack_into("<Q", data, p + 9 + 16, last_index[0])
+            p += 9 + length
+        crc = zlib.crc32(struct.pack("<BQQQ", 0x02, 20, start, offsets),
+                         zlib.crc32(bytes(data[start:footer])))
+        struct.pack_into("<I", data, footer + 9 + 16, crc)
+    dest.write_bytes(bytes(data))
+    return dest
+
+
+@pytest.mark.parametrize("edit", ["accounting", "unknown", "index"])
+def test_a_walk_from_the_cut_that_would_read_differently_is_not_joined(edit, tmp_path):
+    """The second half starts from a fresh state: where the sequential walk's state at the cut
+    differs (a chunk's message accounting carried into garbage at the cut, an unknown record
+    just before it judged by what follows the cut, a cut that is not a chunk), the file is
+    decoded whole and reads as open_stream reads it."""
+    plain = _library_copy(tmp_path / "plain.mcap")
+    path = _edited_at_the_cut(plain, tmp_path / f"{edit}.mcap", edit)
+    _run_fresh(f"""
+        from sdanc_ground.ground import decode_ahead as da
+        path = Path({str(path)!r})
+        joined = []
+        real = da.join_halves
+        da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
+        got = decode_ahead(path, None)()
+        assert joined == [None], "joined where the walks differ"
+        same(got, open_stream(path))
+    """)
