@@ -27,7 +27,16 @@ def _run_fresh(body: str) -> None:
         from pathlib import Path
         from sdanc_ground.errors import InputUnreadableError
         from sdanc_ground.ground.decode_ahead import decode_ahead
+        from sdanc_ground.ground import decode_ahead as da
         from sdanc_ground.telemetry.stream import open_stream
+
+        def decode_joined(path):  # decode_ahead's recording, and what join_halves returned
+            joined, real = [], da.join_halves
+            da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
+            try:
+                return decode_ahead(path, None)(), joined
+            finally:
+                da.join_halves = real
 
         def same(got, want):
             assert got.report == want.report and got.metadata == want.metadata
@@ -175,12 +184,8 @@ def test_an_mcap_in_two_halves_is_the_sequential_decode(variant, tmp_path):
         _library_copy(tmp_path / f"{variant.replace('@', '-')}.mcap", variant)
     assert len(_chunks(path)) >= 2 and _halves_used(path)
     _run_fresh(f"""
-        from sdanc_ground.ground import decode_ahead as da
         path = Path({str(path)!r})
-        joined = []
-        real = da.join_halves
-        da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
-        got = decode_ahead(path, None)()
+        got, joined = decode_joined(path)
         assert len(joined) == 1 and (joined[0] is not None) == {variant in JOINED}
         want = open_stream(path)
         same(got, want)
@@ -284,12 +289,8 @@ def test_a_walk_from_the_cut_that_would_read_differently_is_not_joined(edit, tmp
     plain = _library_copy(tmp_path / "plain.mcap")
     path = _edited_at_the_cut(plain, tmp_path / f"{edit}.mcap", edit)
     _run_fresh(f"""
-        from sdanc_ground.ground import decode_ahead as da
         path = Path({str(path)!r})
-        joined = []
-        real = da.join_halves
-        da.join_halves = lambda *a: joined.append(real(*a)) or joined[-1]
-        got = decode_ahead(path, None)()
+        got, joined = decode_joined(path)
         assert joined == [None], "joined where the walks differ"
         same(got, open_stream(path))
     """)

@@ -51,18 +51,7 @@ def test_copies_every_message_and_adds_indexed_chunks(options, tmp_path):
         for i in range(300)]
     ground_times = np.arange(900, 20_000, 100, dtype=np.int64)  # before, among and after
     n = len(ground_times)
-    ground = iter([_Block(np.full(n, 9, dtype=np.uint16), np.arange(n), ground_times,
-                          [b'{"k":%d}' % i for i in range(n)])])
-    with open(source, "rb") as f, open(copy, "wb") as stream:
-        out = mr.McapOut(stream, library="test")
-        for schema in schemas.values():
-            out.schema(schema)
-        for channel in channels.values():
-            out.channel(channel)
-        out.channel(mr.Channel(id=9, topic="/ground", message_encoding="json", schema_id=1,
-                               metadata={}))
-        _copy_data(f, out, ground)
-        out.finish()
+    _copy_with_ground(source, copy, ground_times, [b'{"k":%d}' % i for i in range(n)])
     _, original, _ = _messages(source)
     summary, copied, attachments = _messages(copy)
     assert Counter(m for m in copied if m[0] != "/ground") == Counter(original)
@@ -78,14 +67,14 @@ def test_copies_every_message_and_adds_indexed_chunks(options, tmp_path):
     assert all(c.message_index_offsets for c in summary.chunk_indexes)
 
 
-def _copy_with_ground(source, copy):
-    """Copy ``source`` with ground messages among its chunks; returns the McapOut used."""
+def _copy_with_ground(source, copy, ground_times, payloads):
+    """Copy ``source`` to ``copy`` with ground messages (channel 9, ``payloads`` at
+    ``ground_times``) among its chunks, and a metadata record; returns the McapOut used."""
     with open(source, "rb") as f:
         schemas, channels, _ = _scan(f)
-    ground_times = np.arange(900, 20_000, 10, dtype=np.int64)
     n = len(ground_times)
     ground = iter([_Block(np.full(n, 9, dtype=np.uint16), np.arange(n), ground_times,
-                          [b'{"k":%d,"pad":"%s"}' % (i, b"x" * 400) for i in range(n)])])
+                          payloads)])
     with open(source, "rb") as f, open(copy, "wb") as stream:
         out = mr.McapOut(stream, library="test")
         for schema in schemas.values():
@@ -109,7 +98,9 @@ def test_chunks_compressed_ahead_keep_the_file_as_written_in_line(tmp_path, monk
     for ahead in (0, 1, 8):
         monkeypatch.setattr(mr, "COMPRESS_AHEAD", ahead)
         files[ahead] = tmp_path / f"out{ahead}.mcap"
-        out = _copy_with_ground(source, files[ahead])
+        times = np.arange(900, 20_000, 10, dtype=np.int64)
+        out = _copy_with_ground(source, files[ahead], times, [
+            b'{"k":%d,"pad":"%s"}' % (i, b"x" * 400) for i in range(len(times))])
         assert out._pool is None and not out._queue  # finish stopped the thread
     data = {ahead: path.read_bytes() for ahead, path in files.items()}
     assert data[0] == data[1] == data[8]
