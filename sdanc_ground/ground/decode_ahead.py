@@ -10,9 +10,11 @@ replay itself. A decode that fails in the worker is done again in the caller, wh
 its own error (the same one-line message and exit code).
 
 A finished MCAP is decoded in two halves, each in a worker (``telemetry.mcap_halves``: the data
-section cut at its middle chunk), so both cores decode while this process imports; where either
-half reports anything the file is decoded whole here, so every damage report comes from the one
-sequential walk.
+section cut at its middle chunk), so both cores decode while this process imports, and joined
+where the second half's walk is the sequential walk's own from the cut. Where the first half
+shows it is not (damage, odd records), its worker decodes the whole file at once, still ahead;
+where only the join shows it, the file is decoded whole here. Every damage report so comes from
+the one sequential walk.
 """
 
 from __future__ import annotations
@@ -63,7 +65,9 @@ def _in_halves(path: Path, max_chunk_mb: float | None,
     if cut is None:
         return None
     at, end = cut
-    first = beside(partial(_half, path, max_bytes, 0, at), timeout_s=timeout_s)
+    # the first worker may decode the whole file after its half: twice the time to answer
+    first = beside(partial(_first_half, path, max_bytes, at, max_chunk_mb),
+                   timeout_s=2.0 * timeout_s)
     if first is None:
         return None
     second = beside(partial(_half, path, max_bytes, at, None), timeout_s=timeout_s)
@@ -72,7 +76,11 @@ def _in_halves(path: Path, max_chunk_mb: float | None,
         return None
 
     def joined() -> Recording:
-        a, b = first.result(), second.result()
+        a = first.result()
+        if isinstance(a, Recording):  # decoded whole, ahead: the second half is not needed
+            second.cancel()
+            return a
+        b = second.result()
         try:
             rec = None if a is None or b is None else join_halves(path, max_bytes, a, b, at,
                                                                    end)
@@ -84,6 +92,20 @@ def _in_halves(path: Path, max_chunk_mb: float | None,
         return rec
 
     return joined
+
+
+def _first_half(path: Path, max_bytes: int, cut: int,
+                max_chunk_mb: float | None) -> McapHalf | Recording | None:
+    """The first half's walk; where it is not ordinary (``McapHalf.ordinary``: damage, odd
+    records) the halves cannot be joined, so this worker decodes the whole file at once, still
+    ahead of the imports (None where that fails: the caller's decode reports it)."""
+    half = _half(path, max_bytes, 0, cut)
+    if half is not None and half.ordinary(cut):
+        return half
+    try:
+        return open_stream(path, max_chunk_mb=max_chunk_mb)
+    except Exception:  # noqa: BLE001 - any failure: the caller's own decode reports it
+        return None
 
 
 def _half(path: Path, max_bytes: int, start: int, stop: int | None) -> McapHalf | None:

@@ -103,10 +103,15 @@ def _halves_used(path: Path) -> bool:
     return middle_chunk(path) is not None
 
 
-JOINED = ("ours", "plain", "foreign", "stats@late", "footer@late")
-"""The variants whose halves are joined; the others are decoded whole (with the library's
-``repeat_schemas=False`` no schema is in the summary, so ``schema@late``'s first half defines
-the ordinary ones)."""
+HOW = {"ours": "joined", "plain": "joined", "foreign": "joined", "stats@late": "joined",
+       "footer@late": "joined", "dataend@late": "whole here", "stats": "whole ahead",
+       "footer": "whole ahead", "dataend": "whole ahead", "schema": "whole ahead",
+       "nochan": "whole ahead", "schema@late": "whole ahead"}
+"""How each variant is decoded: its halves joined; decoded whole by the first half's worker
+(the first half is not ordinary: with the library's ``repeat_schemas=False`` no schema is in the
+summary, so even ``schema@late``'s first half defines some); or decoded whole here (only the
+join can tell: two DataEnds in the second half)."""
+JOIN_CALLS = {"joined": "[rec]", "whole here": "[None]", "whole ahead": "[]"}
 
 
 def _library_copy(path: Path, variant: str = "plain") -> Path:
@@ -173,20 +178,20 @@ def _library_copy(path: Path, variant: str = "plain") -> Path:
     return path
 
 
-@pytest.mark.parametrize("variant", ["ours", "plain", "foreign", "stats", "footer", "dataend",
-                                     "schema", "nochan", "stats@late", "footer@late",
-                                     "dataend@late", "schema@late"])
+@pytest.mark.parametrize("variant", sorted(HOW))
 def test_an_mcap_in_two_halves_is_the_sequential_decode(variant, tmp_path):
     """Our golden file and the mcap library's copies of it: cut at the middle chunk, each gives
     the sequential decode's recording; the clean ones by joining the halves, the odd ones
-    (each legal, each read differently by a walk that starts at the cut) by the whole decode."""
+    (each legal, each read differently by a walk that starts at the cut) by the whole decode,
+    ahead in the first half's worker where that half shows it (``HOW``)."""
     path = GOLDEN / "run.mcap" if variant == "ours" else \
         _library_copy(tmp_path / f"{variant.replace('@', '-')}.mcap", variant)
     assert len(_chunks(path)) >= 2 and _halves_used(path)
     _run_fresh(f"""
         path = Path({str(path)!r})
         got, joined = decode_joined(path)
-        assert len(joined) == 1 and (joined[0] is not None) == {variant in JOINED}
+        calls = str(["rec" if r is not None else None for r in joined]).replace("'", "")
+        assert calls == {JOIN_CALLS[HOW[variant]]!r}, calls
         want = open_stream(path)
         same(got, want)
         assert {variant != "foreign"} or "unknown_id" in {{i.kind for i in want.report.issues}}
@@ -291,6 +296,6 @@ def test_a_walk_from_the_cut_that_would_read_differently_is_not_joined(edit, tmp
     _run_fresh(f"""
         path = Path({str(path)!r})
         got, joined = decode_joined(path)
-        assert joined == [None], "joined where the walks differ"
+        assert joined in ([], [None]), "joined where the walks differ"  # [] decoded ahead
         same(got, open_stream(path))
     """)
