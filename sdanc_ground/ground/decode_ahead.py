@@ -23,7 +23,7 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-from ..errors import UsageError
+from ..errors import InputUnreadableError, UsageError
 from ..parallel import beside
 from ..telemetry.mcap_halves import McapHalf, decode_half, join_halves, middle_chunk
 from ..telemetry.recording import Recording
@@ -104,13 +104,14 @@ def _first_half(path: Path, max_bytes: int, cut: int,
         return half
     try:
         return open_stream(path, max_chunk_mb=max_chunk_mb)
-    except Exception:  # noqa: BLE001 - any failure: the caller's own decode reports it
+    except InputUnreadableError:  # the caller's own decode raises it again, as the command does
         return None
 
 
 def _half(path: Path, max_bytes: int, start: int, stop: int | None) -> McapHalf | None:
-    """One half's walk, or None where it failed (the file is then decoded whole)."""
+    """One half's walk, or None where the file could not be read (it is then decoded whole,
+    which reports that in one line). The walk itself counts damage instead of raising."""
     try:
         return decode_half(path, max_bytes, start, stop)
-    except Exception:  # noqa: BLE001 - any failure: the whole decode reports it properly
+    except OSError:
         return None
