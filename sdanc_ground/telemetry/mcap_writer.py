@@ -12,8 +12,9 @@ Layout written (MCAP spec, https://mcap.dev/spec):
 Message texts come from the JSON codec (``mcap_codec.encode_texts``). The message ``sequence`` is
 the frame's index in the stream; ``log_time`` = ``publish_time`` = ground receive time, ns.
 
-The record layouts come from the ``mcap`` library's record classes; only Message records and the
-chunk body (with its MessageIndex records) are packed here directly, for speed.
+The record layouts come from the ``mcap`` library's record classes; only Message records (in bulk,
+``mcap_output.ChunkBuilder``) and the chunk body (with its MessageIndex records) are packed
+directly, for speed.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import zlib
 from collections.abc import Sequence
 from os import PathLike
 
+import numpy as np
 import zstandard
 from mcap.opcode import Opcode
 from mcap.records import (
@@ -55,15 +57,15 @@ from .mcap_channels import (
     channel_specs,
 )
 from .mcap_codec import encode_fields, encode_texts
-from .mcap_output import MAGIC, RecordOutput
+from .mcap_output import MAGIC, ChunkBuilder, RecordOutput
 
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk (a new chunk starts once this is reached)."""
 ZSTD_LEVEL = 3
 LIBRARY = f"sdanc-ground/{__version__}"
 
-_MSG_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
 _MCAP_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP's message sequence field is a u32 (the stream index)
+_RECORD_FIXED = 31  # a Message record's bytes besides its data (opcode, length, head)
 
 
 def write_mcap(
@@ -143,11 +145,7 @@ class McapWriter(RecordOutput):
         self.time_span: tuple[int, int] | None = None  # (first, last) log time written
         self.attachment: Attachment | None = None
         self.meta_at = self.att_at = (0, 0)
-        # the open chunk: message records, index entries per channel (log time, offset, ...
-        # flat), uncompressed size
-        self.parts: list[bytes] = []
-        self.index: dict[int, list[int]] = {}
-        self.size = 0
+        self.chunk = ChunkBuilder()  # the open chunk
 
     def write(self, frames: Sequence[Frame], log_times_ns: Sequence[int] | None = None) -> None:
         """Append ``frames`` (the next block of the stream) with their receive times (derived
@@ -178,7 +176,7 @@ class McapWriter(RecordOutput):
                     spec, [cols[name][a:b].tolist() for name in spec.fields])).__next__
                     if b > a else None)
             codes = block.tolist()
-            kinds = [spec_of[k] for k in codes]
+            kinds = np.asarray(spec_of)[block]
             texts = [texts_by_kind[k]() for k in codes]
             times = columns.log_times_ns[at:at + len(codes)].tolist()
             at += len(codes)
@@ -189,7 +187,7 @@ class McapWriter(RecordOutput):
         footer, and close the file."""
         self._write(*self.clock.flush())
         self._open(0)
-        if self.parts:
+        if self.chunk.parts:
             self._chunk()
         self._record(DataEnd(data_section_crc=self.crc))
         self._summary()
@@ -209,29 +207,36 @@ class McapWriter(RecordOutput):
 
     def _write(self, frames: Sequence[Frame], times: list[int]) -> None:
         kinds = self._kinds(frames)
-        self._write_texts(kinds, encode_texts(frames, kinds, self.specs), times)
+        self._write_texts(np.asarray(kinds, dtype=np.int64),
+                          encode_texts(frames, kinds, self.specs), times)
 
-    def _write_texts(self, kinds: list[int], texts: list[bytes], times: list[int]) -> None:
-        times = self._monotonic_per_channel(times, kinds)
+    def _write_texts(self, kinds: np.ndarray, texts: list[bytes], times: list[int]) -> None:
+        """Messages in stream order: channel indexes (0-based), JSON texts, log times (ns)."""
         if not texts:
             return
-        self._open(times[0])
-        lo, hi = min(times), max(times)
+        log_times = self._monotonic_per_channel(times, kinds)
+        self._open(int(log_times[0]))
+        lo, hi = int(log_times.min()), int(log_times.max())
         if self.time_span is not None:
             lo, hi = min(lo, self.time_span[0]), max(hi, self.time_span[1])
         self.time_span = (lo, hi)
-        self._messages(kinds, texts, times)
+        self._messages(kinds, texts, log_times)
 
-    def _monotonic_per_channel(self, times: list[int], kinds: list[int]) -> list[int]:
+    def _monotonic_per_channel(self, times: list[int], kinds: np.ndarray) -> np.ndarray:
+        """The log times made non-decreasing per channel (each raised to its channel's previous
+        one), as u64; ValueError for one MCAP cannot hold."""
+        if max(times) >= 1 << 64:
+            t = next(t for t in times if t >= 1 << 64)
+            raise ValueError(f"write_mcap: log time {t} does not fit MCAP's u64")
+        if min(times) < 0:  # raised to the channel's previous time, itself at least 0
+            times = [max(t, 0) for t in times]
+        out = np.array(times, dtype=np.uint64)
         last = self.last_times
-        out = []
-        for t, k in zip(times, kinds, strict=True):
-            if t < last[k]:
-                t = last[k]
-            elif t >= 1 << 64:
-                raise ValueError(f"write_mcap: log time {t} does not fit MCAP's u64")
-            last[k] = t
-            out.append(t)
+        for k in np.unique(kinds).tolist():
+            mine = kinds == k
+            raised = np.maximum.accumulate(np.maximum(out[mine], np.uint64(last[k])))
+            out[mine] = raised
+            last[k] = int(raised[-1])
         return out
 
     def _open(self, first_time: int) -> None:
@@ -271,43 +276,39 @@ class McapWriter(RecordOutput):
             )
         return schemas, channels
 
-    def _messages(self, kinds, texts, times) -> None:
-        pack = _MSG_HEADER.pack
-        parts, index, size = self.parts, self.index, self.size
-        counts = self.channel_counts
-        chunk_size = self.chunk_size
-        seq = self.sequence
-        for k, data, t in zip(kinds, texts, times, strict=True):
-            channel = k + 1
-            entries = index.get(channel)
-            if entries is None:
-                entries = index[channel] = []
-            entries.append(t)
-            entries.append(size)
-            header = pack(Opcode.MESSAGE, 22 + len(data), channel, seq & _MCAP_SEQUENCE_MASK, t, t)
-            seq += 1
-            parts.append(header)
-            parts.append(data)
-            size += 31 + len(data)
-            counts[channel] += 1
-            if size >= chunk_size:
-                self.parts, self.index = parts, index
+    def _messages(self, kinds: np.ndarray, texts: list[bytes], times: np.ndarray) -> None:
+        """Append messages to the open chunk, writing each chunk once it reaches
+        ``chunk_size`` uncompressed bytes (after the message that brings it there)."""
+        n = len(texts)
+        channels = kinds.astype(np.uint16) + 1
+        sequences = np.arange(self.sequence, self.sequence + n, dtype=np.uint64) \
+            & _MCAP_SEQUENCE_MASK
+        ends = np.cumsum(np.fromiter(map(len, texts), dtype=np.int64, count=n) + _RECORD_FIXED)
+        at = 0
+        while at < n:
+            before = int(ends[at - 1]) if at else 0
+            full = int(np.searchsorted(ends, before + self.chunk_size - self.chunk.size, "left"))
+            stop = min(full + 1, n)
+            self.chunk.add(channels[at:stop], sequences[at:stop], times[at:stop],
+                           texts[at:stop])
+            if full < n:
                 self._chunk()
-                parts, index, size = self.parts, self.index, 0
-        self.parts, self.index, self.size, self.sequence = parts, index, size, seq
+            at = stop
+        for channel, count in zip(*np.unique(channels, return_counts=True), strict=True):
+            self.channel_counts[int(channel)] += int(count)
+        self.sequence += n
 
     def _chunk(self) -> None:
         """Write the open chunk and its message indexes; start a new one."""
-        parts, index = self.parts, self.index
-        self.parts, self.index, self.size = [], {}, 0
-        body = b"".join(parts)
+        body = b"".join(self.chunk.parts)
+        index = self.chunk.entries()
+        self.chunk = ChunkBuilder()
         compressed = self.compressor.compress(body)
-        log_times = [t for entries in index.values() for t in entries[::2]]
         chunk = Chunk(
             compression="zstd",
             data=compressed,
-            message_start_time=min(log_times),
-            message_end_time=max(log_times),
+            message_start_time=min(int(entries[:, 0].min()) for entries in index.values()),
+            message_end_time=max(int(entries[:, 0].max()) for entries in index.values()),
             uncompressed_crc=zlib.crc32(body),
             uncompressed_size=len(body),
         )
@@ -316,10 +317,9 @@ class McapWriter(RecordOutput):
         offsets = {}
         for channel in sorted(index):
             offsets[channel] = self.offset
-            flat = index[channel]
-            n = len(flat)
-            self._put(struct.pack(f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel, 8 * n,
-                                  *flat))
+            flat = index[channel].astype("<u8").tobytes()
+            self._put(struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + len(flat), channel,
+                                  len(flat)) + flat)
         self.chunk_indexes.append(
             ChunkIndex(
                 message_start_time=chunk.message_start_time,

@@ -358,3 +358,52 @@ def test_mcap_writer_accepts_numpy_scalars(tmp_path):
     rec = read_mcap(write(tmp_path / "np.mcap", [frame]))
     assert rec.frames == [Housekeeping(7, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 1, 2, 3)]
     assert type(rec.frames[0].sclk_ms) is int and type(rec.frames[0].spin_rate_hat) is float
+
+
+def _chunk_sizes(path) -> list[tuple[int, int]]:
+    """(uncompressed size, size of its last message record) of each chunk, read by the mcap
+    library's stream reader."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import get_chunk_data_stream
+
+    out = []
+    with open(path, "rb") as f:
+        for record in StreamReader(f, emit_chunks=True, validate_crcs=True).records:
+            if isinstance(record, Chunk):
+                stream, size = get_chunk_data_stream(record, validate_crc=True)
+                data = stream.read(size)
+                at, last = 0, 0
+                while at < len(data):  # opcode u8, length u64, body
+                    last = 9 + int.from_bytes(data[at + 1:at + 9], "little")
+                    at += last
+                out.append((record.uncompressed_size, last))
+    return out
+
+
+@pytest.mark.parametrize("chunk", [1, 300, 2048, 1 << 20])
+def test_mcap_chunk_closes_after_the_message_that_fills_it(tmp_path, chunk):
+    """A chunk holds at least ``chunk_size`` bytes of records, and would hold fewer without its
+    last message (the last chunk of the file: whatever is left)."""
+    frames = realistic_run(600)
+    path = write(tmp_path / "c.mcap", frames, chunk_size=chunk)
+    sizes = _chunk_sizes(path)
+    for size, last in sizes[:-1]:
+        assert size >= chunk > size - last
+    assert sizes[-1][0] - sizes[-1][1] < chunk
+    assert len(read_mcap(path).frames) == len(frames)
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert len(summary.chunk_indexes) == len(sizes)
+    assert sum(summary.statistics.channel_message_counts.values()) == len(frames)
+
+
+def test_mcap_log_times_at_the_ends_of_u64(tmp_path):
+    """Log times below 0 are raised to the channel's previous one (0 at first); the largest
+    u64 is kept; one past it is refused with a one-line error, and nothing is written."""
+    frames = [AccSample(i, i, 0, 0, True, True) for i in range(4)] + [SunPulse(10, 5)]
+    times = [-5, 2**64 - 1, -1, 7, -3]
+    rec = read_mcap(write(tmp_path / "ends.mcap", frames, log_times_ns=times, chunk_size=64))
+    assert rec.log_times_ns == [0, 2**64 - 1, 2**64 - 1, 2**64 - 1, 0]
+    with pytest.raises(ValueError, match=f"log time {2**64} does not fit"):
+        write(tmp_path / "over.mcap", frames, log_times_ns=[0, 1, 2**64, 3, 4])
+    assert not (tmp_path / "over.mcap").exists()

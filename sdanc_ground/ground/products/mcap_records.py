@@ -45,7 +45,7 @@ from mcap.records import (
     Statistics,
 )
 
-from ...telemetry.mcap_output import MAGIC, RecordOutput
+from ...telemetry.mcap_output import MAGIC, MESSAGE_FIXED, RECORD_HEAD, ChunkBuilder, RecordOutput
 
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
@@ -55,14 +55,10 @@ level 3 (measured on a 1 h pass: 4.1 against 4.9 MB per 20 MB of JSON, half the 
 COMPRESS_AHEAD = 2
 """New chunks compressed in the background thread while the caller builds the next (zstd and
 crc32 release the GIL): more only holds more chunks, since the caller is the slower side."""
-RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish time
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end time, uncompressed size, uncompressed crc
-_HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
-                  ("log_time", "<u8"), ("publish_time", "<u8")])  # a Message record's head
 _INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, length, channel, entries' bytes
 _U32, _U64 = struct.Struct("<I"), struct.Struct("<Q")
-_MESSAGE_FIXED = 22  # channel, sequence, log and publish time: bytes before a message's data
 Index = dict[int, list[tuple[int, int]]]
 """Message index of a chunk: channel id -> (log_time, offset in the chunk's records) in order."""
 
@@ -164,7 +160,7 @@ def message_index(records: bytes) -> tuple[Index, list[tuple[int, bytes]]]:
     return index, others
 
 
-DATA_AT = RECORD_HEAD.size + _MESSAGE_FIXED
+DATA_AT = RECORD_HEAD.size + MESSAGE_FIXED
 """Where a Message record's data starts, bytes from the record's start."""
 
 
@@ -173,46 +169,6 @@ def parse(opcode: int, body: bytes):
     stream = ReadDataStream(io.BytesIO(body))
     return {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.ATTACHMENT: Attachment}[
         opcode].read(stream)
-
-
-class ChunkBuilder:
-    """Message records gathered for one new chunk, with their index."""
-
-    def __init__(self) -> None:
-        self.parts: list[bytes] = []
-        self.index: dict[int, list[np.ndarray]] = {}  # channel -> (k, 2) (log_time, offset)
-        self.size = 0
-
-    def add(self, channels: np.ndarray, sequences: np.ndarray, log_times: np.ndarray,
-            data: list[bytes]) -> None:
-        """Messages in bulk, in order: channel ids, sequences, log times (ns, also the publish
-        times) and data; their record heads are packed as one numpy array."""
-        n = len(data)
-        if n == 0:
-            return
-        lengths = np.fromiter(map(len, data), dtype=np.int64, count=n) + _MESSAGE_FIXED
-        head = np.empty(n, _HEAD)
-        head["opcode"], head["length"], head["channel"] = Opcode.MESSAGE, lengths, channels
-        head["sequence"], head["log_time"], head["publish_time"] = sequences, log_times, log_times
-        raw, w = head.tobytes(), _HEAD.itemsize
-        parts: list[bytes] = [b""] * (2 * n)
-        parts[0::2] = [raw[i:i + w] for i in range(0, n * w, w)]
-        parts[1::2] = data
-        ends = np.cumsum(lengths + RECORD_HEAD.size)
-        offsets = self.size + ends - (lengths + RECORD_HEAD.size)
-        for channel in np.unique(channels).tolist():
-            mine = channels == channel
-            self.index.setdefault(channel, []).append(
-                np.column_stack((log_times[mine], offsets[mine])).astype(np.uint64))
-        self.parts.extend(parts)
-        self.size += int(ends[-1])
-
-    def add_record(self, channel: int, log_time: int, record: bytes) -> None:
-        """One whole Message record (opcode and length included) of ``channel``."""
-        self.index.setdefault(channel, []).append(
-            np.array([[log_time, self.size]], dtype=np.uint64))
-        self.parts.append(record)
-        self.size += len(record)
 
 
 def _in_order(method: Callable[..., None]) -> Callable[..., None]:
@@ -313,7 +269,7 @@ class McapOut(RecordOutput):
         if not builder.parts:
             return
         records = b"".join(builder.parts)
-        index = {channel: np.concatenate(parts) for channel, parts in builder.index.items()}
+        index = builder.entries()
         if self._pool is None:
             self._pool = ThreadPoolExecutor(1, thread_name_prefix="mcap-zstd")
         job = self._pool.submit(_compressed, self.compressor, records)
