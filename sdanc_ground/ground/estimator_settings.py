@@ -212,9 +212,14 @@ class WorkerSettings:
         "imported (~1 s): the decoded columns travel back through a pipe, a copy held twice "
         "for a moment (about 1.5x the MCAP size; a 6 h MCAP is 37 MB)", unit="MiB", lo=0.0)
     report_s: float = setting(
-        600.0, "the report's figures and the tables take seconds whatever the pass length: a "
-        "worker drawing or writing them silent this long has stalled (it is killed and its "
-        "product made in-process)", unit="s", lo=0.1)
+        600.0, "the report's figures and the tables take seconds whatever the pass length (half "
+        "of reconstruction.mcap about 1 s a pass-hour): a worker drawing or writing them silent "
+        "this long has stalled (it is killed and its product made in-process)", unit="s",
+        lo=0.1)
+    mcap_split_min_chunks: int = setting(
+        8, "reconstruction.mcap is written in two halves on two cores from this many telemetry "
+        "chunks (1 MiB each, about 2 min of pass): below, the half's fork and the copy of its "
+        "part cost about what they save", unit="chunks", lo=2)
 
 
 @dataclass(frozen=True)

@@ -201,7 +201,8 @@ def replay(
         products = write(out_dir, tables=tables, report=report, telemetry=telemetry,
                          reconstruction=rec,
                          anomalies=anomalies, decode=recording.report, recording=recording,
-                         metadata=metadata, input_path=input_path, summary=summary)
+                         metadata=metadata, input_path=input_path, summary=summary,
+                         worker=estimators.worker)
     except BaseException:
         if tables is not None:
             tables.cancel()

@@ -46,7 +46,7 @@ def test_copies_every_message_and_adds_indexed_chunks(options, tmp_path):
     source, copy = tmp_path / "in.mcap", tmp_path / "out.mcap"
     _write_input(source, **options)
     with open(source, "rb") as f:
-        schemas, channels, (sclk, log) = _scan(f)
+        schemas, channels, (sclk, log), _ = _scan(f)
     assert sorted(zip(sclk.tolist(), log.tolist(), strict=True)) == [(7 + 50 * i, 1_000 + 50 * i)
         for i in range(300)]
     ground_times = np.arange(900, 20_000, 100, dtype=np.int64)  # before, among and after
@@ -71,7 +71,7 @@ def _copy_with_ground(source, copy, ground_times, payloads):
     """Copy ``source`` to ``copy`` with ground messages (channel 9, ``payloads`` at
     ``ground_times``) among its chunks, and a metadata record; returns the McapOut used."""
     with open(source, "rb") as f:
-        schemas, channels, _ = _scan(f)
+        schemas, channels, _, _ = _scan(f)
     n = len(ground_times)
     ground = iter([_Block(np.full(n, 9, dtype=np.uint16), np.arange(n), ground_times,
                           payloads)])

@@ -183,6 +183,7 @@ def write(
     metadata: Mapping[str, str],
     input_path: Path,
     summary: Sequence[tuple[str, str]],
+    worker: WorkerSettings = WorkerSettings(),
 ) -> Products:
     """Write every product of one replay into ``out_dir`` (created if missing).
 
@@ -194,7 +195,8 @@ def write(
     the recording's DecodeReport; recording: the decoded input (its format and frames);
     metadata: the recording's metadata fit to show (the configure stage's: a v1 recording's
     scenario cut to its onboard part); input_path: the file replayed; summary: (label, text)
-    rows shown at the top of the report.
+    rows shown at the top of the report; worker: when the MCAP is written in two halves
+    (``reconstruction_mcap``) and how long its worker may stay silent.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
@@ -207,7 +209,8 @@ def write(
         mcap = _timed(seconds, "reconstruction_mcap", write_reconstruction_mcap, out_dir,
                       rec=reconstruction, anomalies=anomalies, recording=recording,
                       metadata=metadata, input_path=input_path,
-                      telemetry=None if telemetry is None else telemetry.wait())
+                      telemetry=None if telemetry is None else telemetry.wait(),
+                      split_min_chunks=worker.mcap_split_min_chunks, timeout_s=worker.report_s)
     finally:
         if telemetry is not None:
             telemetry.discard()

@@ -24,9 +24,9 @@ import zlib
 from collections import deque
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial, wraps
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 import zstandard
@@ -47,6 +47,9 @@ from mcap.records import (
 
 from ...telemetry.mcap_output import MAGIC, MESSAGE_FIXED, RECORD_HEAD, ChunkBuilder, RecordOutput
 
+if TYPE_CHECKING:
+    from .mcap_part import Part
+
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
 ZSTD_LEVEL = 1
@@ -59,16 +62,23 @@ MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, lo
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end time, uncompressed size, uncompressed crc
 _INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, length, channel, entries' bytes
 _U32, _U64 = struct.Struct("<I"), struct.Struct("<Q")
+COPY_BLOCK = 1 << 23
+"""Bytes read at a time where a part written apart is copied in."""
 Index = dict[int, list[tuple[int, int]]]
 """Message index of a chunk: channel id -> (log_time, offset in the chunk's records) in order."""
 
 
-def top_records(f: BinaryIO) -> Iterator[tuple[int, int, bytes]]:
+def top_records(f: BinaryIO, at: int | None = None) -> Iterator[tuple[int, int, bytes]]:
     """(opcode, offset of the record in the file, body) of each data-section record of an MCAP
-    opened at its start; stops at DataEnd (or the Footer / end of a file without one)."""
-    if f.read(len(MAGIC)) != MAGIC:
-        raise ValueError("not an MCAP file (bad magic)")
-    offset = len(MAGIC)
+    opened at its start (or from the record at offset ``at``); stops at DataEnd (or the Footer
+    / end of a file without one)."""
+    if at is None:
+        if f.read(len(MAGIC)) != MAGIC:
+            raise ValueError("not an MCAP file (bad magic)")
+        offset = len(MAGIC)
+    else:
+        f.seek(at)
+        offset = at
     while True:
         head = f.read(RECORD_HEAD.size)
         if len(head) < RECORD_HEAD.size:
@@ -81,21 +91,25 @@ def top_records(f: BinaryIO) -> Iterator[tuple[int, int, bytes]]:
         offset += RECORD_HEAD.size + length
 
 
-def data_section(f: BinaryIO) -> Iterator[tuple[int, bytes, list[bytes]]]:
-    """``top_records`` with each Chunk's MessageIndex records gathered: (opcode, body, the
-    bodies of the MessageIndex records after it; [] for a record that is not a Chunk)."""
-    chunk: tuple[int, bytes, list[bytes]] | None = None
-    for opcode, _, body in top_records(f):
+def data_section(f: BinaryIO, at: int | None = None, stop: int | None = None
+                 ) -> Iterator[tuple[int, int, bytes, list[bytes]]]:
+    """``top_records`` (from ``at``; up to the record at offset ``stop``, excluded) with each
+    Chunk's MessageIndex records gathered: (opcode, offset, body, the bodies of the
+    MessageIndex records after it; [] for a record that is not a Chunk)."""
+    chunk: tuple[int, int, bytes, list[bytes]] | None = None
+    for opcode, offset, body in top_records(f, at):
         if opcode == Opcode.MESSAGE_INDEX and chunk is not None:
-            chunk[2].append(body)
+            chunk[3].append(body)
             continue
         if chunk is not None:
             yield chunk
             chunk = None
+        if stop is not None and offset >= stop:
+            return
         if opcode == Opcode.CHUNK:
-            chunk = (opcode, body, [])
+            chunk = (opcode, offset, body, [])
         else:
-            yield opcode, body, []
+            yield opcode, offset, body, []
     if chunk is not None:
         yield chunk
 
@@ -199,7 +213,9 @@ class McapOut(RecordOutput):
     while the caller goes on; every record is still written in the order of the calls (a record
     asked for after a new chunk waits in a queue until that chunk is written)."""
 
-    def __init__(self, stream: BinaryIO, library: str) -> None:
+    def __init__(self, stream: BinaryIO, library: str | None) -> None:
+        """``library``: the Header's; None for a part of a file written apart (``mcap_part``:
+        no magic and no Header, offsets from the part's start)."""
         self.stream = stream
         self.offset = 0
         self.crc = 0
@@ -214,8 +230,9 @@ class McapOut(RecordOutput):
         self.last_time = 0  # the latest, ns
         self._pool: ThreadPoolExecutor | None = None
         self._queue: deque[tuple[Future | None, Callable[..., None]]] = deque()
-        self._put(MAGIC)
-        self._record(Header(profile="", library=library))
+        if library is not None:
+            self._put(MAGIC)
+            self._record(Header(profile="", library=library))
 
     @_in_order
     def schema(self, schema: Schema) -> None:
@@ -262,6 +279,27 @@ class McapOut(RecordOutput):
             self._put(RECORD_HEAD.pack(Opcode.MESSAGE_INDEX, len(index)) + index)
             self.counts[channel] = self.counts.get(channel, 0) + len(entries)
         self._chunk_index(start, chunk_length, index_start, head, offsets)
+
+    @_in_order
+    def append(self, part: Part) -> None:
+        """Copy a part written apart (``mcap_part.McapPart``: the records that this file's
+        next calls would have written), its indexes moved to where it lands."""
+        base = self.offset
+        with open(part.path, "rb") as f:
+            while block := f.read(COPY_BLOCK):
+                self._put(block)
+        self.chunk_indexes += [replace(
+            ci, chunk_start_offset=ci.chunk_start_offset + base,
+            message_index_offsets={k: v + base for k, v in ci.message_index_offsets.items()})
+            for ci in part.chunk_indexes]
+        self.attachment_indexes += [replace(a, offset=a.offset + base)
+                                    for a in part.attachment_indexes]
+        for channel, count in part.counts.items():
+            self.counts[channel] = self.counts.get(channel, 0) + count
+        if part.first_time is not None:
+            self.first_time = part.first_time if self.first_time is None \
+                else min(self.first_time, part.first_time)
+        self.last_time = max(self.last_time, part.last_time)
 
     def new_chunk(self, builder: ChunkBuilder) -> None:
         """Compress and write the messages gathered in ``builder`` (nothing if it is empty):

@@ -14,7 +14,9 @@ estimates together:
   ``/sdanc/ground/anomalies`` (``ground_channels``; ids after the input's), in new chunks placed
   between the copied ones by log time: before each copied chunk, the ground messages earlier
   than its first message. Their JSON texts are built ``BLOCK_CYCLES`` cycles at a time, so
-  neither the telemetry nor the ground messages are ever held whole;
+  neither the telemetry nor the ground messages are ever held whole. On a long pass the data
+  section is written in two halves on two cores (cut at the input's middle chunk; the second
+  half by a worker into a part file, ``mcap_part``, then copied in): the file is the same;
 * metadata: ``sdanc`` (the recording's metadata, as decoded) and ``sdanc_ground`` (this product:
   software version, input, how the telemetry was carried over).
 
@@ -29,7 +31,8 @@ that of its first cycle. (A pass is assumed not to cross the 2^32 ms SCLK wrap, 
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from tempfile import TemporaryDirectory
 from typing import NamedTuple
@@ -42,6 +45,7 @@ from mcap.records import Channel, Schema
 from telemetry_schemas import dbc_text
 
 from ... import __version__
+from ...parallel import Beside, beside
 from ...telemetry.mcap_channels import METADATA_NAME, topic_of
 from ...telemetry.mcap_writer import McapWriter
 from ...telemetry.recording import CLOCK_KINDS, Recording
@@ -54,6 +58,7 @@ from .ground_channels import (
     ground_channels,
     table_messages,
 )
+from .mcap_part import McapPart, Part
 
 FILE_NAME = "reconstruction.mcap"
 PRODUCT_METADATA_NAME = "sdanc_ground"
@@ -82,7 +87,9 @@ def copies_input(recording: Recording) -> bool:
 
 def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Sequence[Anomaly],
                               recording: Recording, metadata: Mapping[str, str],
-                              input_path: Path, telemetry: Path | None = None) -> Path:
+                              input_path: Path, telemetry: Path | None = None,
+                              split_min_chunks: int | None = None,
+                              timeout_s: float = 600.0) -> Path:
     """Write ``reconstruction.mcap`` into ``out_dir``; returns its path (see the module doc).
 
     rec: the reconstruction table (columns ``t``, ``sclk_ms`` and those the ground schemas
@@ -90,6 +97,9 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
     the recording's metadata fit to carry on (a v1 recording's truth already cut away);
     telemetry: where the input is not copied, its frames already re-encoded as an MCAP
     (``write_telemetry``; None: re-encoded here from ``recording``'s frames).
+    split_min_chunks: the telemetry's chunks from which the data section is written in two
+    halves, the second by a forked worker (None: never); timeout_s: the longest that worker may
+    stay silent before it is killed and its half written here, s.
     """
     path = out_dir / FILE_NAME
     # a pipe or device was read once by the decoder: it cannot be copied from
@@ -105,9 +115,12 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
         # made them: read them back)
         decoded = recording.clock_pairs()
         with open(source, "rb") as f:
-            schemas, channels, scanned = _scan(f, clock=decoded is None)
+            schemas, channels, scanned, cuts = _scan(f, clock=decoded is None)
         clock = scanned if decoded is None else decoded
         cycle_times = cycle_log_times(rec["sclk_ms"].to_numpy(), *clock)
+        cut = cuts[len(cuts) // 2] if split_min_chunks is not None \
+            and len(cuts) >= max(split_min_chunks, 2) else None
+        second: Beside | None = None
         with open(source, "rb") as f, open(path, "wb") as stream:
             out = mr.McapOut(stream, library=f"sdanc-ground/{__version__}")
             try:
@@ -117,8 +130,17 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
                     out.channel(channel)
                 ids = _ground_definitions(out, max(schemas, default=0),
                                           max(channels, default=0))
-                ground = _ground_messages(ids, rec, anomalies, cycle_times, input_path.name)
-                _copy_data(f, out, ground)
+                ground = partial(_ground_messages, ids, rec, anomalies, cycle_times,
+                                 input_path.name)
+                if cut is not None:  # forked before this process starts a compression thread
+                    second = beside(_second_half, source, Path(tmp) / "second.part", cut,
+                                    ground, timeout_s=timeout_s)
+                if second is None:
+                    _copy_data(f, out, ground())
+                else:
+                    _copy_data(f, out, ground(), stop=cut)
+                    out.append(second.result())
+                    second = None
                 if metadata:
                     out.metadata(METADATA_NAME, metadata)
                 out.metadata(PRODUCT_METADATA_NAME, {
@@ -131,13 +153,38 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
                 out.finish()
             finally:
                 out.close()  # the compression thread ends on every path
+                if second is not None:
+                    second.cancel()
     return path
 
 
-def _scan(f, clock: bool = True
-          ) -> tuple[dict[int, Schema], dict[int, Channel], tuple[np.ndarray, np.ndarray]]:
-    """The input's schemas and channels by id, and (where ``clock``; else empty) the (sclk_ms,
-    log_time) pairs of its per-cycle channels: a first pass over its records."""
+class Cut(NamedTuple):
+    """Where the data section may be cut: a Chunk record's offset, and the log time (ns) below
+    which the sequential write has taken every ground message when it reaches that chunk (the
+    largest bound it had: chunks need not start in time order)."""
+
+    offset: int
+    since: int
+
+
+def _second_half(source: Path, part_path: Path, cut: Cut,
+                 ground: Callable[..., Iterator[_Block]]) -> Part:
+    """The data section from ``cut`` on, as the sequential write continues it there, written to
+    ``part_path`` (in the worker)."""
+    out = McapPart(part_path)
+    try:
+        with open(source, "rb") as f:
+            _copy_data(f, out, ground(since=cut.since), at=cut.offset)
+        return out.done()
+    finally:
+        out.close()
+
+
+def _scan(f, clock: bool = True) -> tuple[dict[int, Schema], dict[int, Channel],
+                                          tuple[np.ndarray, np.ndarray], list[Cut]]:
+    """The input's schemas and channels by id, (where ``clock``; else empty) the (sclk_ms,
+    log_time) pairs of its per-cycle channels, and where each of its chunks could cut the data
+    section: a first pass over its records."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     sclk: list[int] = []
@@ -166,19 +213,28 @@ def _scan(f, clock: bool = True
         definitions(others)
         times(records, {channel: np.array(e, dtype=np.int64) for channel, e in index.items()})
 
-    for opcode, body, indexes in mr.data_section(f):
+    cuts: list[Cut] = []
+    bound: int | None = None  # the largest time _copy_data's ground_until has been given
+    for opcode, offset, body, indexes in mr.data_section(f):
         if opcode == Opcode.CHUNK:
+            head = mr.chunk_head(body)
+            bound = max(bound or head.message_start_time, head.message_start_time)
+            cuts.append(Cut(offset, bound))
             entries = dict(map(mr.index_entries, indexes))
             if entries and set(entries) <= set(channels):  # indexed, defined outside: no walk
                 if clock:
-                    times(mr.chunk_body(body, mr.chunk_head(body)), entries)
+                    times(mr.chunk_body(body, head), entries)
             else:
-                walk(mr.chunk_body(body, mr.chunk_head(body)))
+                walk(mr.chunk_body(body, head))
         elif opcode == Opcode.MESSAGE:
-            walk(mr.RECORD_HEAD.pack(opcode, len(body)) + body)
+            record = mr.RECORD_HEAD.pack(opcode, len(body)) + body
+            after = mr.MESSAGE_HEAD.unpack_from(record)[4] + 1
+            bound = max(bound or after, after)
+            walk(record)
         else:
             definitions([(opcode, body)])
-    return schemas, channels, (np.array(sclk, dtype=np.int64), np.array(log, dtype=np.int64))
+    clock_pairs = (np.array(sclk, dtype=np.int64), np.array(log, dtype=np.int64))
+    return schemas, channels, clock_pairs, cuts
 
 
 class _Block(NamedTuple):
@@ -195,10 +251,13 @@ class _Block(NamedTuple):
                 _Block(self.channels[k:], self.sequences[k:], self.log_times[k:], self.data[k:]))
 
 
-def _copy_data(f, out: mr.McapOut, ground: Iterator[_Block]) -> None:
+def _copy_data(f, out: mr.McapOut, ground: Iterator[_Block], at: int | None = None,
+               stop: Cut | None = None) -> None:
     """The second pass: the input's attachments and chunks (with their message indexes) copied,
     its messages outside chunks and the ``ground`` messages into new chunks, ordered by log
-    time as the module doc says."""
+    time as the module doc says. From the record at offset ``at`` (None: the first; ``ground``
+    then starts at that record's ``Cut.since``) up to the chunk ``stop`` (None: the end; the
+    ground messages below its ``since``)."""
     builder = mr.ChunkBuilder()
     block = next(ground, None)
 
@@ -218,7 +277,7 @@ def _copy_data(f, out: mr.McapOut, ground: Iterator[_Block]) -> None:
                 return
             block = next(ground, None)
 
-    for opcode, body, indexes in mr.data_section(f):
+    for opcode, _, body, indexes in mr.data_section(f, at, None if stop is None else stop.offset):
         if opcode == Opcode.CHUNK:
             head = mr.chunk_head(body)
             ground_until(head.message_start_time)
@@ -232,7 +291,7 @@ def _copy_data(f, out: mr.McapOut, ground: Iterator[_Block]) -> None:
             builder.add_record(channel, log_time, record)
         elif opcode == Opcode.ATTACHMENT:
             out.attachment(body)
-    ground_until(None)
+    ground_until(None if stop is None else stop.since)
     out.new_chunk(builder)
 
 
@@ -269,9 +328,11 @@ def _ground_definitions(out: mr.McapOut, last_schema: int, last_channel: int) ->
 
 
 def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Sequence[Anomaly],
-                     cycle_times: np.ndarray, file_name: str) -> Iterator[_Block]:
+                     cycle_times: np.ndarray, file_name: str, since: int | None = None
+                     ) -> Iterator[_Block]:
     """The ground messages in log-time order (among equal times: rerun, best, anomalies), built
-    ``BLOCK_CYCLES`` cycles at a time."""
+    ``BLOCK_CYCLES`` cycles at a time; from log time ``since`` (ns) on where given (the blocks
+    and their cuts as the whole stream has them: a block wholly before is skipped unbuilt)."""
     channels = ground_channels()
     t = rec["t"].to_numpy()
     events = []
@@ -289,6 +350,9 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
         upto = len(events) if stop >= n else max(
             done, int(np.searchsorted(event_times, times[-1], "right")))
         k, m = stop - start, upto - done
+        if since is not None and times[-1] < since and stop < n:
+            done = upto  # every message of the block is earlier (its events too)
+            continue
         log_times = np.concatenate((times, times, event_times[done:upto]))
         order = np.argsort(log_times, kind="stable")
         data = [*table_messages(channels["rerun"], columns, start, stop),
@@ -298,8 +362,12 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
                             [k, k, m])
         sequence = np.concatenate((np.arange(start, stop), np.arange(start, stop),
                                    np.arange(done, upto)))
-        yield _Block(channel[order], sequence[order], log_times[order],
-                     [data[i] for i in order.tolist()])
+        block = _Block(channel[order], sequence[order], log_times[order],
+                       [data[i] for i in order.tolist()])
+        if since is not None:
+            block = block.split(int(np.searchsorted(block.log_times, since, "left")))[1]
+            since = None  # every later block is at least as late as this one's last message
+        yield block
         done = upto
 
 
