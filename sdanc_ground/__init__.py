@@ -1,7 +1,7 @@
 """sdanc-ground: ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""
 
 import os
-from importlib.metadata import PackageNotFoundError, version
+from functools import cache
 
 # The linear algebra here is small (4x4 Riccati solves, least squares of a few hundred columns).
 # Multi-threaded OpenBLAS spends far longer spinning its threads than computing at these sizes
@@ -10,7 +10,24 @@ from importlib.metadata import PackageNotFoundError, version
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-try:
-    __version__ = version("sdanc-ground")
-except PackageNotFoundError:  # running from a source tree that was never installed
-    __version__ = "0.0.0+unknown"
+
+
+@cache
+def software_version() -> str:
+    """This package's installed version, looked up on first use (importlib.metadata costs about
+    40 ms, a third of ``sdanc-ground --help``); "0.0.0+unknown" in a source tree never
+    installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("sdanc-ground")
+    except PackageNotFoundError:
+        return "0.0.0+unknown"
+
+
+def __getattr__(name: str) -> str:
+    """``sdanc_ground.__version__``: ``software_version()`` (PEP 562, so that importing the
+    package does not look it up)."""
+    if name == "__version__":
+        return software_version()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

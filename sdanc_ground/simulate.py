@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import __version__
+from . import software_version
 from .params import RPM
 from .plant import plant_from_scenario
 from .scenario import ONBOARD_LOAD_KEY, Scenario
@@ -271,7 +271,7 @@ def recording_metadata(scenario: Scenario) -> dict[str, str]:
     return {
         "scenario_name": scenario.name,
         ONBOARD_LOAD_KEY: scenario.onboard_toml(),
-        "software_version": __version__,
+        "software_version": software_version(),
     }
 
 

@@ -34,8 +34,17 @@ def test_help_lists_every_command_and_unknown_is_usage_error() -> None:
 def test_help_imports_no_heavy_library() -> None:
     code = ("import sys; from sdanc_ground.cli.main import cli\n"
             "try:\n    cli(['--help'])\nexcept SystemExit:\n    pass\n"
-            "heavy = ('numpy', 'pandas', 'matplotlib', 'mcap', 'cantools')\n"
+            "heavy = ('numpy', 'pandas', 'matplotlib', 'mcap', 'cantools', 'importlib.metadata')\n"
             "print('loaded:' + ','.join(m for m in heavy if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout
     assert out.strip().splitlines()[-1] == "loaded:"
+
+
+def test_version_is_looked_up_when_asked() -> None:
+    import sdanc_ground
+
+    result = CliRunner().invoke(cli, ["--version"])
+    assert result.exit_code == 0
+    assert result.output == f"sdanc-ground, version {sdanc_ground.__version__}\n"
+    assert sdanc_ground.__version__ == sdanc_ground.software_version() != "0.0.0+unknown"

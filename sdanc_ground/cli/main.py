@@ -13,7 +13,6 @@ from importlib import import_module
 
 import click
 
-from .. import __version__
 from ..errors import SdancError, UsageError
 
 PROG = "sdanc-ground"
@@ -107,6 +106,6 @@ class _LazyGroup(_Group):
 
 
 @click.group(cls=_LazyGroup)
-@click.version_option(__version__, prog_name=PROG)
+@click.version_option(package_name="sdanc-ground", prog_name=PROG)
 def cli() -> None:
     """Ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""

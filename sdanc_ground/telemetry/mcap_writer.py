@@ -43,7 +43,7 @@ from mcap.records import (
 
 from telemetry_schemas import SCHEMA_VERSION
 
-from .. import __version__
+from .. import software_version
 from . import contract
 from .columns import FrameColumns
 from .frames import FRAME_TYPES, Frame
@@ -62,7 +62,6 @@ from .mcap_output import MAGIC, ChunkBuilder, RecordOutput
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk (a new chunk starts once this is reached)."""
 ZSTD_LEVEL = 3
-LIBRARY = f"sdanc-ground/{__version__}"
 
 _MCAP_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP's message sequence field is a u32 (the stream index)
 _RECORD_FIXED = 31  # a Message record's bytes besides its data (opcode, length, head)
@@ -101,7 +100,7 @@ def write_mcap(
 
 
 def _metadata_record(metadata: dict[str, str]) -> dict[str, str]:
-    meta = {"schema_version": SCHEMA_VERSION, "software_version": __version__}
+    meta = {"schema_version": SCHEMA_VERSION, "software_version": software_version()}
     for key, value in metadata.items():
         if not isinstance(key, str) or not isinstance(value, str):
             raise TypeError(f"write_mcap: metadata {key!r} must map a string to a string")
@@ -245,7 +244,7 @@ class McapWriter(RecordOutput):
             return
         self.stream = open(self.path, "wb")  # noqa: SIM115 - closed by close() / abort()
         self._put(MAGIC)
-        self._record(Header(profile="", library=LIBRARY))
+        self._record(Header(profile="", library=f"sdanc-ground/{software_version()}"))
         schemas, channels = self._schemas_channels()
         for record in (*schemas, *channels):
             self._record(record)

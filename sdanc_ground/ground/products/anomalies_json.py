@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ... import __version__
+from ... import software_version
 from ...telemetry.report import DecodeReport
 from ..events import Anomaly
 
@@ -26,7 +26,7 @@ def anomalies_document(input_path: Path, report: DecodeReport,
     return {
         "input": str(input_path),
         "schema_version": report.schema_version,
-        "software_version": __version__,
+        "software_version": software_version(),
         "anomalies": [a.to_dict() for a in anomalies],
         "decode": report.to_dict(),
     }

@@ -44,7 +44,7 @@ from mcap.records import Channel, Schema
 
 from telemetry_schemas import dbc_text
 
-from ... import __version__
+from ... import software_version
 from ...parallel import Beside, beside
 from ...telemetry.mcap_channels import METADATA_NAME, topic_of
 from ...telemetry.mcap_writer import McapWriter
@@ -122,7 +122,7 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
             and len(cuts) >= max(split_min_chunks, 2) else None
         second: Beside | None = None
         with open(source, "rb") as f, open(path, "wb") as stream:
-            out = mr.McapOut(stream, library=f"sdanc-ground/{__version__}")
+            out = mr.McapOut(stream, library=f"sdanc-ground/{software_version()}")
             try:
                 for schema in schemas.values():
                     out.schema(schema)
@@ -144,7 +144,7 @@ def write_reconstruction_mcap(out_dir: Path, *, rec: pd.DataFrame, anomalies: Se
                 if metadata:
                     out.metadata(METADATA_NAME, metadata)
                 out.metadata(PRODUCT_METADATA_NAME, {
-                    "software_version": __version__,
+                    "software_version": software_version(),
                     "input": input_path.name,
                     "input_format": recording.format,
                     "telemetry": "copied from the input" if copied
