@@ -5,7 +5,10 @@ indexes) or edited record by record (messages outside chunks among chunked ones)
 
 from __future__ import annotations
 
-import os
+import pickle
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -13,14 +16,13 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, IndexType
 
-import sdanc_ground.ground.products.reconstruction_mcap as rm
 from sdanc_ground.ground.events import Anomaly
-from sdanc_ground.telemetry.stream import open_stream
 from tests.hostile import mcap_build as mb
 
 from .recording_edits import rewrite_mcap
 
 pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -85,63 +87,86 @@ def _layouts(src: Path, tmp: Path) -> dict[str, Path]:
     }
 
 
-def _write(src: Path, out: Path, rec, anomalies, split: int | None) -> bytes:
-    out.mkdir()
-    recording = open_stream(src)
-    path = rm.write_reconstruction_mcap(out, rec=rec, anomalies=anomalies, recording=recording,
-                                        metadata=dict(recording.metadata), input_path=src,
-                                        split_min_chunks=split)
-    return path.read_bytes()
+_WRITE = """
+    import os, pickle, sys
+    from pathlib import Path
+    import pandas as pd
+    import sdanc_ground.ground.products.reconstruction_mcap as rm
+    from sdanc_ground.telemetry.stream import open_stream
 
-
-@pytest.fixture
-def workers(monkeypatch):
-    """The second halves' jobs, to tell whether a worker wrote them."""
-    jobs = []
+    tmp = Path(sys.argv[1])
+    rec = pd.read_parquet(tmp / "rec.parquet")
+    anomalies = pickle.loads((tmp / "anomalies.pkl").read_bytes())
+    jobs, beside = [], rm.beside
 
     def recorded(*args, **kwargs):
-        job = beside(*args, **kwargs)
-        jobs.append(job)
-        return job
+        jobs.append(beside(*args, **kwargs))
+        return jobs[-1]
 
-    beside = rm.beside
-    monkeypatch.setattr(rm, "beside", recorded)
-    return jobs
+    rm.beside = recorded
+
+    def write(src, out, split):
+        out.mkdir()
+        recording = open_stream(src)
+        return rm.write_reconstruction_mcap(
+            out, rec=rec, anomalies=anomalies, recording=recording,
+            metadata=dict(recording.metadata), input_path=src, split_min_chunks=split
+        ).read_bytes()
+"""
 
 
-def test_the_halves_make_the_file_written_in_one(nominal, tmp_path, workers):
+def _run_fresh(tmp: Path, rec, anomalies, body: str) -> None:
+    """``body`` after ``_WRITE`` in a fresh single-threaded interpreter (forking is refused in
+    a process with threads, as the suite's has after the Dask tests); it must exit 0."""
+    rec.to_parquet(tmp / "rec.parquet")
+    (tmp / "anomalies.pkl").write_bytes(pickle.dumps(anomalies))
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(_WRITE) + textwrap.dedent(body),
+                           str(tmp)], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+
+
+def test_the_halves_make_the_file_written_in_one(nominal, tmp_path):
     src, rec, anomalies = nominal
-    for name, path in _layouts(src, tmp_path).items():
-        whole = _write(path, tmp_path / f"{name} whole", rec, anomalies, None)
-        halves = _write(path, tmp_path / f"{name} halves", rec, anomalies, 2)
-        assert halves == whole, name
-        assert workers[-1] is not None and workers[-1].ran_in_worker, name
-        with open(tmp_path / f"{name} halves" / rm.FILE_NAME, "rb") as f:
-            summary = make_reader(f).get_summary()
-        assert len(summary.chunk_indexes) >= 2, name
-    assert len(workers) == 5
+    layouts = _layouts(src, tmp_path)
+    (tmp_path / "layouts.pkl").write_bytes(pickle.dumps(layouts))
+    _run_fresh(tmp_path, rec, anomalies, """
+        from mcap.reader import make_reader
+        for name, path in pickle.loads((tmp / "layouts.pkl").read_bytes()).items():
+            whole = write(path, tmp / f"{name} whole", None)
+            halves = write(path, tmp / f"{name} halves", 2)
+            assert halves == whole, name
+            assert jobs[-1] is not None and jobs[-1].ran_in_worker, name
+            with open(tmp / f"{name} halves" / rm.FILE_NAME, "rb") as f:
+                assert len(make_reader(f).get_summary().chunk_indexes) >= 2, name
+        assert len(jobs) == 5
+    """)
 
 
-def test_no_worker_below_the_chunk_count(nominal, tmp_path, workers):
+def test_no_worker_below_the_chunk_count(nominal, tmp_path):
     src, rec, anomalies = nominal
     with open(src, "rb") as f:
         chunks = len(make_reader(f).get_summary().chunk_indexes)
-    whole = _write(src, tmp_path / "whole", rec, anomalies, None)
-    assert _write(src, tmp_path / "above", rec, anomalies, chunks + 1) == whole
-    assert workers == []
+    _run_fresh(tmp_path, rec, anomalies, f"""
+        src = Path({str(src)!r})
+        assert write(src, tmp / "above", {chunks + 1}) == write(src, tmp / "whole", None)
+        assert jobs == []
+    """)
 
 
-def test_a_failed_worker_s_half_is_written_here(nominal, tmp_path, workers, monkeypatch):
+def test_a_failed_worker_s_half_is_written_here(nominal, tmp_path):
     src, rec, anomalies = nominal
     path = _layouts(src, tmp_path)["small chunks"]
-    whole = _write(path, tmp_path / "whole", rec, anomalies, None)
-    here, second_half = os.getpid(), rm._second_half
+    _run_fresh(tmp_path, rec, anomalies, f"""
+        path = Path({str(path)!r})
+        whole = write(path, tmp / "whole", None)
+        here, second_half = os.getpid(), rm._second_half
 
-    def failing_in_the_worker(*args):
-        if os.getpid() != here:
-            raise OSError("the worker's disk is full")
-        return second_half(*args)
+        def failing_in_the_worker(*args):
+            if os.getpid() != here:
+                raise OSError("the worker's disk is full")
+            return second_half(*args)
 
-    monkeypatch.setattr(rm, "_second_half", failing_in_the_worker)
-    assert _write(path, tmp_path / "halves", rec, anomalies, 2) == whole
-    assert not workers[-1].ran_in_worker
+        rm._second_half = failing_in_the_worker
+        assert write(path, tmp / "halves", 2) == whole
+        assert jobs[-1] is not None and not jobs[-1].ran_in_worker
+    """)

@@ -10,27 +10,9 @@ where it lands. No magic, Header, definitions or summary: those are the file's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-from mcap.records import AttachmentIndex, ChunkIndex
-
-from .mcap_records import McapOut
-
-
-@dataclass(frozen=True)
-class Part:
-    """What a part's writer wrote: the file, and its indexes with offsets from its start.
-
-    counts: messages per channel id; first_time, last_time: the earliest and latest message log
-    time, ns (None and 0 without messages)."""
-
-    path: Path
-    chunk_indexes: list[ChunkIndex]
-    attachment_indexes: list[AttachmentIndex]
-    counts: dict[int, int]
-    first_time: int | None
-    last_time: int
+from .mcap_records import McapOut, Part
 
 
 class McapPart(McapOut):

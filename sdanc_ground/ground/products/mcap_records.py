@@ -26,7 +26,8 @@ from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from functools import partial, wraps
-from typing import TYPE_CHECKING, BinaryIO
+from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 import zstandard
@@ -46,9 +47,6 @@ from mcap.records import (
 )
 
 from ...telemetry.mcap_output import MAGIC, MESSAGE_FIXED, RECORD_HEAD, ChunkBuilder, RecordOutput
-
-if TYPE_CHECKING:
-    from .mcap_part import Part
 
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
@@ -203,6 +201,22 @@ def _in_order(method: Callable[..., None]) -> Callable[..., None]:
 def _compressed(compressor: zstandard.ZstdCompressor, records: bytes) -> tuple[bytes, int]:
     """A new chunk's compressed records and the CRC of the uncompressed ones (in the thread)."""
     return compressor.compress(records), zlib.crc32(records)
+
+
+@dataclass(frozen=True)
+class Part:
+    """What a part's writer wrote (``mcap_part.McapPart``): the file, and its indexes with
+    offsets from its start.
+
+    counts: messages per channel id; first_time, last_time: the earliest and latest message log
+    time, ns (None and 0 without messages)."""
+
+    path: Path
+    chunk_indexes: list[ChunkIndex]
+    attachment_indexes: list[AttachmentIndex]
+    counts: dict[int, int]
+    first_time: int | None
+    last_time: int
 
 
 class McapOut(RecordOutput):

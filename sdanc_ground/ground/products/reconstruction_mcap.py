@@ -58,7 +58,7 @@ from .ground_channels import (
     ground_channels,
     table_messages,
 )
-from .mcap_part import McapPart, Part
+from .mcap_part import McapPart
 
 FILE_NAME = "reconstruction.mcap"
 PRODUCT_METADATA_NAME = "sdanc_ground"
@@ -168,7 +168,7 @@ class Cut(NamedTuple):
 
 
 def _second_half(source: Path, part_path: Path, cut: Cut,
-                 ground: Callable[..., Iterator[_Block]]) -> Part:
+                 ground: Callable[..., Iterator[_Block]]) -> mr.Part:
     """The data section from ``cut`` on, as the sequential write continues it there, written to
     ``part_path`` (in the worker)."""
     out = McapPart(part_path)
@@ -218,7 +218,8 @@ def _scan(f, clock: bool = True) -> tuple[dict[int, Schema], dict[int, Channel],
     for opcode, offset, body, indexes in mr.data_section(f):
         if opcode == Opcode.CHUNK:
             head = mr.chunk_head(body)
-            bound = max(bound or head.message_start_time, head.message_start_time)
+            bound = head.message_start_time if bound is None \
+                else max(bound, head.message_start_time)
             cuts.append(Cut(offset, bound))
             entries = dict(map(mr.index_entries, indexes))
             if entries and set(entries) <= set(channels):  # indexed, defined outside: no walk
@@ -229,7 +230,7 @@ def _scan(f, clock: bool = True) -> tuple[dict[int, Schema], dict[int, Channel],
         elif opcode == Opcode.MESSAGE:
             record = mr.RECORD_HEAD.pack(opcode, len(body)) + body
             after = mr.MESSAGE_HEAD.unpack_from(record)[4] + 1
-            bound = max(bound or after, after)
+            bound = after if bound is None else max(bound, after)
             walk(record)
         else:
             definitions([(opcode, body)])
