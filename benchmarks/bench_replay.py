@@ -56,7 +56,7 @@ def _cli() -> list[str]:
 
 def bench(hours: float, root: Path, stages: bool) -> None:
     run_dir = root / f"{hours:g}h"
-    if not (run_dir / "telemetry.mcap").exists():
+    if not all((run_dir / f"telemetry.{fmt}").exists() for fmt in FORMATS):  # else reused
         wall, rss, _, _ = _run([*_cli(), "simulate", "nominal", "--out", str(run_dir),
                                 "--quiet", "--set", f"duration_s={3600.0 * hours}",
                                 "--formats", ",".join(FORMATS)])
