@@ -1,7 +1,7 @@
 """reconstruction.mcap written in two halves (the second by a forked worker, copied in) is the
 file written in one, byte for byte, whatever the input's layout: inputs rewritten with the mcap
-library (small chunks, chunks out of time order, attachments between chunks, no message
-indexes) or edited record by record (messages outside chunks among chunked ones)."""
+library (small chunks, no message indexes) or edited record by record (chunks out of time
+order; messages outside chunks among chunked ones, with attachments about the cut)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.data_stream import RecordBuilder
 from mcap.reader import make_reader
+from mcap.records import Attachment
 from mcap.writer import CompressionType, IndexType
 
 from sdanc_ground.ground.events import Anomaly
@@ -54,15 +56,30 @@ def _chunks_swapped(src: Path, dst: Path) -> Path:
     return dst
 
 
+def _attachment(name: str, log_time: int) -> tuple[int, bytes]:
+    """An Attachment record (opcode, body), laid out by the mcap library."""
+    builder = RecordBuilder()
+    Attachment(log_time=log_time, create_time=0, name=name, media_type="text/plain",
+               data=name.encode()).write(builder)
+    record = builder.end()
+    return record[0], record[9:]
+
+
 def _unchunk_some(src: Path, dst: Path) -> Path:
     """Every third chunk of an uncompressed-chunk file replaced by its messages, written
-    outside chunks (no summary: the file is rebuilt record by record)."""
+    outside chunks, and attachments just before and after the middle chunk (no summary: the
+    file is rebuilt record by record)."""
     recs, k = [], 0
+    middle = sum(op == mb.OP_CHUNK for op, _ in mb.data_section(src)) // 2
     for op, body in mb.data_section(src):
         if op == mb.OP_MESSAGE_INDEX:
             continue
         if op == mb.OP_CHUNK:
             k += 1
+            if k == middle:
+                recs.append(_attachment("before the middle chunk", 1))
+            if k == middle + 2:
+                recs.append(_attachment("after the middle chunk", 2))
             if k % 3 == 0:
                 _, inner = mb.chunk_records(body)
                 recs.extend(mb.records(inner))
