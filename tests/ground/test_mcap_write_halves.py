@@ -156,6 +156,9 @@ def test_the_halves_make_the_file_written_in_one(nominal, tmp_path):
             with open(tmp / f"{name} halves" / rm.FILE_NAME, "rb") as f:
                 assert len(make_reader(f).get_summary().chunk_indexes) >= 2, name
         assert len(jobs) == 5
+        src = pickle.loads((tmp / "layouts.pkl").read_bytes())["small chunks"]
+        rec, anomalies = rec.iloc[:0], []  # no cycle, no event: no ground message at all
+        assert write(src, tmp / "empty halves", 2) == write(src, tmp / "empty whole", None)
     """)
 
 

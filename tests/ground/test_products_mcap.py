@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from mcap.reader import make_reader
+from mcap.writer import CompressionType
 
 from fixtures.regenerate import REPLAY, ROOT
 from sdanc_ground.ground.products.ground_channels import CONVERSIONS, LOG_LEVELS
@@ -18,6 +19,7 @@ from sdanc_ground.ground.products.reconstruction_mcap import FILE_NAME, cycle_lo
 from sdanc_ground.ground.replay import replay
 from sdanc_ground.params import RPM
 from sdanc_ground.telemetry.stream import open_stream
+from tests.hostile import mcap_build as mb
 
 GROUND = ("/sdanc/ground/rerun", "/sdanc/ground/best", "/sdanc/ground/anomalies")
 LAYOUT = Path(__file__).resolve().parents[2] / "docs" / "foxglove-layout.json"
@@ -199,3 +201,19 @@ def test_foxglove_layout_names_only_paths_the_file_has(nominal):
 
     walk(layout["layout"])
     assert ids == set(layout["configById"])
+
+
+def test_an_lz4_input_is_copied_as_it_is(tmp_path):
+    """Other writers' default chunk compression: the chunks are copied (still lz4), and the
+    mcap library reads the input's telemetry from the product."""
+    source = tmp_path / "lz4.mcap"
+    mb.write_with_library(mb.read_source(ROOT / "golden/run.mcap"), source, chunk_size=4096,
+                          compression=CompressionType.LZ4)
+    replay(source, tmp_path / "out")
+    summary, messages, metadata = _read(tmp_path / "out" / FILE_NAME)
+    assert metadata["sdanc_ground"]["telemetry"] == "copied from the input"
+    assert "lz4" in {c.compression for c in summary.chunk_indexes}
+    _, original, _ = _read(source)
+    assert Counter((c.topic, m.log_time, m.data) for _, c, m in messages
+                   if not c.topic.startswith("/sdanc/ground/")) == Counter(
+        (c.topic, m.log_time, m.data) for _, c, m in original)

@@ -46,6 +46,7 @@ from mcap.records import (
     Statistics,
 )
 
+from ...telemetry.inflate import inflate
 from ...telemetry.mcap_output import MAGIC, MESSAGE_FIXED, RECORD_HEAD, ChunkBuilder, RecordOutput
 
 CHUNK_SIZE = 1 << 20
@@ -142,12 +143,14 @@ def chunk_head(body: bytes) -> ChunkHead:
 
 
 def chunk_body(body: bytes, head: ChunkHead) -> bytes:
-    """The uncompressed records of a Chunk record body (compression "" or "zstd")."""
+    """The uncompressed records of a Chunk record body (compression "", "zstd" or "lz4")."""
     data = body[head.records_at:head.records_at + head.compressed_size]
     if head.compression == "":
         return data
     if head.compression == "zstd":
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=head.uncompressed_size)
+    if head.compression == "lz4":  # other writers' default (the decoder reads it too)
+        return inflate("lz4", data, head.uncompressed_size)
     raise ValueError(f"unsupported chunk compression {head.compression!r}")
 
 

@@ -351,7 +351,7 @@ def _ground_messages(ids: Mapping[str, int], rec: pd.DataFrame, anomalies: Seque
         upto = len(events) if stop >= n else max(
             done, int(np.searchsorted(event_times, times[-1], "right")))
         k, m = stop - start, upto - done
-        if since is not None and times[-1] < since and stop < n:
+        if since is not None and stop < n and times[-1] < since:
             done = upto  # every message of the block is earlier (its events too)
             continue
         log_times = np.concatenate((times, times, event_times[done:upto]))
