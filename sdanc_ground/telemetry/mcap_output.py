@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, BinaryIO
 
 import numpy as np
@@ -21,6 +21,8 @@ MAGIC = b"\x89MCAP0\r\n"
 """The MCAP magic that opens and closes a file."""
 RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
 MESSAGE_FIXED = 22  # channel, sequence, log and publish time: bytes before a message's data
+DATA_AT = RECORD_HEAD.size + MESSAGE_FIXED
+"""Bytes of a Message record before its data (opcode, length, head)."""
 _MESSAGE_HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"),
                           ("sequence", "<u4"), ("log_time", "<u8"), ("publish_time", "<u8")])
 """A Message record's head, as packed in the file (31 bytes, no padding)."""
@@ -72,6 +74,12 @@ class ChunkBuilder:
     def entries(self) -> dict[int, np.ndarray]:
         """The chunk's index: channel -> its (k, 2) uint64 (log_time, offset) entries."""
         return {channel: np.concatenate(parts) for channel, parts in self.index.items()}
+
+
+def time_span(index: Mapping[int, np.ndarray]) -> tuple[int, int]:
+    """The earliest and latest log time (ns) of a chunk's index (``ChunkBuilder.entries``)."""
+    return (min(int(entries[:, 0].min()) for entries in index.values()),
+            max(int(entries[:, 0].max()) for entries in index.values()))
 
 
 class RecordOutput:

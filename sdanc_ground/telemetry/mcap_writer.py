@@ -57,14 +57,13 @@ from .mcap_channels import (
     channel_specs,
 )
 from .mcap_codec import encode_fields, encode_texts
-from .mcap_output import MAGIC, ChunkBuilder, RecordOutput
+from .mcap_output import DATA_AT, MAGIC, ChunkBuilder, RecordOutput, time_span
 
 DEFAULT_CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per chunk (a new chunk starts once this is reached)."""
 ZSTD_LEVEL = 3
 
 _MCAP_SEQUENCE_MASK = 0xFFFFFFFF  # MCAP's message sequence field is a u32 (the stream index)
-_RECORD_FIXED = 31  # a Message record's bytes besides its data (opcode, length, head)
 
 
 def write_mcap(
@@ -282,7 +281,7 @@ class McapWriter(RecordOutput):
         channels = kinds.astype(np.uint16) + 1
         sequences = np.arange(self.sequence, self.sequence + n, dtype=np.uint64) \
             & _MCAP_SEQUENCE_MASK
-        ends = np.cumsum(np.fromiter(map(len, texts), dtype=np.int64, count=n) + _RECORD_FIXED)
+        ends = np.cumsum(np.fromiter(map(len, texts), dtype=np.int64, count=n) + DATA_AT)
         at = 0
         while at < n:
             before = int(ends[at - 1]) if at else 0
@@ -303,11 +302,12 @@ class McapWriter(RecordOutput):
         index = self.chunk.entries()
         self.chunk = ChunkBuilder()
         compressed = self.compressor.compress(body)
+        first, last = time_span(index)
         chunk = Chunk(
             compression="zstd",
             data=compressed,
-            message_start_time=min(int(entries[:, 0].min()) for entries in index.values()),
-            message_end_time=max(int(entries[:, 0].max()) for entries in index.values()),
+            message_start_time=first,
+            message_end_time=last,
             uncompressed_crc=zlib.crc32(body),
             uncompressed_size=len(body),
         )

@@ -47,7 +47,13 @@ from mcap.records import (
 )
 
 from ...telemetry.inflate import inflate
-from ...telemetry.mcap_output import MAGIC, MESSAGE_FIXED, RECORD_HEAD, ChunkBuilder, RecordOutput
+from ...telemetry.mcap_output import (
+    MAGIC,
+    RECORD_HEAD,
+    ChunkBuilder,
+    RecordOutput,
+    time_span,
+)
 
 CHUNK_SIZE = 1 << 20
 """Uncompressed bytes per new chunk (the library's default): a new chunk starts once reached."""
@@ -175,7 +181,6 @@ def message_index(records: bytes) -> tuple[Index, list[tuple[int, bytes]]]:
     return index, others
 
 
-DATA_AT = RECORD_HEAD.size + MESSAGE_FIXED
 """Where a Message record's data starts, bytes from the record's start."""
 
 
@@ -333,8 +338,7 @@ class McapOut(RecordOutput):
 
     def _write_chunk(self, size: int, index: Mapping[int, np.ndarray],
                      compressed: bytes, crc: int) -> None:
-        first = min(int(entries[:, 0].min()) for entries in index.values())
-        last = max(int(entries[:, 0].max()) for entries in index.values())
+        first, last = time_span(index)
         head = ChunkHead(first, last, size, "zstd", len(compressed), 0)
         start = self.offset
         body = b"".join((_CHUNK_HEAD.pack(first, last, size, crc), _U32.pack(4), b"zstd",

@@ -47,6 +47,7 @@ from telemetry_schemas import dbc_text
 from ... import software_version
 from ...parallel import Beside, beside
 from ...telemetry.mcap_channels import METADATA_NAME, topic_of
+from ...telemetry.mcap_output import DATA_AT
 from ...telemetry.mcap_writer import McapWriter
 from ...telemetry.recording import CLOCK_KINDS, Recording
 from ..events import Anomaly
@@ -205,7 +206,7 @@ def _scan(f, clock: bool = True) -> tuple[dict[int, Schema], dict[int, Channel],
         for channel_id, entries in index.items():
             if channels[channel_id].topic in CLOCK_TOPICS:
                 for log_time, at in entries.tolist():
-                    sclk.append(int(_SCLK.search(records, at + mr.DATA_AT).group(1)))
+                    sclk.append(int(_SCLK.search(records, at + DATA_AT).group(1)))
                     log.append(log_time)
 
     def walk(records: bytes) -> None:
