@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench fixtures lint clean
 
-$(STAMP): pyproject.toml
+# the compiled SDANC modules (setup.py) are rebuilt when their source changes
+$(STAMP): pyproject.toml setup.py $(wildcard sdanc_ground/sdanc/*.py)
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
@@ -29,4 +30,4 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) build *.egg-info out
+	rm -rf $(VENV) build *.egg-info out sdanc_ground/sdanc/*.so sdanc_ground/*__mypyc*.so

@@ -12,12 +12,13 @@ that state from the housekeeping and command frames of one cycle.
 
 from __future__ import annotations
 
+from array import array
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from ..params import ControllerParams
-from ..sdanc.controller import Sdanc
+from ..sdanc.controller import Sdanc, output_row
 from ..sdanc.interfaces import CycleOutput
 from ..sdanc.tunables import SdancTunables
 from .cycles import PassCycles
@@ -53,13 +54,12 @@ class RerunTrack:
 
 
 RERUN_COLUMNS = tuple(f.name for f in fields(RerunTrack))[:-1]
-"""The per-cycle values the controller gives (every field but ``filled``)."""
+"""The per-cycle values the controller gives (every field but ``filled``), in the order of
+``controller.output_row``."""
 _DTYPE = {"mode": np.int64, "axial_thruster": np.int64, "axial_on_ms": np.int64,
           "spin_thrusters_on": bool, "zcd_count": np.int64, "sun_count": np.int64,
           "acc_source": np.int64}
 """The integer and boolean columns (the rest are float64)."""
-ROW_BLOCK = 4096
-"""Cycles of rows held as Python tuples before they become one float64 block."""
 
 
 def resync_state(cycles: PassCycles, k: int) -> CycleOutput | None:
@@ -102,16 +102,19 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
     controller = Sdanc(params, tunables=tunables)
     if state is not None:
         controller.restore(state, int(cycles.clock_ms[start - 1]))
-    rows: list[tuple] = []
-    append = rows.append
-    blocks: list[np.ndarray] = []
+    # the rows go flat into one growing buffer of doubles (every value fits a float64 exactly:
+    # bools, counts, ms), a tenth of the cost of a list of tuples turned into an array
+    values = array("d")
+    extend = values.extend
     resync = set(resync_at)
     snapshots = dict(cycles.snapshots)
     restore = {k: snapshots[k] for k in restore_at}
+    restarts = resync | restore.keys()
+    step_row = controller.step_row
     for k, inp in enumerate(cycles.inputs(start=start, stop=stop), start):
-        if len(rows) == ROW_BLOCK:  # every value fits a float64 exactly (bools, counts, ms)
-            blocks.append(np.array(rows, dtype=np.float64))
-            rows.clear()
+        if k not in restarts:
+            extend(step_row(inp))
+            continue
         # the debug record is not built (a tenth of a cycle): the two values of it kept here
         # are the controller's own state after the step
         out, _ = controller.step(inp, debug=False)
@@ -120,20 +123,15 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
             controller.restore(restore[k], inp.sclk_ms)
             out = controller.output()
             residual, source = controller.tre.residual, controller.acc.source
-        elif k in resync:
+        else:
             state_k = resync_state(cycles, k)
             if state_k is None:
                 raise ValueError(f"resync at cycle {k}, which has no housekeeping")
             controller.resync(state_k)
             out = replace(state_k, deadband_rad=controller.ncl.db)
-        append((
-            out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
-            out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
-            out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
-            residual, source,
-        ))
-    blocks.append(np.array(rows, dtype=np.float64).reshape(-1, len(RERUN_COLUMNS)))
-    return np.concatenate(blocks), () if controller.t0_ms is None else controller.snapshot()
+        extend(output_row(out, residual, source))
+    table = np.frombuffer(values, dtype=np.float64).reshape(-1, len(RERUN_COLUMNS))
+    return table, () if controller.t0_ms is None else controller.snapshot()
 
 
 def track(table: np.ndarray, cycles: PassCycles) -> RerunTrack:

@@ -33,12 +33,19 @@ Scalar Python, integer counts, no numpy: about 2 us per cycle.
 
 from __future__ import annotations
 
+from typing import Final
+
 from .tunables import SdancTunables
 
-SOURCE_BOTH = 0
-SOURCE_ACC1 = 1
-SOURCE_ACC2 = 2
-SOURCE_NONE = 3
+SOURCE_BOTH: Final = 0
+SOURCE_ACC1: Final = 1
+SOURCE_ACC2: Final = 2
+SOURCE_NONE: Final = 3
+
+WindowEntry = tuple[float, int, float, float, float, int, int, int]
+"""One cycle of the disagreement window: common mode (counts), differential (counts),
+omega_x_hat (rad/s), differential path (counts), expected drift (m/s), the two unwrapped counts
+and the total axial firing time (ms); ``snapshot.HIST_TYPES`` is the same list."""
 
 
 class AccRead:
@@ -74,7 +81,7 @@ class AccRead:
         self.fired_ms = 0
         self.good = [True, True]
         self.frozen_path = [0, 0]
-        self.hist: list = [None] * self.window
+        self.hist: list[WindowEntry | None] = [None] * self.window
         self.hist_i = 0
         self.over = 0
         self.source = SOURCE_BOTH
@@ -90,7 +97,8 @@ class AccRead:
         """A0: nominal integral of the axial centre-of-mass acceleration so far, m/s."""
         return -self.dv_ms * self.fired_ms
 
-    def step(self, raw, healthy, fired_ms: int, omega_x_hat: float, omega_sq_dt: float) -> float:
+    def step(self, raw: tuple[int, int], healthy: tuple[bool, bool], fired_ms: int,
+             omega_x_hat: float, omega_sq_dt: float) -> float:
         """Read one cycle; return V (m/s) in the current source (``self.source``).
 
         raw / healthy: the two wrapping raw counts and health bits. fired_ms: axial on-time of
@@ -171,10 +179,12 @@ class AccRead:
         cm = c[0] + c[1] - 2.0 * self.axial_integral() / self.res
         i = self.hist_i
         old = self.hist[i]
-        prev_path = self.hist[i - 1][3] if self.hist[i - 1] is not None else 0.0
-        prev_drift = self.hist[i - 1][4] if self.hist[i - 1] is not None else 0.0
+        before = self.hist[i - 1]
         diff = c[0] - c[1]
-        prev_diff = self.hist[i - 1][1] if self.hist[i - 1] is not None else diff
+        if before is not None:
+            prev_diff, prev_path, prev_drift = before[1], before[3], before[4]
+        else:
+            prev_diff, prev_path, prev_drift = diff, 0.0, 0.0
         path = prev_path + abs(diff - prev_diff) * 0.5
         drift = prev_drift + self.drift * omega_sq_dt
         self.hist[i] = (cm, diff, omega_x_hat, path, drift, c[0], c[1], self.fired_ms)

@@ -43,11 +43,11 @@ The extended code (``SdancDebug.mode_ext``) keeps these four bits and adds
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from ..params import RPM, ControllerParams
-from . import acc_read as ar
 from . import snapshot as _snap
-from .acc_read import AccRead
+from .acc_read import SOURCE_BOTH, SOURCE_NONE, AccRead
 from .event_chain import SRE_SUN, SRE_ZCD, SpinEvents
 from .gain_comp import GainSchedule, axial_acceleration
 from .interfaces import COUNTER_MASK, CycleInput, CycleOutput
@@ -55,27 +55,27 @@ from .ncl import Ncl
 from .spin_down import SpinDown
 from .sre import Sre
 from .tl import thruster_logic
-from .tre import Tre
+from .tre import Gains, Tre
 from .tunables import SdancTunables
 from .zcd import Zcd
 
 # mode bits: the low four are the DBC's 4-bit ``mode`` signal (the wire contract, not tunables)
-MODE_SUN = 1
-MODE_SPIN_ON = 2
-MODE_SPIN_DONE = 4
-MODE_ACC_DEGRADED = 8
-MODE_ZCD = 16
-MODE_ACC1_ONLY = 32
-MODE_ACC2_ONLY = 64
-MODE_NO_ACC = 128
-MODE_SPIN_VALID = 256
-MODE_TRE_SETTLED = 512
-MODE_DEADBAND_FINAL = 1024
-MODE_WIRE_MASK = 0xF
+MODE_SUN: Final = 1
+MODE_SPIN_ON: Final = 2
+MODE_SPIN_DONE: Final = 4
+MODE_ACC_DEGRADED: Final = 8
+MODE_ZCD: Final = 16
+MODE_ACC1_ONLY: Final = 32
+MODE_ACC2_ONLY: Final = 64
+MODE_NO_ACC: Final = 128
+MODE_SPIN_VALID: Final = 256
+MODE_TRE_SETTLED: Final = 512
+MODE_DEADBAND_FINAL: Final = 1024
+MODE_WIRE_MASK: Final = 0xF
 """The bits of the extended mode code that the housekeeping ``mode`` signal carries."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False)
 class SdancDebug:
     """Internal state after one cycle (for the ground: innovations, Omega used, gains).
 
@@ -87,33 +87,70 @@ class SdancDebug:
     threshold, rad/s. spin_valid: spin estimate valid. mode_ext: extended mode code.
     """
 
-    t_s: float
-    dt_s: float
-    v_mps: float
-    y: float
-    residual: float
-    x: tuple[float, float, float, float]
-    omega_used: float
-    gains: tuple[float, float, float, float]
-    acc_source: int
-    sre_source: int
-    zcd_time_s: float | None
-    sun_times_s: tuple[float, ...]
-    threshold: float
-    spin_valid: bool
-    mode_ext: int
+    t_s: Final[float]
+    dt_s: Final[float]
+    v_mps: Final[float]
+    y: Final[float]
+    residual: Final[float]
+    x: Final[tuple[float, float, float, float]]
+    omega_used: Final[float]
+    gains: Final[tuple[float, float, float, float]]
+    acc_source: Final[int]
+    sre_source: Final[int]
+    zcd_time_s: Final[float | None]
+    sun_times_s: Final[tuple[float, ...]]
+    threshold: Final[float]
+    spin_valid: Final[bool]
+    mode_ext: Final[int]
+
+    def __init__(self, t_s: float, dt_s: float, v_mps: float, y: float, residual: float,
+                 x: tuple[float, float, float, float], omega_used: float, gains: Gains,
+                 acc_source: int, sre_source: int, zcd_time_s: float | None,
+                 sun_times_s: tuple[float, ...], threshold: float, spin_valid: bool,
+                 mode_ext: int) -> None:
+        self.t_s = t_s
+        self.dt_s = dt_s
+        self.v_mps = v_mps
+        self.y = y
+        self.residual = residual
+        self.x = x
+        self.omega_used = omega_used
+        self.gains = gains
+        self.acc_source = acc_source
+        self.sre_source = sre_source
+        self.zcd_time_s = zcd_time_s
+        self.sun_times_s = sun_times_s
+        self.threshold = threshold
+        self.spin_valid = spin_valid
+        self.mode_ext = mode_ext
 
 
-@dataclass(frozen=True, slots=True)
 class _RateStep:
     """What ACC READ and the TRE made of one cycle: V (m/s), y = V/k_m, the TRE residual,
     the gains used and the accelerometer source code."""
 
-    v: float
-    y: float
-    residual: float
-    gains: tuple[float, float, float, float]
-    source: int
+    __slots__ = ("v", "y", "residual", "gains", "source")
+
+    def __init__(self, v: float, y: float, residual: float, gains: Gains, source: int) -> None:
+        self.v: Final = v
+        self.y: Final = y
+        self.residual: Final = residual
+        self.gains: Final = gains
+        self.source: Final = source
+
+
+Row = tuple[float, float, float, float, float, float, int, int, int, bool, int, int, float, int]
+"""``output_row``: one cycle as a recorder of the whole pass keeps it."""
+
+
+def output_row(out: CycleOutput, residual: float, source: int) -> Row:
+    """(omega_x_hat, omega_y_hat, spin_rate_hat, alpha_z_hat, misalignment_hat, deadband_rad,
+    mode, axial_thruster, axial_on_ms, spin_thrusters_on, zcd_count, sun_count) of ``out``, then
+    the TRE residual (rad/s) and the accelerometer source code of the same cycle."""
+    return (out.omega_x_hat, out.omega_y_hat, out.spin_rate_hat, out.alpha_z_hat,
+            out.misalignment_hat, out.deadband_rad, out.mode, out.axial_thruster,
+            out.axial_on_ms, out.spin_thrusters_on, out.zcd_count, out.sun_count,
+            residual, source)
 
 
 class Sdanc:
@@ -128,6 +165,11 @@ class Sdanc:
         it = p.inertia
         self.km = it.km(p.acc_radius_m)
         self.ratio = it.nutation_ratio()
+        # the parameters read every cycle, as attributes of this class (compiled: native reads)
+        self.settle_s: float = p.tre_settle_s
+        self.deadband_final_rad: float = p.deadband_final_rad
+        self.ncl_hold_s: float = p.ncl_hold_s
+        self.acc_radius_m: float = p.acc_radius_m
         self.cycle_ms = int(round(p.cycle_s * 1000.0))
         self.min_on_ms = int(round(p.min_on_s * 1000.0))
         self.alpha_y = p.axial_torque_nm / it.iy
@@ -163,21 +205,21 @@ class Sdanc:
         y = v / self.km
         if first:
             tre.reset(y)
-            k = self.schedule.gains(om_mid, 0.0, source != ar.SOURCE_BOTH)
+            k = self.schedule.gains(om_mid, 0.0, source != SOURCE_BOTH)
             residual = 0.0
         else:
-            if source == ar.SOURCE_NONE:
+            if source == SOURCE_NONE:
                 # open loop: the measurement is the estimate's own (y0 = y1 = x1 + x3)
                 k = (0.0, 0.0, 0.0, 0.0)
                 y = tre.x1 + tre.x3
                 self.y_prev = y
             else:
                 k = self.schedule.gains(om_mid, self.t_prev + 0.5 * dt,
-                                        source != ar.SOURCE_BOTH)
+                                        source != SOURCE_BOTH)
             u = self.cmd_thruster * self.alpha_y
             residual = tre.step(dt, om_mid, k, self.y_prev, y, u, self.cmd_on_ms / 1000.0)
         self.y_prev = y
-        return _RateStep(v, y, residual, tuple(k), source)
+        return _RateStep(v, y, residual, k, source)
 
     def _spin_events(self, inp: CycleInput, first: bool, t: float) -> tuple[float | None,
                                                                              tuple[float, ...]]:
@@ -188,6 +230,7 @@ class Sdanc:
             self.zcd_count = (self.zcd_count + 1) & COUNTER_MASK
         sun_times: tuple[float, ...] = ()
         if inp.sun_pulses:
+            assert self.t0_ms is not None  # set by the first step
             base_us = self.t0_ms * 1000
             sun_times = tuple((sp.edge_us - base_us) / 1e6 for sp in inp.sun_pulses)
             for ts in sun_times:
@@ -198,7 +241,6 @@ class Sdanc:
 
     def _mode(self, t: float, spin_on: bool, source: int) -> int:
         """The extended mode code (see the module notes)."""
-        p = self.params
         mode = 0
         if self.events.source == SRE_SUN:
             mode |= MODE_SUN
@@ -208,14 +250,14 @@ class Sdanc:
             mode |= MODE_SPIN_ON
         if self.spin.finished:
             mode |= MODE_SPIN_DONE
-        if source != ar.SOURCE_BOTH:
+        if source != SOURCE_BOTH:
             mode |= MODE_ACC_DEGRADED
             mode |= (MODE_ACC1_ONLY, MODE_ACC2_ONLY, MODE_NO_ACC)[source - 1]
         if self.events.valid:
             mode |= MODE_SPIN_VALID
-        if t >= p.tre_settle_s:
+        if t >= self.settle_s:
             mode |= MODE_TRE_SETTLED
-        if self.ncl.db <= p.deadband_final_rad:
+        if self.ncl.db <= self.deadband_final_rad:
             mode |= MODE_DEADBAND_FINAL
         return mode
 
@@ -276,16 +318,24 @@ class Sdanc:
 
     # -- the cycle --------------------------------------------------------------------------
 
+    def step_row(self, inp: CycleInput) -> Row:
+        """``step`` without the debug record, returned as ``output_row`` of its output and of
+        the state after it: one call a cycle for a caller that keeps every cycle (the ground
+        rerun), where reading the output's fields one by one from Python cost as much as the
+        compiled cycle."""
+        out, _ = self.step(inp, debug=False)
+        return output_row(out, self.tre.residual, self.acc.source)
+
     def step(self, inp: CycleInput, *, debug: bool = True
              ) -> tuple[CycleOutput, SdancDebug | None]:
         """Run one control cycle on ``inp``: the commands for the coming cycle and the debug
         record of this one (None when ``debug`` is False: the simulator has no use for it, and
         building it is a tenth of the cycle's cost)."""
-        p = self.params
-        first = self.t0_ms is None
-        if first:
-            self.t0_ms = inp.sclk_ms
-        t = (inp.sclk_ms - self.t0_ms) / 1000.0
+        t0_ms = self.t0_ms
+        first = t0_ms is None
+        if t0_ms is None:
+            t0_ms = self.t0_ms = inp.sclk_ms
+        t = (inp.sclk_ms - t0_ms) / 1000.0
         self.last_sclk_ms = inp.sclk_ms
         dt = t - self.t_prev
         sre = self.sre
@@ -302,7 +352,7 @@ class Sdanc:
         spin_on = self.spin.step(valid, om_now)
         sre.set_thrusting(t, spin_on)
         sun_enabled = self.events.source == SRE_SUN
-        allowed = t >= p.ncl_hold_s and rs.source != ar.SOURCE_NONE
+        allowed = t >= self.ncl_hold_s and rs.source != SOURCE_NONE
         thr, on_s = self.ncl.step(dt, wx, wy, om_now, sun_enabled, allowed)
         thr, on_ms = thruster_logic(thr, on_s, self.cycle_ms, self.min_on_ms)
         self.cmd_thruster = thr
@@ -323,7 +373,7 @@ class Sdanc:
             omega_y_hat=wy,
             spin_rate_hat=om_now,
             alpha_z_hat=sre.alpha,
-            misalignment_hat=-tre.x4 * self.km / p.acc_radius_m,
+            misalignment_hat=-tre.x4 * self.km / self.acc_radius_m,
             deadband_rad=self.ncl.db,
             mode=mode & MODE_WIRE_MASK,
             zcd_count=self.zcd_count,

@@ -26,15 +26,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 from .interfaces import COUNTER_MASK
 from .sre import Sre
 from .tre import Tre
 from .tunables import SdancTunables
 
-SRE_NONE = 0
-SRE_ZCD = 1
-SRE_SUN = 2
+SRE_NONE: Final = 0
+SRE_ZCD: Final = 1
+SRE_SUN: Final = 2
 
 
 class SunChain:
@@ -74,17 +75,25 @@ class SunChain:
         self.consistent = 0
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False)
 class MidpointInterval:
     """A new crossing midpoint and its interval: mid, prev_mid (s); last: the interval before it
     (0 when the chain restarted), s; ratio: interval / last - 1 (inf without a last); agree: the
     two intervals agree (``zcd_consistency``)."""
 
-    mid: float
-    prev_mid: float
-    last: float
-    ratio: float
-    agree: bool
+    mid: Final[float]
+    prev_mid: Final[float]
+    last: Final[float]
+    ratio: Final[float]
+    agree: Final[bool]
+
+    def __init__(self, mid: float, prev_mid: float, last: float, ratio: float,
+                 agree: bool) -> None:
+        self.mid = mid
+        self.prev_mid = prev_mid
+        self.last = last
+        self.ratio = ratio
+        self.agree = agree
 
 
 class ZcdChain:

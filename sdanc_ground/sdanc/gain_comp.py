@@ -75,7 +75,15 @@ import math
 from functools import lru_cache
 
 from ..params import DEG, RPM, ControllerParams, Inertia
+from .tre import Gains
 from .tunables import SdancTunables
+
+Quadratic = tuple[float, float, float]
+"""c0 + c1 Omega + c2 Omega^2 (Omega in rad/s): one gain's onboard function on one side."""
+Piece = tuple[Quadratic, Quadratic, Quadratic]
+"""k1, k2, k3 on one side of the knee."""
+OnboardFit = tuple[float, Piece, Piece, float]
+"""(knee Omega (rad/s), the low piece, the high piece, k4_ss): ``onboard_fit``."""
 
 # --- assumptions of the Q weighting (the paper's list) --------------------------------------------
 INERTIA_ERROR = 0.03
@@ -217,11 +225,14 @@ def _params_of(key: tuple) -> ControllerParams:
 
 
 @lru_cache(maxsize=32)
-def riccati_table(key: tuple, single: bool):
+def riccati_table(key: tuple, single: bool) -> tuple[Gains, ...]:
     """Riccati gains on the 0.5 rpm grid, rounded to 10 significant digits (cached)."""
     p = _params_of(key)
-    return tuple(tuple(_round(v, 10) for v in riccati_gains(p, om, single))
-                 for om in _grid(GRID_STEP_RPM))
+    rows: list[Gains] = []
+    for om in _grid(GRID_STEP_RPM):
+        k1, k2, k3, k4 = riccati_gains(p, om, single)
+        rows.append((_round(k1, 10), _round(k2, 10), _round(k3, 10), _round(k4, 10)))
+    return tuple(rows)
 
 
 def knee_omega(params: ControllerParams) -> float:
@@ -230,7 +241,7 @@ def knee_omega(params: ControllerParams) -> float:
 
 
 @lru_cache(maxsize=32)
-def onboard_fit(key: tuple, single: bool):
+def onboard_fit(key: tuple, single: bool) -> OnboardFit:
     """The onboard functions: (knee, low-spin coefficients, high-spin coefficients, k4_ss).
 
     k1, k2, k3 are quadratics in Omega (rad/s), one below and one above the knee of the
@@ -245,16 +256,16 @@ def onboard_fit(key: tuple, single: bool):
     grid = _grid(1.0)
     rows = [riccati_gains(p, om, single) for om in grid]
     g = np.asarray(grid)
-    pieces = []
+    pieces: list[Piece] = []
     # the low piece from 1 rpm up: the spin-down ends there, and the flat tail of the gains
     # below it would cost the quadratic its accuracy where it flies (within 6% from 1 rpm on)
     for sel in ((g >= FIT_MIN_RPM * RPM) & (g <= knee + 2.0 * RPM), g >= knee - 2.0 * RPM):
-        coeffs = []
+        coeffs: list[Quadratic] = []
         for i in range(3):
             k = np.asarray([row[i] for row in rows])[sel]
-            c = np.polynomial.polynomial.polyfit(g[sel], k, FIT_DEGREE, w=1.0 / k)
-            coeffs.append(tuple(_round(float(v), 6) for v in c))
-        pieces.append(tuple(coeffs))
+            c0, c1, c2 = np.polynomial.polynomial.polyfit(g[sel], k, FIT_DEGREE, w=1.0 / k)
+            coeffs.append((_round(float(c0), 6), _round(float(c1), 6), _round(float(c2), 6)))
+        pieces.append((coeffs[0], coeffs[1], coeffs[2]))
     k4 = _round(float(np.median([row[3] for row in rows])), 6)
     return knee, pieces[0], pieces[1], k4
 
@@ -263,10 +274,12 @@ class GainSchedule:
     """k(Omega, t) in the configured form. Build once; ``gains`` is the per-cycle scalar call.
 
     The single-accelerometer set is computed the first time it is asked for (a one-off ~50 ms).
-    tunables: ``k4_boost``.
+    tunables: ``k4_boost``. The tables are typed (``Gains``, ``OnboardFit``) so that the compiled
+    build reads them as native tuples.
     """
 
-    __slots__ = ("form", "_key", "_sets", "_om0", "_dom", "_omin", "_omax", "_tau", "_boost")
+    __slots__ = ("form", "_key", "_tables", "_fits", "_om0", "_dom", "_omin", "_omax", "_tau",
+                 "_boost")
 
     def __init__(self, params: ControllerParams, form: str | None = None,
                  tunables: SdancTunables | None = None):
@@ -274,23 +287,33 @@ class GainSchedule:
         if self.form not in ("onboard", "riccati"):
             raise ValueError(f"gain_form must be 'onboard' or 'riccati', not {self.form!r}")
         self._key = _table_key(params)
-        self._sets = [None, None]
+        # one of the two lists is used (by form); index 1 is the single-accelerometer set
+        self._tables: list[tuple[Gains, ...] | None] = [None, None]
+        self._fits: list[OnboardFit | None] = [None, None]
         self._om0 = GRID_MIN_RPM * RPM
         self._dom = GRID_STEP_RPM * RPM
         self._omin = GRID_MIN_RPM * RPM
         self._omax = GRID_MAX_RPM * RPM
-        self._tau = params.k4_tau_s
-        self._boost = (tunables or SdancTunables()).k4_boost
-        self._load(0)
-
-    def _load(self, s: int):
+        self._tau: float = params.k4_tau_s
+        self._boost: float = (tunables or SdancTunables()).k4_boost
         if self.form == "riccati":
-            self._sets[s] = riccati_table(self._key, bool(s))
+            self._table(0)
         else:
-            self._sets[s] = onboard_fit(self._key, bool(s))
-        return self._sets[s]
+            self._fit(0)
 
-    def gains(self, omega: float, t: float, single: bool = False):
+    def _table(self, s: int) -> tuple[Gains, ...]:
+        table = self._tables[s]
+        if table is None:
+            table = self._tables[s] = riccati_table(self._key, bool(s))
+        return table
+
+    def _fit(self, s: int) -> OnboardFit:
+        fit = self._fits[s]
+        if fit is None:
+            fit = self._fits[s] = onboard_fit(self._key, bool(s))
+        return fit
+
+    def gains(self, omega: float, t: float, single: bool = False) -> Gains:
         """(k1, k2, k3, k4) at spin estimate ``omega`` (rad/s) and time ``t`` (s) since start."""
         om = abs(omega)
         if om < self._omin:
@@ -298,10 +321,8 @@ class GainSchedule:
         elif om > self._omax:
             om = self._omax
         s = 1 if single else 0
-        data = self._sets[s]
-        if data is None:
-            data = self._load(s)
         if self.form == "riccati":
+            data = self._table(s)
             u = (om - self._om0) / self._dom
             i = int(u)
             if i >= len(data) - 1:
@@ -312,7 +333,7 @@ class GainSchedule:
             g = 1.0 - f
             return (g * r0[0] + f * r1[0], g * r0[1] + f * r1[1],
                     g * r0[2] + f * r1[2], g * r0[3] + f * r1[3])
-        knee, lo, hi, k4ss = data
+        knee, lo, hi, k4ss = self._fit(s)
         c1, c2, c3 = lo if om < knee else hi
         k1 = c1[0] + om * (c1[1] + om * c1[2])
         k2 = c2[0] + om * (c2[1] + om * c2[2])

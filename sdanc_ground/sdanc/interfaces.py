@@ -8,21 +8,32 @@ simulator adapts sensor outputs to ``CycleInput``; the ground replay adapts deco
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
-COUNTER_MASK = 0xFFFF
+COUNTER_MASK: Final = 0xFFFF
 """The zero-crossing and sun counters wrap at 16 bits, the width of their housekeeping signals
 in the DBC (sdanc may not import telemetry; tests/sdanc checks this against the contract)."""
 
 
-@dataclass(frozen=True, slots=True)
+# The per-cycle records are dataclasses (repr, ==, ``dataclasses.replace``) with their own typed
+# ``__init__`` and ``Final`` fields instead of ``frozen=True``: built by mypyc (setup.py) they are
+# native classes, read-only from outside and built in tens of ns, where a frozen dataclass's
+# generated ``__init__`` costs about 0.4 us a record, a fifth of a compiled cycle.
+
+
+@dataclass(init=False)
 class SunPulseEdge:
     """One acquisition-sun-sensor pulse: leading edge on the spacecraft clock and width, in us."""
 
-    edge_us: int
-    width_us: int
+    edge_us: Final[int]
+    width_us: Final[int]
+
+    def __init__(self, edge_us: int, width_us: int) -> None:
+        self.edge_us = edge_us
+        self.width_us = width_us
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False)
 class CycleInput:
     """Inputs of one control cycle.
 
@@ -32,13 +43,20 @@ class CycleInput:
     sun_pulses: pulses whose trailing edge fell in the previous cycle, oldest first.
     """
 
-    sclk_ms: int
-    acc_raw: tuple[int, int]
-    acc_healthy: tuple[bool, bool]
-    sun_pulses: tuple[SunPulseEdge, ...] = ()
+    sclk_ms: Final[int]
+    acc_raw: Final[tuple[int, int]]
+    acc_healthy: Final[tuple[bool, bool]]
+    sun_pulses: Final[tuple[SunPulseEdge, ...]]
+
+    def __init__(self, sclk_ms: int, acc_raw: tuple[int, int], acc_healthy: tuple[bool, bool],
+                 sun_pulses: tuple[SunPulseEdge, ...] = ()) -> None:
+        self.sclk_ms = sclk_ms
+        self.acc_raw = acc_raw
+        self.acc_healthy = acc_healthy
+        self.sun_pulses = sun_pulses
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(init=False)
 class CycleOutput:
     """Commands and housekeeping of one control cycle.
 
@@ -50,18 +68,35 @@ class CycleOutput:
     and the counters of detected zero crossings and of accepted sun pulses.
     """
 
-    axial_thruster: int
-    axial_on_ms: int
-    spin_thrusters_on: bool
-    omega_x_hat: float
-    omega_y_hat: float
-    spin_rate_hat: float
-    alpha_z_hat: float
-    misalignment_hat: float
-    deadband_rad: float
-    mode: int
-    zcd_count: int
-    sun_count: int
+    axial_thruster: Final[int]
+    axial_on_ms: Final[int]
+    spin_thrusters_on: Final[bool]
+    omega_x_hat: Final[float]
+    omega_y_hat: Final[float]
+    spin_rate_hat: Final[float]
+    alpha_z_hat: Final[float]
+    misalignment_hat: Final[float]
+    deadband_rad: Final[float]
+    mode: Final[int]
+    zcd_count: Final[int]
+    sun_count: Final[int]
+
+    def __init__(self, axial_thruster: int, axial_on_ms: int, spin_thrusters_on: bool,
+                 omega_x_hat: float, omega_y_hat: float, spin_rate_hat: float,
+                 alpha_z_hat: float, misalignment_hat: float, deadband_rad: float, mode: int,
+                 zcd_count: int, sun_count: int) -> None:
+        self.axial_thruster = axial_thruster
+        self.axial_on_ms = axial_on_ms
+        self.spin_thrusters_on = spin_thrusters_on
+        self.omega_x_hat = omega_x_hat
+        self.omega_y_hat = omega_y_hat
+        self.spin_rate_hat = spin_rate_hat
+        self.alpha_z_hat = alpha_z_hat
+        self.misalignment_hat = misalignment_hat
+        self.deadband_rad = deadband_rad
+        self.mode = mode
+        self.zcd_count = zcd_count
+        self.sun_count = sun_count
 
 
 def pulse_due(pulse: SunPulseEdge, sclk_ms: int) -> bool:

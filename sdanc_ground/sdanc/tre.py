@@ -29,6 +29,9 @@ from __future__ import annotations
 
 import math
 
+Gains = tuple[float, float, float, float]
+"""(k1, k2, k3, k4), the TRE's gains (GAIN COMP)."""
+
 
 class Tre:
     """Transverse rate estimator state and its per-cycle propagation.
@@ -70,7 +73,8 @@ class Tre:
         passes (Omega_before / Omega_after)^2 so that the learnt drift Omega^2 x4 is kept."""
         self.x4 *= factor
 
-    def _rk4(self, h: float, omega: float, k, ya: float, yb: float, u: float) -> None:
+    def _rk4(self, h: float, omega: float, k: Gains, ya: float, yb: float,
+             u: float) -> None:
         """One RK4 step of length h; y goes linearly from ya to yb, u is constant."""
         k1, k2, k3, k4 = k
         ao = self.a * omega
@@ -121,7 +125,7 @@ class Tre:
         self.x3 = x3 + h6 * (d3a + 2.0 * (d3b + d3c) + d3d)
         self.x4 = x4 + h6 * (d4a + 2.0 * (d4b + d4c) + d4d)
 
-    def step(self, dt: float, omega: float, k, y0: float, y1: float,
+    def step(self, dt: float, omega: float, k: Gains, y0: float, y1: float,
              u: float = 0.0, u_on_s: float = 0.0) -> float:
         """Propagate over [t0, t0 + dt] and return the residual y1 - H x_hat(t0 + dt).
 

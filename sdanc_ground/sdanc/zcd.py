@@ -46,9 +46,9 @@ class Zcd:
         self.min_spacing = tun.zcd_min_spacing
         self.sign = 0
         self.prev_t = 0.0
-        self.prev_x = None
-        self.candidate = None
-        self.last = None
+        self.prev_x: float | None = None
+        self.candidate: float | None = None
+        self.last: float | None = None
         self.count = 0
         self.broken = True
         self.contiguous = False

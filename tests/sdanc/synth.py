@@ -130,6 +130,19 @@ class Plant:
         return pulses
 
 
+class Recorder:
+    """A controller that keeps every input it is stepped with (the compiled Sdanc's methods
+    cannot be replaced on an instance)."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        self.inputs = []
+
+    def step(self, inp, **kw):
+        self.inputs.append(inp)
+        return self.controller.step(inp, **kw)
+
+
 def run(controller, plant: Plant, seconds: float, on_cycle=None, debug=None):
     """Closed loop for ``seconds``; returns the list of outputs (and appends each cycle's debug
     record to ``debug`` if given)."""

@@ -10,21 +10,14 @@ from sdanc_ground.sdanc import CycleInput, Sdanc
 from sdanc_ground.sdanc import controller as ctl
 from sdanc_ground.sdanc import event_chain as ec
 
-from .synth import Plant, run
+from .synth import Plant, Recorder, run
 
 
 def record(params, plant, seconds):
-    c = Sdanc(params)
-    inputs, dbg = [], []
-    orig = c.step
-
-    def step(inp):
-        inputs.append(inp)
-        return orig(inp)
-
-    c.step = step
-    outs = run(c, plant, seconds, debug=dbg)
-    return inputs, outs, dbg
+    recorder = Recorder(Sdanc(params))
+    dbg = []
+    outs = run(recorder, plant, seconds, debug=dbg)
+    return recorder.inputs, outs, dbg
 
 
 def test_two_instances_same_inputs_identical_outputs():

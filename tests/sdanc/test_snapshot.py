@@ -8,21 +8,13 @@ from sdanc_ground.params import ControllerParams
 from sdanc_ground.sdanc import Sdanc, SdancTunables
 from sdanc_ground.sdanc import snapshot as snap
 
-from .synth import Plant, run
+from .synth import Plant, Recorder, run
 
 
 def _inputs(params, plant, seconds, on_cycle=None):
-    c = Sdanc(params)
-    inputs = []
-    orig = c.step
-
-    def step(inp, **kw):
-        inputs.append(inp)
-        return orig(inp, **kw)
-
-    c.step = step
-    run(c, plant, seconds, on_cycle)
-    return inputs
+    recorder = Recorder(Sdanc(params))
+    run(recorder, plant, seconds, on_cycle)
+    return recorder.inputs
 
 
 def _foreign():
