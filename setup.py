@@ -1,4 +1,4 @@
-"""Build hook: the SDANC's per-cycle modules compiled by mypyc (docs/performance.md).
+"""Build hook: the SDANC's per-cycle modules and the plant's kernel compiled by mypyc.
 
 The same Python files are the source of the compiled build and of the pure one: mypyc turns each
 into a C extension module that sits beside its ``.py`` (an editable install builds them in place)
@@ -11,16 +11,18 @@ import os
 
 from setuptools import setup
 
-COMPILED = ("acc_read", "controller", "event_chain", "gain_comp", "interfaces", "ncl", "sre",
-            "tl", "tre", "zcd", "spin_down")
+COMPILED = tuple(f"sdanc_ground/sdanc/{name}.py" for name in (
+    "acc_read", "controller", "event_chain", "gain_comp", "interfaces", "ncl", "sre", "tl", "tre",
+    "zcd", "spin_down")) + ("sdanc_ground/plant/kernel.py",)
 """The modules of ``sdanc_ground/sdanc`` stepped every control cycle (snapshot and tunables are
-not: they run at a restore and at construction)."""
+not: they run at a restore and at construction), and the plant's RK4 kernel (which numba also
+compiles, from the same file, for long runs: ``plant/kernel_jit``)."""
 
 ext_modules = []
 if os.environ.get("SDANC_PURE_PYTHON") != "1":
     from mypyc.build import mypycify
 
-    ext_modules = mypycify(
-        [f"sdanc_ground/sdanc/{name}.py" for name in COMPILED] + ["--ignore-missing-imports"],
-        opt_level="3", group_name="sdanc_ground.sdanc")
+    # mypy checks the compiled files; what they import is analysed for types only (silent)
+    ext_modules = mypycify([*COMPILED, "--ignore-missing-imports", "--follow-imports=silent"],
+                           opt_level="3", group_name="sdanc_ground.compiled")
 setup(ext_modules=ext_modules)

@@ -1,9 +1,10 @@
 """The plant's hot loop, written once: right-hand side, RK4 segment and sun-fan scan.
 
-Every function here is plain Python on floats and tuples of floats, in the subset numba compiles:
-it runs as it is (the reference, and the fast choice for short runs) or compiled by
-``kernel_jit`` (the same source through numba, for long runs), which the tests check equal within
-1e-12. Parameters and states travel as flat tuples whose slots are named below
+Every function here is plain typed Python on floats and tuples of floats, in the subset numba
+compiles. The same file is built three ways: as it is (the reference), by mypyc at install time
+(setup.py: the module the plant imports, bit for bit the reference's results,
+tests/sdanc/test_compiled.py) and by numba in ``kernel_jit`` (for long runs, equal within 1e-12).
+Parameters and states travel as flat tuples whose slots are named below
 (``dynamics.rhs_coefficients`` and ``SunSensor`` fill them); results are returned, never written
 in place, except the edge buffer of ``rk4_scan``. Units: rad/s, rad, s, m, m/s^2, kg*m^2, W/rad^2.
 
@@ -15,35 +16,72 @@ scaled rates when H_t^2 would underflow.
 from __future__ import annotations
 
 import math
+from typing import Any, Final
 
-SERIES_BELOW = 1e-4
+Vec = tuple[float, ...]
+"""A flat tuple of floats (the coefficient, sun-geometry and scan arrays below)."""
+State = tuple[float, float, float, float, float, float, float, float, float]
+"""(wx, wy, wz, q0, q1, q2, q3, u1, u2): rates rad/s, the attitude quaternion, the two
+accelerometers' integrated velocities m/s."""
+
+SERIES_BELOW: Final = 1e-4
 """Below this H_t / H_z, theta/H_t = (1 - u^2/3) / H_z (relative truncation error u^4/5)."""
 
-HT2_SCALE_BELOW = 1e-280
+HT2_SCALE_BELOW: Final = 1e-280
 """Below this H_t^2 (kg^2 m^4 / s^2), H_t^2 / D is evaluated on scaled rates (no underflow)."""
 
 # slots of the right-hand-side coefficient array
-EX, EY, EZ = 0, 1, 2  # Euler terms (Iy - Iz)/Ix, (Iz - Ix)/Iy, (Ix - Iy)/Iz
-BX, BY, BZ = 3, 4, 5  # torque / inertia, rad/s^2
-R1, R2 = 6, 9  # accelerometer positions from the centre of mass (3 slots each), m
-CX, CY, CZ = 12, 13, 14  # common sensing axis (unit)
-RC1, RC2 = 15, 16  # r_i . c, m
-CA1, CA2 = 17, 18  # c . a0, m/s^2
-LAM = 19  # sink lambda, W/rad^2 (0: no sink)
-DX, DY = 20, 21  # Ix - Ix^2/Iz, Iy - Iy^2/Iz, kg*m^2
-IX2, IY2, IZ = 22, 23, 24  # Ix^2, Iy^2 (kg^2 m^4), Iz (kg*m^2)
-N_RHS = 25
+# Euler terms (Iy - Iz)/Ix, (Iz - Ix)/Iy, (Ix - Iy)/Iz
+EX: Final = 0
+EY: Final = 1
+EZ: Final = 2
+# torque / inertia, rad/s^2
+BX: Final = 3
+BY: Final = 4
+BZ: Final = 5
+# accelerometer positions from the centre of mass (3 slots each), m
+R1: Final = 6
+R2: Final = 9
+# common sensing axis (unit)
+CX: Final = 12
+CY: Final = 13
+CZ: Final = 14
+# r_i . c, m
+RC1: Final = 15
+RC2: Final = 16
+# c . a0, m/s^2
+CA1: Final = 17
+CA2: Final = 18
+LAM: Final = 19  # sink lambda, W/rad^2 (0: no sink)
+# Ix - Ix^2/Iz, Iy - Iy^2/Iz, kg*m^2
+DX: Final = 20
+DY: Final = 21
+# Ix^2, Iy^2 (kg^2 m^4), Iz (kg*m^2)
+IX2: Final = 22
+IY2: Final = 23
+IZ: Final = 24
+N_RHS: Final = 25
 
 # slots of the sun-sensor geometry array and of its scan state
-SUN_X, SUN_Y, SUN_Z, FAN_START, FAN_WIDTH = 0, 1, 2, 3, 4  # inertial unit vector; rad, rad
-N_SUN = 5
-SCAN_T, SCAN_AZ, SCAN_FA, SCAN_FB, SCAN_INSIDE = 0, 1, 2, 3, 4  # s, rad, rad, rad, 0/1
-N_SCAN = 5
+# inertial unit vector; rad, rad
+SUN_X: Final = 0
+SUN_Y: Final = 1
+SUN_Z: Final = 2
+FAN_START: Final = 3
+FAN_WIDTH: Final = 4
+N_SUN: Final = 5
+# s, rad, rad, rad, 0/1
+SCAN_T: Final = 0
+SCAN_AZ: Final = 1
+SCAN_FA: Final = 2
+SCAN_FB: Final = 3
+SCAN_INSIDE: Final = 4
+N_SCAN: Final = 5
 
-TWO_PI = 2.0 * math.pi
+TWO_PI: Final = 2.0 * math.pi
 
 
-def theta_over_ht(ht, hz):
+def theta_over_ht(ht: float, hz: float) -> float:
     """theta / H_t with theta = atan2(H_t, H_z), 1/(N*m*s); the limit 1/H_z at H_t -> 0."""
     if ht < SERIES_BELOW * hz:
         u = ht / hz
@@ -51,7 +89,7 @@ def theta_over_ht(ht, hz):
     return math.atan2(ht, hz) / ht
 
 
-def sink_gain(c, wx, wy, wz):
+def sink_gain(c: Vec, wx: float, wy: float, wz: float) -> float:
     """k = (dT/dt) / D, 1/s: the multiplier of wx and wy in eqs. 41-42; 0 at wx = wy = 0."""
     lam = c[LAM]
     if lam == 0.0 or (wx == 0.0 and wy == 0.0):
@@ -71,7 +109,8 @@ def sink_gain(c, wx, wy, wz):
     return -lam * toh * toh * ratio
 
 
-def rhs(c, wx, wy, wz, q0, q1, q2, q3):
+def rhs(c: Vec, wx: float, wy: float, wz: float, q0: float, q1: float, q2: float,
+        q3: float) -> State:
     """(wx', wy', wz', q0'..q3', u1', u2') for coefficients ``c`` (see ``dynamics.make_rhs``)."""
     wx2, wy2 = wx * wx, wy * wy
     k = 0.0
@@ -108,7 +147,7 @@ def rhs(c, wx, wy, wz, q0, q1, q2, q3):
     )
 
 
-def body_sun_xy(sun, q0, q1, q2, q3):
+def body_sun_xy(sun: Vec, q0: float, q1: float, q2: float, q3: float) -> tuple[float, float]:
     """The x and y body components of the inertial sun direction, R(q)^T s (q body->inertial)."""
     sx, sy, sz = sun[SUN_X], sun[SUN_Y], sun[SUN_Z]
     bx = (1.0 - 2.0 * (q2 * q2 + q3 * q3)) * sx + 2.0 * (q1 * q2 + q0 * q3) * sy \
@@ -118,7 +157,8 @@ def body_sun_xy(sun, q0, q1, q2, q3):
     return bx, by
 
 
-def azimuth_rate(sun, wx, wy, wz, q0, q1, q2, q3):
+def azimuth_rate(sun: Vec, wx: float, wy: float, wz: float, q0: float, q1: float, q2: float,
+                 q3: float) -> float:
     """d/dt of the sun's body azimuth atan2(s_y, s_x), rad/s (ds/dt = s x omega in body)."""
     bx, by = body_sun_xy(sun, q0, q1, q2, q3)
     sx, sy, sz = sun[SUN_X], sun[SUN_Y], sun[SUN_Z]
@@ -130,12 +170,12 @@ def azimuth_rate(sun, wx, wy, wz, q0, q1, q2, q3):
     return (bx * dy - by * dx) / rho2 if rho2 > 0.0 else 0.0
 
 
-def wrap(a):
+def wrap(a: float) -> float:
     """a into [-pi, pi)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-def hermite_root(f0, f1, m0, m1):
+def hermite_root(f0: float, f1: float, m0: float, m1: float) -> float:
     """tau in [0, 1] where the cubic Hermite through (0, f0, m0), (1, f1, m1) vanishes.
 
     f0 and f1 have opposite signs (or f1 == 0); m0, m1 are slopes per unit tau. Safeguarded
@@ -165,7 +205,8 @@ def hermite_root(f0, f1, m0, m1):
     return tau
 
 
-def rk4_scan(c, sun, y, t_a, t_b, n, scan, edges):
+def rk4_scan(c: Vec, sun: Vec, y: State, t_a: float, t_b: float, n: int, scan: Vec,
+             edges: Any) -> tuple[State, tuple[float, float, float, float, float], int]:
     """n classical RK4 steps of (t_b - t_a) / n from ``y``, watching the sun fan.
 
     c: right-hand-side coefficients (N_RHS). sun: sun geometry (N_SUN). y: the 9-float state
@@ -239,11 +280,14 @@ def rk4_scan(c, sun, y, t_a, t_b, n, scan, edges):
                 edges[ne, 0] = t_prev + tau * dt
                 edges[ne, 1] = 1.0 if entering else 0.0
                 ne += 1
-            if ne - first == 2 and (edges[first, 0], edges[first, 1]) > (edges[ne - 1, 0],
-                                                                        edges[ne - 1, 1]):
-                e0, e1 = edges[first, 0], edges[first, 1]
-                edges[first, 0], edges[first, 1] = edges[ne - 1, 0], edges[ne - 1, 1]
-                edges[ne - 1, 0], edges[ne - 1, 1] = e0, e1
+            if ne - first == 2:  # both boundaries in one step: the two edges in time order
+                t0: float = edges[first, 0]
+                k0: float = edges[first, 1]
+                t1: float = edges[ne - 1, 0]
+                k1: float = edges[ne - 1, 1]
+                if (t0, k0) > (t1, k1):
+                    edges[first, 0], edges[first, 1] = t1, k1
+                    edges[ne - 1, 0], edges[ne - 1, 1] = t0, k0
             inside = 1.0 if fa >= 0.0 > fb else 0.0
         t_prev, az_prev, fa_prev, fb_prev = t, az, fa, fb
     return (wx, wy, wz, q0, q1, q2, q3, u1, u2), (t_prev, az_prev, fa_prev, fb_prev, inside), ne

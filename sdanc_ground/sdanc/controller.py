@@ -5,8 +5,9 @@ cycle. Everything the controller remembers is in explicit attributes of its part
 depends on wall-clock, randomness, dict order or numpy threading. Time is derived from the SCLK
 integers only (t = (sclk_ms - first sclk_ms) / 1000 s; sun edges likewise from their us), so the
 ground replay of the same inputs reproduces the commands and estimates bit for bit. The
-per-cycle code is scalar Python (no numpy or scipy per cycle; the gain tables are built at
-construction), about 20-30 us per cycle.
+per-cycle code is scalar typed Python (no numpy or scipy per cycle; the gain tables are built at
+construction): about 15 us per cycle as Python, 2-3 us as the mypyc build of the same files that
+the install makes (setup.py; equal bit for bit, tests/sdanc/test_compiled.py).
 
 Order inside one cycle (inputs at boundary t_k):
 

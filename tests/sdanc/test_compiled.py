@@ -1,10 +1,13 @@
-"""The compiled SDANC (setup.py: mypyc) against the same source run as plain Python, bit for bit.
+"""The compiled SDANC and plant kernel (setup.py: mypyc) against the same source run as plain
+Python, bit for bit.
 
 Two fresh interpreters run the same closed loops and the same ground rerun: one imports the
 package as installed (the extension modules beside the sources), the other a copy of the package
 without them. Their digests of every output and debug value (``repr`` of floats is exact; arrays
 by their bytes) must be equal. The closed loops take in a sensor fault, the sun, a gap in the
-clock, a resynchronisation and a what-if tunable; the rerun is the golden pass.
+clock, the Riccati gains and a what-if tunable; the rerun is the golden pass with resyncs; the
+simulations (plant and onboard together) have the sun sensor, the energy sink and an
+accelerometer failure.
 """
 
 from __future__ import annotations
@@ -68,19 +71,28 @@ resync = tuple(k for k in range(cycles.n // 3, cycles.n, 997) if resync_state(cy
 table, state = rerun_segment(cycles, params, SdancTunables(), resync, (), 0, cycles.n)
 digest.update(table.tobytes())
 digest.update(repr(state).encode())
-print(controller.__file__)
+from sdanc_ground.scenario import load_scenario
+from sdanc_ground.simulate import simulate
+
+for name, sets in (("nominal", ["duration_s=300"]), ("paper-fig8-9", ["duration_s=60"]),
+                   ("acc-failure", ["duration_s=320"])):
+    run = simulate(load_scenario(name, sets))
+    digest.update(repr((run.truth_rows, run.onboard_rows)).encode())
+from sdanc_ground.plant import kernel
+print(controller.__file__, kernel.__file__)
 print(digest.hexdigest())
 """
 
 
-def _child(cwd: Path) -> tuple[str, str]:
-    """(the controller module's file, the digest) from a fresh interpreter started in ``cwd``."""
+def _child(cwd: Path) -> tuple[tuple[str, ...], str]:
+    """(the controller's and the plant kernel's module files, the digest) from a fresh
+    interpreter started in ``cwd``."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     done = subprocess.run([sys.executable, "-c", CHILD, str(ROOT)], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    module, digest = done.stdout.split()[-2:]
-    return module, digest
+    *modules, digest = done.stdout.split()[-3:]
+    return tuple(modules), digest
 
 
 @pytest.mark.slow
@@ -95,7 +107,8 @@ def test_compiled_equals_pure_python(tmp_path):
     elsewhere.mkdir()
     compiled_module, compiled_digest = _child(elsewhere)
     pure_module, pure_digest = _child(pure)
-    assert compiled_module.endswith(".so") and pure_module.endswith(".py")
+    assert all(m.endswith(".so") for m in compiled_module), compiled_module
+    assert all(m.endswith(".py") for m in pure_module), pure_module
     assert compiled_digest == pure_digest
 
 
@@ -105,7 +118,7 @@ def test_the_compiled_modules_are_built_from_the_sources():
     if not COMPILED:
         pytest.skip("the SDANC is not compiled here (SDANC_PURE_PYTHON=1 install)")
     stale = []
-    for source in sorted((PACKAGE / "sdanc").glob("*.py")):
+    for source in sorted([*(PACKAGE / "sdanc").glob("*.py"), PACKAGE / "plant" / "kernel.py"]):
         built = list(source.parent.glob(source.stem + ".*.so"))
         if built and built[0].stat().st_mtime < source.stat().st_mtime:
             stale.append(source.name)
