@@ -44,14 +44,14 @@ The extended code (``SdancDebug.mode_ext``) keeps these four bits and adds
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 from ..params import RPM, ControllerParams
 from . import snapshot as _snap
 from .acc_read import SOURCE_BOTH, SOURCE_NONE, AccRead
 from .event_chain import SRE_SUN, SRE_ZCD, SpinEvents
 from .gain_comp import GainSchedule, axial_acceleration
-from .interfaces import COUNTER_MASK, CycleInput, CycleOutput
+from .interfaces import COUNTER_MASK, CycleInput, CycleOutput, reduce_record
 from .ncl import Ncl
 from .spin_down import SpinDown
 from .sre import Sre
@@ -76,7 +76,7 @@ MODE_WIRE_MASK: Final = 0xF
 """The bits of the extended mode code that the housekeeping ``mode`` signal carries."""
 
 
-@dataclass(init=False)
+@dataclass(init=False, unsafe_hash=True)
 class SdancDebug:
     """Internal state after one cycle (for the ground: innovations, Omega used, gains).
 
@@ -124,6 +124,9 @@ class SdancDebug:
         self.threshold = threshold
         self.spin_valid = spin_valid
         self.mode_ext = mode_ext
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_record(self)
 
 
 class _RateStep:
@@ -291,6 +294,13 @@ class Sdanc:
 
     # -- snapshot / restore (exact resynchronisation) -----------------------------------------
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled (and copied) as its parameters and, once stepped, its snapshot, from which
+        ``restore`` continues bit for bit (the compiled class has no instance dict to copy)."""
+        if self.t0_ms is None:
+            return Sdanc, (self.params, self.tunables)
+        return restored, (self.params, self.tunables, self.snapshot(), self.last_sclk_ms)
+
     def snapshot(self) -> tuple[float, ...]:
         """The whole internal state after the last stepped cycle, as doubles
         (``snapshot.snapshot``): restoring it gives a bit-identical continuation."""
@@ -381,3 +391,11 @@ class Sdanc:
             sun_count=self.events.sun_count,
         )
         return out, record
+
+
+def restored(params: ControllerParams, tunables: SdancTunables, state: tuple[float, ...],
+             sclk_ms: int) -> Sdanc:
+    """A controller continuing from ``state`` (``Sdanc.snapshot``) taken after cycle ``sclk_ms``."""
+    controller = Sdanc(params, tunables)
+    controller.restore(state, sclk_ms)
+    return controller

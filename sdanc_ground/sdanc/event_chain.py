@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
-from .interfaces import COUNTER_MASK
+from .interfaces import COUNTER_MASK, reduce_record
 from .sre import Sre
 from .tre import Tre
 from .tunables import SdancTunables
@@ -75,7 +75,7 @@ class SunChain:
         self.consistent = 0
 
 
-@dataclass(init=False)
+@dataclass(init=False, unsafe_hash=True)
 class MidpointInterval:
     """A new crossing midpoint and its interval: mid, prev_mid (s); last: the interval before it
     (0 when the chain restarted), s; ratio: interval / last - 1 (inf without a last); agree: the
@@ -94,6 +94,9 @@ class MidpointInterval:
         self.last = last
         self.ratio = ratio
         self.agree = agree
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_record(self)
 
 
 class ZcdChain:

@@ -7,8 +7,8 @@ simulator adapts sensor outputs to ``CycleInput``; the ground replay adapts deco
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Final
+from dataclasses import dataclass, fields
+from typing import Any, Final
 
 COUNTER_MASK: Final = 0xFFFF
 """The zero-crossing and sun counters wrap at 16 bits, the width of their housekeeping signals
@@ -21,7 +21,13 @@ in the DBC (sdanc may not import telemetry; tests/sdanc checks this against the 
 # generated ``__init__`` costs about 0.4 us a record, a fifth of a compiled cycle.
 
 
-@dataclass(init=False)
+def reduce_record(record: Any) -> tuple[Any, tuple[Any, ...]]:
+    """``__reduce__`` of a per-cycle record: rebuilt from its fields by its ``__init__`` (pickle,
+    copy), as a compiled record must be (its ``Final`` fields cannot be set afterwards)."""
+    return type(record), tuple(getattr(record, f.name) for f in fields(record))
+
+
+@dataclass(init=False, unsafe_hash=True)
 class SunPulseEdge:
     """One acquisition-sun-sensor pulse: leading edge on the spacecraft clock and width, in us."""
 
@@ -32,8 +38,11 @@ class SunPulseEdge:
         self.edge_us = edge_us
         self.width_us = width_us
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_record(self)
 
-@dataclass(init=False)
+
+@dataclass(init=False, unsafe_hash=True)
 class CycleInput:
     """Inputs of one control cycle.
 
@@ -55,8 +64,11 @@ class CycleInput:
         self.acc_healthy = acc_healthy
         self.sun_pulses = sun_pulses
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_record(self)
 
-@dataclass(init=False)
+
+@dataclass(init=False, unsafe_hash=True)
 class CycleOutput:
     """Commands and housekeeping of one control cycle.
 
@@ -97,6 +109,9 @@ class CycleOutput:
         self.mode = mode
         self.zcd_count = zcd_count
         self.sun_count = sun_count
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return reduce_record(self)
 
 
 def pulse_due(pulse: SunPulseEdge, sclk_ms: int) -> bool:

@@ -39,10 +39,16 @@ def _unopt(x: float) -> float | None:
     return None if math.isnan(x) else x
 
 
+def _int(x: float) -> int:
+    if not math.isfinite(x):
+        raise ValueError(f"snapshot integer value {x}")
+    return int(x)
+
+
 # one codec per value type: (width, encode(value) -> list of float, decode(list) -> value)
 _FLOAT = (1, lambda v: [float(v)], lambda w: w[0])
 _OPT = (1, lambda v: [_opt(v)], lambda w: _unopt(w[0]))
-_INT = (1, lambda v: [float(v)], lambda w: int(w[0]))
+_INT = (1, lambda v: [float(v)], lambda w: _int(w[0]))
 _BOOL = (1, lambda v: [1.0 if v else 0.0], lambda w: w[0] != 0.0)
 
 
@@ -159,8 +165,11 @@ def restore(ctl: Any, values: Sequence[float], sclk_ms: int) -> None:
                          f"this controller's has {n}")
     v = [float(x) for x in values]
     elapsed = v[1]
-    if math.isnan(elapsed):
+    if not math.isfinite(elapsed):
         raise ValueError("snapshot without its elapsed clock")
+    if v[HEADER] != elapsed / 1000.0:  # t_prev is the elapsed clock in s, exactly (Sdanc.step)
+        raise ValueError(f"snapshot's clocks disagree: {elapsed!r} ms elapsed, t_prev "
+                         f"{v[HEADER]!r} s")
     decoded: list[tuple[Any, str, Any]] = []
     i = HEADER
     for path, attr, (width, _, dec) in LAYOUT:

@@ -1,6 +1,10 @@
 """The composed Sdanc: determinism, modes, closed loop on the test plant of synth.py."""
 
+import contextlib
+import copy
+import importlib.machinery
 import math
+import pickle
 from dataclasses import replace
 
 import pytest
@@ -11,6 +15,8 @@ from sdanc_ground.sdanc import controller as ctl
 from sdanc_ground.sdanc import event_chain as ec
 
 from .synth import Plant, Recorder, run
+
+COMPILED = ctl.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
 
 
 def record(params, plant, seconds):
@@ -266,3 +272,32 @@ def test_small_nutation_with_a_10_rpm_spin_error_converges(est_rpm):
 
     run(Sdanc(params), plant, 60.0, cb)
     assert max(abs(e) for t, e in errs if t > 50.0) < 0.01
+
+
+def test_records_and_controllers_pickle_and_copy():
+    """The per-cycle records and a stepped controller survive pickle and deepcopy (compiled,
+    their fields are native: ``reduce_record``, ``Sdanc.__reduce__``); the copy of a controller
+    continues exactly as the original, and a record's fields are not for assignment."""
+    from sdanc_ground.sdanc.interfaces import SunPulseEdge
+
+    params = ControllerParams(initial_spin_rpm=50.0)
+    recorder = Recorder(Sdanc(params))
+    dbg = []
+    outs = run(recorder, Plant(spin_rpm=40, nutation_deg=30, sun_from_s=5.0), 12.0, debug=dbg)
+    records = [outs[-1], dbg[-1], recorder.inputs[-1],
+               ec.MidpointInterval(1.0, 2.5, 0.5, 0.1, True),
+               CycleInput(7, (1, 2), (True, False), (SunPulseEdge(3, 4),))]
+    for record in records:
+        assert pickle.loads(pickle.dumps(record)) == record
+        assert copy.deepcopy(record) == record
+        assert hash(copy.deepcopy(record)) == hash(record)  # hashable, as frozen ones were
+    # compiled, the Final fields are read-only; as Python, mypy's Final is what guards them
+    with pytest.raises(AttributeError) if COMPILED else contextlib.nullcontext():
+        outs[-1].mode = 3
+    half = len(recorder.inputs) // 2
+    first = Sdanc(params)
+    for inp in recorder.inputs[:half]:
+        first.step(inp)
+    for twin in (pickle.loads(pickle.dumps(first)), copy.deepcopy(first)):
+        assert [twin.step(inp)[0] for inp in recorder.inputs[half:]] == outs[half:]
+    assert pickle.loads(pickle.dumps(Sdanc(params))).step(recorder.inputs[0])[0] == outs[0]

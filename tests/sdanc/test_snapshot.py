@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from sdanc_ground.params import ControllerParams
@@ -95,3 +96,17 @@ def test_snapshot_length_and_damage_are_checked():
     damaged[snap.HEADER] = math.nan  # t_prev
     with pytest.raises(ValueError, match="t_prev"):
         Sdanc(params).restore(damaged, inputs[-1].sclk_ms)
+    # an elapsed clock that disagrees with t_prev would make the next step integrate over years
+    # (a hostile recording's snapshot: the replay hung); an infinite count is no integer
+    damaged = list(values)
+    damaged[1] = 1e9
+    with pytest.raises(ValueError, match="disagree"):
+        Sdanc(params).restore(damaged, inputs[-1].sclk_ms)
+    offsets = np.cumsum([snap.HEADER] + [codec[0] for _, _, codec in snap.LAYOUT])
+    first_int = next(int(at) for at, (_, _, codec) in zip(offsets, snap.LAYOUT, strict=False)
+                     if codec is snap._INT)
+    for bad in (math.inf, -math.inf):
+        damaged = list(values)
+        damaged[first_int] = bad
+        with pytest.raises(ValueError, match="integer"):
+            Sdanc(params).restore(damaged, inputs[-1].sclk_ms)
