@@ -18,7 +18,7 @@ in the DBC (sdanc may not import telemetry; tests/sdanc checks this against the 
 # The per-cycle records are dataclasses (repr, ==, ``dataclasses.replace``) with their own typed
 # ``__init__`` and ``Final`` fields instead of ``frozen=True``: built by mypyc (setup.py) they are
 # native classes, read-only from outside and built in tens of ns, where a frozen dataclass's
-# generated ``__init__`` costs about 0.4 us a record, a fifth of a compiled cycle.
+# generated ``__init__`` cost about 19k instructions a CycleOutput, twice a whole compiled cycle.
 
 
 def reduce_record(record: Any) -> tuple[Any, tuple[Any, ...]]:
