@@ -51,7 +51,7 @@ from . import snapshot as _snap
 from .acc_read import SOURCE_BOTH, SOURCE_NONE, AccRead
 from .event_chain import SRE_SUN, SRE_ZCD, SpinEvents
 from .gain_comp import GainSchedule, axial_acceleration
-from .interfaces import COUNTER_MASK, CycleInput, CycleOutput, reduce_record
+from .interfaces import COUNTER_MASK, CycleInput, CycleOutput, Record
 from .ncl import Ncl
 from .spin_down import SpinDown
 from .sre import Sre
@@ -77,7 +77,7 @@ MODE_WIRE_MASK: Final = 0xF
 
 
 @dataclass(init=False, unsafe_hash=True)
-class SdancDebug:
+class SdancDebug(Record):
     """Internal state after one cycle (for the ground: innovations, Omega used, gains).
 
     t_s / dt_s: time since the first cycle and the cycle length, s. v_mps / y: the ACC READ
@@ -95,7 +95,7 @@ class SdancDebug:
     residual: Final[float]
     x: Final[tuple[float, float, float, float]]
     omega_used: Final[float]
-    gains: Final[tuple[float, float, float, float]]
+    gains: Final[Gains]
     acc_source: Final[int]
     sre_source: Final[int]
     zcd_time_s: Final[float | None]
@@ -124,9 +124,6 @@ class SdancDebug:
         self.threshold = threshold
         self.spin_valid = spin_valid
         self.mode_ext = mode_ext
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_record(self)
 
 
 class _RateStep:

@@ -26,9 +26,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Final
+from typing import Final
 
-from .interfaces import COUNTER_MASK, reduce_record
+from .interfaces import COUNTER_MASK, Record
 from .sre import Sre
 from .tre import Tre
 from .tunables import SdancTunables
@@ -76,7 +76,7 @@ class SunChain:
 
 
 @dataclass(init=False, unsafe_hash=True)
-class MidpointInterval:
+class MidpointInterval(Record):
     """A new crossing midpoint and its interval: mid, prev_mid (s); last: the interval before it
     (0 when the chain restarted), s; ratio: interval / last - 1 (inf without a last); agree: the
     two intervals agree (``zcd_consistency``)."""
@@ -94,9 +94,6 @@ class MidpointInterval:
         self.last = last
         self.ratio = ratio
         self.agree = agree
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_record(self)
 
 
 class ZcdChain:

@@ -8,7 +8,7 @@ simulator adapts sensor outputs to ``CycleInput``; the ground replay adapts deco
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-from typing import Any, Final
+from typing import Any, Final, cast
 
 COUNTER_MASK: Final = 0xFFFF
 """The zero-crossing and sun counters wrap at 16 bits, the width of their housekeeping signals
@@ -21,14 +21,19 @@ in the DBC (sdanc may not import telemetry; tests/sdanc checks this against the 
 # generated ``__init__`` cost about 19k instructions a CycleOutput, twice a whole compiled cycle.
 
 
-def reduce_record(record: Any) -> tuple[Any, tuple[Any, ...]]:
-    """``__reduce__`` of a per-cycle record: rebuilt from its fields by its ``__init__`` (pickle,
-    copy), as a compiled record must be (its ``Final`` fields cannot be set afterwards)."""
-    return type(record), tuple(getattr(record, f.name) for f in fields(record))
+class Record:
+    """Base of the per-cycle records (dataclasses): pickled and copied by rebuilding from their
+    fields through their ``__init__``, as a compiled record must be (its ``Final`` fields cannot
+    be set afterwards)."""
+
+    __slots__ = ()
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        return type(self), tuple(getattr(self, f.name) for f in fields(cast(Any, self)))
 
 
 @dataclass(init=False, unsafe_hash=True)
-class SunPulseEdge:
+class SunPulseEdge(Record):
     """One acquisition-sun-sensor pulse: leading edge on the spacecraft clock and width, in us."""
 
     edge_us: Final[int]
@@ -38,12 +43,9 @@ class SunPulseEdge:
         self.edge_us = edge_us
         self.width_us = width_us
 
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_record(self)
-
 
 @dataclass(init=False, unsafe_hash=True)
-class CycleInput:
+class CycleInput(Record):
     """Inputs of one control cycle.
 
     sclk_ms: spacecraft clock at this cycle boundary, ms ticks.
@@ -64,12 +66,9 @@ class CycleInput:
         self.acc_healthy = acc_healthy
         self.sun_pulses = sun_pulses
 
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_record(self)
-
 
 @dataclass(init=False, unsafe_hash=True)
-class CycleOutput:
+class CycleOutput(Record):
     """Commands and housekeeping of one control cycle.
 
     axial_thruster: +1 (torque about +y), -1 (about -y) or 0 (none this cycle).
@@ -109,9 +108,6 @@ class CycleOutput:
         self.mode = mode
         self.zcd_count = zcd_count
         self.sun_count = sun_count
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return reduce_record(self)
 
 
 def pulse_due(pulse: SunPulseEdge, sclk_ms: int) -> bool:

@@ -8,10 +8,12 @@ a_z = -F/mass while on; spin thrusters: -M_z. Test-only; the real simulator is p
 
 from __future__ import annotations
 
+import importlib.machinery
 import math
 from dataclasses import dataclass, field
 
 from sdanc_ground.params import RPM
+from sdanc_ground.sdanc import controller as sdanc_controller
 from sdanc_ground.sdanc.interfaces import CycleInput, CycleOutput, SunPulseEdge
 
 
@@ -128,6 +130,10 @@ class Plant:
             self._segment(cyc, 0.0, mz, 0.0, pulses)
         self.sclk += self.cycle_ms
         return pulses
+
+
+COMPILED = sdanc_controller.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
+"""The SDANC runs as the mypyc build (setup.py), not as its Python source."""
 
 
 class Recorder:

@@ -12,7 +12,6 @@ accelerometer failure.
 
 from __future__ import annotations
 
-import importlib.machinery
 import os
 import shutil
 import subprocess
@@ -24,9 +23,10 @@ import pytest
 import sdanc_ground
 from sdanc_ground.sdanc import controller
 
+from .synth import COMPILED
+
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = Path(sdanc_ground.__file__).resolve().parent
-COMPILED = controller.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
 
 CHILD = r"""
 import hashlib, math, sys

@@ -2,7 +2,6 @@
 
 import contextlib
 import copy
-import importlib.machinery
 import math
 import pickle
 from dataclasses import replace
@@ -14,9 +13,7 @@ from sdanc_ground.sdanc import CycleInput, Sdanc
 from sdanc_ground.sdanc import controller as ctl
 from sdanc_ground.sdanc import event_chain as ec
 
-from .synth import Plant, Recorder, run
-
-COMPILED = ctl.__file__.endswith(tuple(importlib.machinery.EXTENSION_SUFFIXES))
+from .synth import COMPILED, Plant, Recorder, run
 
 
 def record(params, plant, seconds):

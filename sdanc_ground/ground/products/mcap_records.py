@@ -181,9 +181,6 @@ def message_index(records: bytes) -> tuple[Index, list[tuple[int, bytes]]]:
     return index, others
 
 
-"""Where a Message record's data starts, bytes from the record's start."""
-
-
 def parse(opcode: int, body: bytes):
     """A Schema, Channel or Attachment record body as the library's record."""
     stream = ReadDataStream(io.BytesIO(body))
