@@ -138,10 +138,8 @@ class Scenario:
         data["faults"] = check_faults(given.get("faults", []))
         if data["controller"]["initial_spin_rpm"] is None:
             data["controller"]["initial_spin_rpm"] = data["initial"]["spin_rpm"]
-        sc = data["spacecraft"]
-        if not sc["iz_kgm2"] < min(sc["ix_kgm2"], sc["iy_kgm2"]):
-            raise ScenarioError("scenario key 'spacecraft.iz_kgm2' must be below ix and iy "
-                                "(the SDANC is for a prolate spinner)")
+        check_prolate(data["spacecraft"], "spacecraft")
+        check_prolate(data["controller"], "controller")
         check_wire(data)
         return cls(data)
 
@@ -198,9 +196,21 @@ def onboard_params(load: Mapping[str, Any], default_spin_rpm: float) -> Controll
     ``default_spin_rpm`` is the initial spin estimate when the load does not give one.
     """
     section = merge(SCHEMA["controller"], load, "controller.")
+    check_prolate(section, "controller")
     if section["initial_spin_rpm"] is None:
         section["initial_spin_rpm"] = float(default_spin_rpm)
     return build(ControllerParams, {"controller": section})
+
+
+def check_prolate(section: Mapping[str, Any], name: str) -> None:
+    """Refuse inertias of a table (``spacecraft`` or ``controller``, kg*m^2) that are not a prolate
+    spinner's, iz below ix and iy: the SDANC's model (eq. 23: A > 0 > B, nutation ratio
+    sqrt(-A B)) exists only there (one-line ScenarioError)."""
+    if not section["iz_kgm2"] < min(section["ix_kgm2"], section["iy_kgm2"]):
+        raise ScenarioError(f"scenario key '{name}.iz_kgm2' = {show(section['iz_kgm2'])} must be "
+                            f"below {name}.ix_kgm2 = {show(section['ix_kgm2'])} and "
+                            f"{name}.iy_kgm2 = {show(section['iy_kgm2'])} (the SDANC is for a "
+                            "prolate spinner)")
 
 
 def check_wire(data: Mapping[str, Any]) -> None:

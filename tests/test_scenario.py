@@ -52,8 +52,10 @@ def test_bad_fault_kind_is_named():
 
 
 def test_oblate_body_refused():
-    with pytest.raises(ScenarioError, match="iz_kgm2"):
+    with pytest.raises(ScenarioError, match="spacecraft.iz_kgm2"):
         load_scenario("nominal", ["spacecraft.iz_kgm2=6000"])
+    with pytest.raises(ScenarioError, match="controller.iz_kgm2' = 3000.0 must be below"):
+        load_scenario("nominal", ["controller.ix_kgm2=1800"])
 
 
 def test_set_parses_toml_literals():

@@ -105,6 +105,9 @@ def test_what_if_changes_only_what_it_says(golden):
 
 @pytest.mark.parametrize("sets,match", [
     (["controller.ix_kgm2=abc"], "controller.ix_kgm2"),
+    # z the intermediate axis: the smoother's nutation ratio sqrt(-A B) would be imaginary
+    (["controller.ix_kgm2=1800"], "controller.iz_kgm2' = 3000.0 must be below"),
+    (["controller.iz_kgm2=5020"], "prolate"),
     (["controller.acc_counter_bits=1e400"], "controller.acc_counter_bits"),
     (["controller.deadband_final_mrad=nan"], "finite"),
     (["controller.spin_down=3"], "controller.spin_down"),
