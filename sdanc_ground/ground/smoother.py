@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
 
 from ..params import Inertia
 from . import smoother_kernel
@@ -74,6 +73,8 @@ def noise_covariance(phi: np.ndarray, k: np.ndarray, c: np.ndarray, r: float) ->
     sum_m C^m B e_{+m} (B = I - C Phi). Its covariance is X + X^T - Y with G = B + C G A,
     X = C X C^T + G P_f B^T and Y = C Y C^T + B P_f B^T (the lag-0 terms counted once).
     """
+    from scipy.linalg import solve_discrete_lyapunov  # where the smoother runs (a worker)
+
     hm = np.array([1.0, 0.0, 1.0, 0.0])
     a = (np.eye(4) - np.outer(k, hm)) @ phi
     p_f = solve_discrete_lyapunov(a, r * np.outer(k, k))
@@ -107,6 +108,10 @@ class GainTable:
         """The gains on ``points`` log-spaced Omega from omega_min to omega_max (rad/s); the
         smoother takes each cycle's gains from the nearest point (neighbours differ by a few
         per cent, far less than the gains' sensitivity matters)."""
+        # scipy.linalg (15 MB resident) is loaded where the smoother runs: the replay's own
+        # process, which only waits for that worker, never holds it
+        from scipy.linalg import solve_discrete_are, solve_discrete_lyapunov
+
         a, b = inertia.a, inertia.b
         grid = np.geomspace(max(omega_min, 1e-3), max(omega_max, omega_min * 1.01), points)
         hm = np.array([[1.0, 0.0, 1.0, 0.0]])

@@ -108,8 +108,8 @@ def _frozen_loop(d, thrust_counts, gap, need):
     return frozen, since
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
-def test_frozen_state_equals_the_cycle_by_cycle_watch(seed):
+@pytest.mark.parametrize("seed,rows", [(0, 1 << 16), (1, 1 << 16), (2, 97), (3, 1)])
+def test_frozen_state_equals_the_cycle_by_cycle_watch(seed, rows):
     rng = np.random.default_rng(seed)
     n = 3000
     d = rng.integers(-3, 4, size=(n, 2)).astype(float)
@@ -118,7 +118,7 @@ def test_frozen_state_equals_the_cycle_by_cycle_watch(seed):
             d[a: a + rng.integers(5, 200), i] = 0.0
     thrust = np.cumsum(rng.random(n) < 0.02) * 0.5
     gap = rng.random(n) < 0.002
-    got = frozen_state(d, thrust, gap, 16)
+    got = frozen_state(d, thrust, gap, 16, rows)  # in blocks of rows cycles
     want = _frozen_loop(d, thrust, gap, 16)
     assert want[0].any()  # the case happens
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])

@@ -122,3 +122,29 @@ def test_the_detectors_command_lists_kinds_and_settings():
     limit = next(f for f in doc["detectors"]["dissipation"]["fields"] if f["key"].endswith(
         ".limit_w"))
     assert (limit["default"], limit["unit"]) == (2.5, "W")
+
+
+def _late_by_loop(t, crossed, gated, half_period, late_factor):
+    """The wait for a crossing as a plain sequential loop: the reference of ``_late``."""
+    last, late = None, np.zeros(len(t), dtype=bool)
+    for i in range(len(t)):
+        if crossed[i] or not gated[i]:
+            last = t[i]
+        elif last is not None and t[i] - last > late_factor * half_period[i]:
+            late[i] = True
+    return late
+
+
+def test_the_late_crossing_mask_equals_a_sequential_loop():
+    from sdanc_ground.ground.detectors.zero_crossing import _late
+
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        n = int(rng.integers(0, 300))
+        t = np.cumsum(rng.uniform(0.01, 0.2, n))
+        crossed = rng.random(n) < rng.uniform(0.0, 0.2)
+        gated = rng.random(n) < rng.uniform(0.5, 1.0)
+        half = rng.uniform(0.1, 3.0, n)
+        factor = float(rng.uniform(0.5, 3.0))
+        np.testing.assert_array_equal(_late(t, crossed, gated, half, factor),
+                                      _late_by_loop(t, crossed, gated, half, factor))

@@ -72,19 +72,29 @@ def test_what_if_tunables_fail_every_join_and_still_equal_the_sequential(source)
     assert not _same_track(want, rerun(cycles, params, tunables))  # the what-if bites
 
 
-@pytest.mark.parametrize("double", [0, 20])
-def test_a_damaged_snapshot_at_a_cut_is_not_used(source, tmp_path, double):
-    """Word 0 of one double of the snapshot at the cut, low bit flipped (double 0: its length,
-    which no longer restores; double 20: inside the estimator state, which restores wrongly)."""
+INF_HIGH_WORD = 0x7FF00  # bits 44-63 of +inf (its low words are 0)
+
+
+@pytest.mark.parametrize("double,word,change", [
+    (0, 0, lambda w: w ^ 1),  # its length: no longer restores
+    (20, 0, lambda w: w ^ 1),  # inside the estimator state: restores wrongly
+    # the elapsed clock 2^16 times too long (exponent bit 56: 120 s -> 91 days): it disagrees
+    # with t_prev; restored, the next step integrated over those days (the replay hung)
+    (1, 2, lambda w: w ^ (1 << 12)),
+    (6, 2, lambda w: INF_HIGH_WORD),  # the ZCD count infinite: once an OverflowError
+])
+def test_a_damaged_snapshot_at_a_cut_is_not_used(source, tmp_path, double, word, change):
+    """One word of one double of the snapshot at the cut changed with the mcap library (words
+    of 22 bits, three a double, the low bits first)."""
     cycles, params, tunables = _cycles(source / "telemetry.mcap")
     cut = rerun_split.plan(cycles, (), (), 2).cuts[0]
     at_ms = int(cycles.sclk_ms[cut])
 
     def edit(msgs):
         hit = [m for m in msgs if m.kind == "sdanc_state" and m.data["sclk_ms"] == at_ms
-               and m.data["index"] == 3 * double]
+               and m.data["index"] == 3 * double + word]
         assert len(hit) == 1
-        hit[0].data["word"] ^= 1
+        hit[0].data["word"] = change(hit[0].data["word"])
         return msgs
 
     damaged = E.rewrite_mcap(source / "telemetry.mcap", tmp_path / "d.mcap", edit)

@@ -35,10 +35,14 @@ class Slopes:
     valid: np.ndarray
 
 
-BATCH_ROWS = 1 << 18
+BATCH_ROWS = 1 << 16
 """Padded rows of the windows solved at once: a batch holds about 25 arrays of 8 bytes a row
-(the design and its SVD factors, 6 columns each; the indices, masks and columns), 50 MB; twice
-that was the detection stage's peak on a 6 h pass."""
+(the design and its SVD factors, 6 columns each; the indices, masks and columns), 13 MB. Four
+times that (50 MB) was the detection stage's peak on a 6 h pass and no faster: the solve is the
+same per row."""
+WATCH_ROWS = 1 << 16
+"""Cycles of the frozen-counter watch computed at a time (``running_span``): about 12 arrays of
+8 bytes a cycle, 6 MB."""
 MIN_ROWS = 8
 """No fit from fewer than this many cycles past the first."""
 PAD_ROWS = 64
@@ -126,8 +130,8 @@ def trailing_slope(t: np.ndarray, x: np.ndarray, phase: np.ndarray, lam: np.ndar
     return float(one.slope[0]), float(one.sigma[0]), int(one.start[0]), bool(one.ripple[0])
 
 
-def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need: int,
+                 rows: int = WATCH_ROWS) -> tuple[np.ndarray, np.ndarray]:
     """Per cycle and accelerometer: frozen, and since which cycle (-1 where not frozen).
 
     ``d`` (n, 2) are the counter increments, ``thrust_counts`` (n,) the nominal thrust's velocity
@@ -135,37 +139,55 @@ def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need
     gap spoils (they restart the watch). An accelerometer is frozen while its counter has not
     changed since a cycle after which the other one (less the thrust) spanned ``need`` counts:
     a healthy pair cannot do that (the difference moves both, the common mode is the thrust).
+    ``rows``: cycles watched at a time (``running_span``).
     """
     n = len(d)
-    other = np.cumsum(d, axis=0) + thrust_counts[:, None]
     frozen = np.zeros((n, 2), dtype=bool)
     since = np.full((n, 2), -1, dtype=int)
-    idx = np.arange(n)
     for i in (0, 1):
-        o = pd.Series(other[:, 1 - i])
-        # the watch restarts at every cycle the counter moved (or a gap spoils): a stretch is
-        # one group, over which the other counter's running range grows
+        # the watch restarts at every cycle the counter moved (or a gap spoils); over each
+        # stretch the other counter's running range grows
         reset = (d[:, i] != 0) | gap
-        stretch = np.cumsum(reset)
-        by = o.groupby(stretch)
-        spanned = (by.cummax() - by.cummin()).to_numpy()
+        spanned = running_span(np.cumsum(d[:, 1 - i]) + thrust_counts, reset, rows)
         hit = ~reset & (spanned >= need)
         frozen[:, i] = hit
-        since[hit, i] = np.maximum.accumulate(np.where(reset, idx, 0))[hit]
+        since[hit, i] = np.maximum.accumulate(np.where(reset, np.arange(n), 0))[hit]
     return frozen, since
+
+
+def running_span(x: np.ndarray, reset: np.ndarray, rows: int) -> np.ndarray:
+    """Per sample: max - min of ``x`` since the last ``reset`` sample (inclusive; from the first
+    sample before any). Computed ``rows`` samples at a time, a stretch that runs on from one
+    block into the next carrying its running max and min: the whole pass at once held a dozen
+    pass-long temporaries (pandas' groupby), 40 MB at 6 h."""
+    out = np.empty(len(x))
+    hi = lo = None  # the open stretch's running max and min at the end of the last block
+    for a in range(0, len(x), rows):
+        group = np.cumsum(reset[a: a + rows])  # 0: the stretch open at the block's start
+        by = pd.Series(x[a: a + rows]).groupby(group)
+        top, bottom = by.cummax().to_numpy(), by.cummin().to_numpy()
+        if hi is not None:
+            head = group == 0
+            top = np.where(head, np.maximum(top, hi), top)
+            bottom = np.where(head, np.minimum(bottom, lo), bottom)
+        hi, lo = top[-1], bottom[-1]
+        out[a: a + rows] = top - bottom
+    return out
 
 
 @dataclass(frozen=True)
 class PairSignals:
     """The accelerometer pair as the causal checks read it (n cycles, SI).
 
-    v: (n, 2) each accumulator less the nominal thrust's velocity change, m/s; on_s: (n,) axial
+    steps: (n, 2) the counters' increments, counts (float); v: (n, 2) each accumulator less the
+    nominal thrust's velocity change, m/s; on_s: (n,) axial
     on-time in each cycle, s; thrust_dv: (n,) the nominal thrust's velocity change, m/s; spin,
     wt, lam: (n,) the rerun's spin and transverse rate and the nutation rate, rad/s; phase: (n,)
     the integrated nutation phase, rad; seg_start: (n,) the first cycle of each cycle's stretch
     free of gaps; ends: the last cycle of each window of ``w`` cycles.
     """
 
+    steps: np.ndarray
     v: np.ndarray
     on_s: np.ndarray
     thrust_dv: np.ndarray
@@ -191,4 +213,4 @@ def pair_signals(t: np.ndarray, dt: float, steps: np.ndarray, on_s: np.ndarray, 
     idx = np.arange(len(gap))
     seg = np.minimum(np.maximum.accumulate(np.where(gap, idx + 1, 0)), len(gap) - 1)
     ends = np.arange(len(t) // w) * w + w - 1
-    return PairSignals(v, on_s, thrust_dv, spin, wt, lam, phase, seg, ends, w)
+    return PairSignals(steps, v, on_s, thrust_dv, spin, wt, lam, phase, seg, ends, w)

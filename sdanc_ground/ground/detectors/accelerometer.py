@@ -55,7 +55,7 @@ def _failures(view: DetectionView, pair: PairSignals) -> list[Anomaly]:
     t, cyc, p, cfg = view.t, view.cycles, view.params, view.configs.accelerometer
     dt = cyc.cycle_ms / 1000.0
     q = p.acc_resolution_mps
-    d = view.analysis.acc_steps.astype(float)
+    d = pair.steps
     gap = view.analysis.after_gap
     spin, wt, lam, phase, on_s = pair.spin, pair.wt, pair.lam, pair.phase, pair.on_s
     v, seg_start, ends, w = pair.v, pair.seg_start, pair.ends, pair.w

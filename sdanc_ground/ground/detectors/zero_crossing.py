@@ -14,16 +14,15 @@ from .view import DetectionView
 
 def _late(t: np.ndarray, crossed: np.ndarray, gated: np.ndarray, half_period: np.ndarray,
           late_factor: float) -> np.ndarray:
-    """Per cycle: gated and no crossing for more than ``late_factor`` half-periods (s)."""
-    last = -np.inf
-    late = np.zeros(len(t), dtype=bool)
-    tl, hl, gl, cl = t.tolist(), half_period.tolist(), gated.tolist(), crossed.tolist()
-    for i in range(len(tl)):  # sequential: the time since the last crossing
-        if cl[i] or not gl[i]:
-            last = tl[i]
-        elif tl[i] - last > late_factor * hl[i] and last > -np.inf:
-            late[i] = True
-    return late
+    """Per cycle: gated and no crossing for more than ``late_factor`` half-periods (s).
+
+    The wait restarts at every crossing and every cycle not gated; before the first restart
+    nothing is late. Vectorised: the last restart at or before each cycle is a running maximum
+    of restart indices (a loop over Python lists of the whole pass cost 60 MB at 6 h)."""
+    restart = crossed | ~gated
+    last = np.maximum.accumulate(np.where(restart, np.arange(len(t)), -1))
+    since = t - t[np.maximum(last, 0)]
+    return ~restart & (last >= 0) & (since > late_factor * half_period)
 
 
 def detect(view: DetectionView) -> list[Anomaly]:
