@@ -51,7 +51,7 @@ def _run(cmd: list[str]) -> tuple[float, float, str, float]:
 
 
 def _cli() -> list[str]:
-    return [sys.executable, "-c", "import sys; from sdanc_ground.cli.main import cli; cli()"]
+    return [sys.executable, "-c", "from sdanc_ground.cli.main import run; run()"]
 
 
 def bench(hours: float, root: Path, stages: bool) -> None:

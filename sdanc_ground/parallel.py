@@ -89,16 +89,16 @@ class Beside:
     """One job running in a forked worker while the caller does other work.
 
     ``result()`` returns the worker's value; if the worker sends nothing for ``timeout_s`` seconds
-    (counted from its start, then from each block it sends: a stall), or dies, it is killed and
-    the job is rerun here: same function, same arguments, same result. ``ran_in_worker`` tells
-    afterwards which happened.
+    (counted from its start or the last value given it, then from each block it sends: a
+    stall), or dies, it is killed and the job is rerun here: same function, same arguments (and
+    the values sent), same result. ``ran_in_worker`` tells afterwards which happened.
     """
 
     def __init__(self, fn: Callable[..., Any], args: tuple, timeout_s: float,
                  fed: bool = False) -> None:
         self.fn, self.args, self.timeout_s = fn, args, timeout_s
         self.ran_in_worker = False
-        self._sent: tuple[Any] | None = None
+        self._sent: list[Any] = []
         self._fed = fed
         self._reaped = False
         parent = os.getpid()
@@ -109,7 +109,7 @@ class Beside:
             os.close(read_fd)
             if fed:
                 os.close(self._outbox)
-                args = (*args, partial(_receive, inbox))
+                args = (*args, partial(_read_value, inbox))
             _worker(parent, write_fd, fn, args)
         os.close(write_fd)
         if fed:
@@ -118,17 +118,41 @@ class Beside:
         self._started = time.monotonic()
 
     def send(self, value: Any) -> None:
-        """Give a fed job (``beside_fed``) the value its ``receive()`` waits for (once)."""
-        self._sent = (value,)
-        fd, self._outbox = self._outbox, -1
+        """Give a fed job (``beside_fed``) the next value its ``receive()`` waits for. Arrays go
+        out of band (``_send``): the worker's copy is made by the pipe, not by a pickle."""
+        self._sent.append(value)
+        if self._outbox < 0:  # the worker died or stalled before: ``result`` runs the job here
+            return
+        os.set_blocking(self._outbox, False)  # a worker that stops reading must not hang us
         try:
-            with os.fdopen(fd, "wb") as inbox:
-                pickle.dump(value, inbox, protocol=pickle.HIGHEST_PROTOCOL)
-        except BrokenPipeError:  # the worker died: ``result`` runs the job here
-            pass
+            delivered = self._write_all(_message(value))
+        except BrokenPipeError:  # it died now
+            delivered = False
+        if not delivered:
+            os.close(self._outbox)
+            self._outbox = -1
+        self._started = time.monotonic()  # its silence counts from the work it was given
+
+    def _write_all(self, parts: list[Any]) -> bool:
+        """Write ``parts`` into the worker's inbox; False (the worker killed) when it takes
+        nothing for ``timeout_s``."""
+        for part in parts:
+            view = memoryview(part).cast("B")
+            while view:
+                if not select.select([], [self._outbox], [], self.timeout_s)[1]:
+                    os.kill(self.pid, signal.SIGKILL)
+                    return False
+                try:
+                    view = view[os.write(self._outbox, view[:READ_BLOCK]):]
+                except BlockingIOError:  # another writer's bytes filled the pipe first
+                    continue
+        return True
 
     def result(self) -> Any:
         """The job's value, from the worker if it delivers within the timeout, else rerun here."""
+        if self._outbox >= 0:
+            os.close(self._outbox)
+            self._outbox = -1
         sent = self._collect()
         self._reap()
         if sent is None:
@@ -148,33 +172,26 @@ class Beside:
             self._reap()
 
     def _local_receive(self) -> tuple[Callable[[], Any], ...]:
-        """The ``receive`` argument of a fed job rerun here: what was sent (nothing unfed)."""
+        """The ``receive`` argument of a fed job rerun here: the values sent, in order (nothing
+        unfed)."""
         if not self._fed:
             return ()
-        if self._sent is None:
-            raise RuntimeError("a fed job's result was asked before its value was sent")
-        value = self._sent[0]
-        return (lambda: value,)
+        values = iter(list(self._sent))
+
+        def receive() -> Any:
+            try:
+                return next(values)
+            except StopIteration:
+                raise RuntimeError("a fed job asked for a value that was never sent") from None
+
+        return (receive,)
 
     def _collect(self) -> tuple[bytearray, list[bytearray]] | None:
         """The result as sent (``_send``: the pickle and its out-of-band buffers), or None when
         the worker stalled or died without one."""
         self._last = self._started
         try:
-            head = bytearray(_HEAD.size)
-            if not self._read_into(head):
-                return None
-            tag, meta_size, count = _HEAD.unpack(head)
-            if tag != b"ok":
-                return None
-            sizes = bytearray(8 * count)
-            if not self._read_into(sizes):
-                return None
-            meta = bytearray(meta_size)
-            buffers = [bytearray(n) for n in struct.unpack(f"<{count}Q", sizes)]
-            if not all(self._read_into(b) for b in (meta, *buffers)):
-                return None
-            return meta, buffers
+            return _read_message(self._read_into)
         finally:
             os.close(self._fd)
             self._fd = -1
@@ -214,33 +231,72 @@ def _worker(parent: int, fd: int, fn: Callable[..., Any], args: tuple) -> None:
         os._exit(code)
 
 
-def _send(fd: int, value: Any) -> None:
-    """Write ``value`` to the pipe: a head (``b"ok"``, the pickle's length, the number of
-    buffers), the buffers' lengths, the pickle, then the buffers. Pickle protocol 5 hands the
-    arrays' memory over out of band, so neither side ever holds a second copy of them (a 6 h
-    recording's columns are 160 MB)."""
+def _message(value: Any) -> list[Any]:
+    """``value`` as the parts written to a pipe: a head (``b"ok"``, the pickle's length, the
+    number of buffers) with the buffers' lengths, the pickle, then the buffers. Pickle protocol 5
+    hands the arrays' memory over out of band, so neither side ever holds a second copy of them
+    (a 6 h recording's columns are 160 MB)."""
     buffers: list[pickle.PickleBuffer] = []
     meta = pickle.dumps(value, protocol=5, buffer_callback=buffers.append)
     raws = [b.raw() for b in buffers]
     head = _HEAD.pack(b"ok", len(meta), len(raws)) + struct.pack(
         f"<{len(raws)}Q", *(r.nbytes for r in raws))
-    for part in (head, meta, *raws):
+    return [head, meta, *raws]
+
+
+def _send(fd: int, value: Any) -> None:
+    """Write ``value`` to the pipe (``_message``), blocking until the reader has taken it."""
+    for part in _message(value):
         view = memoryview(part).cast("B")
         while view:
             view = view[os.write(fd, view):]
 
 
-def _receive(fd: int) -> Any:
-    """In a fed worker: wait for the value its parent sends (``Beside.send``)."""
-    with os.fdopen(fd, "rb") as inbox:
-        return pickle.load(inbox)
+def _read_message(read_into: Callable[[bytearray], bool]
+                  ) -> tuple[bytearray, list[bytearray]] | None:
+    """One value as ``_send`` wrote it (the pickle and its out-of-band buffers), read by
+    ``read_into`` (which fills a buffer, or returns False: a stall or a closed pipe, None)."""
+    head = bytearray(_HEAD.size)
+    if not read_into(head):
+        return None
+    tag, meta_size, count = _HEAD.unpack(head)
+    if tag != b"ok":
+        return None
+    sizes = bytearray(8 * count)
+    if not read_into(sizes):
+        return None
+    meta = bytearray(meta_size)
+    buffers = [bytearray(n) for n in struct.unpack(f"<{count}Q", sizes)]
+    if not all(read_into(b) for b in (meta, *buffers)):
+        return None
+    return meta, buffers
+
+
+def _read_value(fd: int) -> Any:
+    """In a fed worker: wait for the next value its parent sends (``Beside.send``); the parent
+    gone, the worker ends (it has nothing to work on)."""
+
+    def read_into(target: bytearray) -> bool:
+        view, pos = memoryview(target), 0
+        while pos < len(target):
+            got = os.readv(fd, [view[pos:pos + READ_BLOCK]])
+            if not got:
+                return False
+            pos += got
+        return True
+
+    sent = _read_message(read_into)
+    if sent is None:
+        os._exit(1)
+    meta, buffers = sent
+    return pickle.loads(meta, buffers=buffers)
 
 
 def beside_fed(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside | None:
-    """Start ``fn(*args, receive)`` in a forked worker, as ``beside`` does: ``receive()`` waits
-    for the one value the caller gives ``send`` later (the job starts on what is known now and
-    takes the rest when it is). None where forking is unsafe or pointless: the caller then runs
-    ``fn(*args, lambda: value)`` itself once it has the value."""
+    """Start ``fn(*args, receive)`` in a forked worker, as ``beside`` does: each ``receive()``
+    waits for the next value the caller gives ``send`` later (the job starts on what is known
+    now and takes the rest as it comes). None where forking is unsafe or pointless: the caller
+    then runs ``fn`` itself once it has the values, with a ``receive`` that returns them."""
     if not _can_fork(1):
         return None
     return Beside(fn, args, timeout_s, fed=True)

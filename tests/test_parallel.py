@@ -227,6 +227,60 @@ def test_fed_job_whose_worker_dies_is_rerun_here_with_the_sent_value() -> None:
     """)
 
 
+def _two_values(n: int, receive) -> np.ndarray:
+    """A fed job that takes a table, then a scale."""
+    table = receive()
+    return table[:n] * receive()
+
+
+def _never_reads(caller: int, receive) -> float:
+    """In a worker: never takes its value; here: sums it."""
+    if os.getpid() != caller:
+        time.sleep(600)
+    return float(receive().sum())
+
+
+def test_fed_worker_takes_several_values_in_order() -> None:
+    """A table of 4 MB (out of band through the pipe), then a scale; rerun here with the same
+    values in the same order when no worker runs it (the one-core path)."""
+    _run_fresh("""
+        from sdanc_ground.parallel import Beside, beside_fed
+        from tests.test_parallel import _two_values
+        job = beside_fed(_two_values, 1000, timeout_s=60.0)
+        job.send(_table(500_000))
+        job.send(0.5)
+        got = job.result()
+        assert job.ran_in_worker
+        np.testing.assert_array_equal(got, _table(1000) * 0.5)
+        here = Beside(_two_values, (1000,), 60.0, fed=True)
+        here._sent = [_table(2000), 2.0]
+        (receive,) = here._local_receive()
+        np.testing.assert_array_equal(_two_values(1000, receive), _table(1000) * 2.0)
+        try:
+            receive()
+        except RuntimeError as err:
+            assert "never sent" in str(err)
+        else:
+            raise AssertionError("a third value was given")
+        here.cancel()
+    """)
+
+
+def test_a_fed_worker_that_stops_reading_does_not_hang_the_sender() -> None:
+    """32 MB sent to a worker that never reads: the pipe fills, the send gives up after the
+    timeout, the worker is killed and the job rerun here (where it reads what was sent)."""
+    _run_fresh("""
+        from sdanc_ground.parallel import beside_fed
+        from tests.test_parallel import _never_reads
+        job = beside_fed(_never_reads, os.getpid(), timeout_s=1.0)
+        t0 = time.monotonic()
+        job.send(_table(4_000_000))
+        assert time.monotonic() - t0 < 30.0
+        assert job.result() == float(_table(4_000_000).sum())
+        assert not job.ran_in_worker
+    """)
+
+
 def test_cancel_kills_a_fed_worker_that_waits() -> None:
     _run_fresh("""
         from sdanc_ground.parallel import beside_fed

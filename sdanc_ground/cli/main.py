@@ -109,3 +109,36 @@ class _LazyGroup(_Group):
 @click.version_option(package_name="sdanc-ground", prog_name=PROG)
 def cli() -> None:
     """Ground analysis for spin-stabilised spacecraft under the Galileo SDANC."""
+
+
+def run() -> None:
+    """The ``sdanc-ground`` console script: ``cli``, then an exit that skips the interpreter's
+    teardown of its modules where nothing else runs in the process (no other thread, no child).
+
+    The teardown is only finalizers and frees (pandas', scipy's and their two OpenBLAS
+    libraries'): 0.25-0.45 s after a 1 h replay on the 2-core reference machine, a tenth of the
+    whole command. By then every product is closed and every worker reaped; the streams are
+    flushed and the ``atexit`` handlers run here, as a normal exit runs them. Tests call ``cli``
+    (through click's runner), which exits normally."""
+    import atexit
+    import multiprocessing
+    import threading
+
+    try:
+        cli()
+        code: int | str | None = 0
+    except SystemExit as exc:
+        code = exc.code
+    if threading.active_count() > 1 or multiprocessing.active_children():
+        sys.exit(code)
+    if not isinstance(code, int):  # None or a message, as sys.exit treats them
+        if code is not None:
+            print(code, file=sys.stderr)
+        code = 0 if code is None else 1
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except BrokenPipeError:  # the reader left: nothing more to say
+        pass
+    atexit._run_exitfuncs()  # the handlers a normal exit would run (none of the teardown)
+    os._exit(code)

@@ -182,6 +182,8 @@ def replay(
         timings["decoding"] = time.perf_counter() - t0
 
         tell("rerunning the SDANC and smoothing", 0.1)
+        # the report's worker loads matplotlib while the estimate's workers run
+        report = start_report(out_dir, input_path.name, estimators.worker.report_s)
         est = estimate(cycles, params, estimators)
         timings["estimation"], timings["smoothing"] = est.rerun_s, est.smoothing_s
 
@@ -189,7 +191,7 @@ def replay(
         rec = reconstruction_table(cycles, est.rerun, est.best, params)
         # the products of the reconstruction alone start now, in workers beside the detectors
         tables = start_tables(rec, out_dir, estimators.worker.report_s)
-        report = start_report(out_dir, input_path.name, rec, estimators.worker.report_s)
+        report.draw(rec)
         view = detection_view(cycles, est.rerun, est.best, params, recording.report, est.y,
                               est.common_mode, housekeeping_grid(), config, est.resettling,
                               est.resyncs)

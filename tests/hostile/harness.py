@@ -35,7 +35,7 @@ def command() -> list[str]:
     script = Path(sys.executable).with_name("sdanc-ground")
     if script.exists():
         return [str(script)]
-    return [sys.executable, "-c", "from sdanc_ground.cli.main import cli; cli()"]
+    return [sys.executable, "-c", "from sdanc_ground.cli.main import run; run()"]
 
 
 @dataclass(frozen=True)

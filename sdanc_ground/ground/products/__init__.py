@@ -29,7 +29,7 @@ from ..estimator_settings import WorkerSettings
 from ..events import Anomaly
 from .anomalies_json import write_anomalies_json
 from .reconstruction_mcap import write_reconstruction_mcap, write_telemetry
-from .report import ReportInputs, draw_report
+from .report import ReportInputs, draw_report, load_drawing_stack
 from .tables import write_tables
 
 
@@ -115,26 +115,34 @@ def _write_telemetry(path: Path, recording: Recording,
 
 
 class ReportJob:
-    """The report being drawn (``start_report``): the reconstruction's figures start at once,
-    the anomaly timeline and the page wait for ``send``."""
+    """The report being drawn (``start_report``): a worker started before the reconstruction
+    exists loads the drawing stack meanwhile; the reconstruction's figures start once ``draw``
+    gives it the table, the anomaly timeline and the page wait for ``send``."""
 
-    def __init__(self, out_dir: Path, title: str, rec: pd.DataFrame, timeout_s: float) -> None:
-        self._args = (out_dir, title, rec)
-        self._inputs: ReportInputs | None = None
+    def __init__(self, out_dir: Path, title: str, timeout_s: float) -> None:
+        self._args = (out_dir, title)
+        self._values: list[Any] = []
         self._job = beside_fed(_timed_draw, *self._args, timeout_s=timeout_s)
+
+    def draw(self, rec: pd.DataFrame) -> None:
+        """Give the report the reconstruction table: its figures are drawn from now on."""
+        self._give(rec)
 
     def send(self, inputs: ReportInputs) -> None:
         """Give the report what the later stages found."""
-        self._inputs = inputs
+        self._give(inputs)
+
+    def _give(self, value: Any) -> None:
+        self._values.append(value)
         if self._job is not None:
-            self._job.send(inputs)
+            self._job.send(value)
 
     def result(self) -> tuple[Path, float]:
-        """Wait for the report (after ``send``): (HTML path, seconds the drawing took where it
-        ran). Drawn here where no worker could be forked, or if it stalled."""
+        """Wait for the report (after ``draw`` and ``send``): (HTML path, seconds the drawing
+        took where it ran). Drawn here where no worker could be forked, or if it stalled."""
         if self._job is None:
-            inputs = self._inputs
-            return _timed_draw(*self._args, lambda: inputs)
+            values = iter(self._values)
+            return _timed_draw(*self._args, lambda: next(values))
         return self._job.result()
 
     def cancel(self) -> None:
@@ -143,30 +151,32 @@ class ReportJob:
             self._job.cancel()
 
 
-def start_report(out_dir: Path, title: str, rec: pd.DataFrame,
+def start_report(out_dir: Path, title: str,
                  timeout_s: float = WorkerSettings().report_s) -> ReportJob:
-    """Start drawing the report of ``rec`` into ``out_dir`` in a forked worker (while the
-    detectors run and the other products are written); ``timeout_s``: the longest the worker
-    may stay silent before it is killed and the report drawn here, s."""
+    """Start the report of a replay into ``out_dir`` in a forked worker, before its
+    reconstruction exists (the worker imports matplotlib while the estimate runs; ``draw`` gives
+    it the table, ``send`` the anomalies); ``timeout_s``: the longest the worker may stay silent
+    after it was given work before it is killed and the report drawn here, s."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return ReportJob(out_dir, title, rec, timeout_s)
+    return ReportJob(out_dir, title, timeout_s)
 
 
-def _timed_draw(out_dir: Path, title: str, rec: pd.DataFrame,
-                later: Callable[[], ReportInputs]) -> tuple[Path, float]:
-    """``draw_report`` and its wall seconds (measured where it runs, waiting for ``later``
-    excluded)."""
-    t0 = time.perf_counter()
+def _timed_draw(out_dir: Path, title: str, receive: Callable[[], Any]) -> tuple[Path, float]:
+    """``draw_report`` of the table ``receive()`` gives first, on the inputs it gives next, and
+    its wall seconds (measured where it runs, the waits for the two excluded)."""
     waited = 0.0
 
-    def timed_later() -> ReportInputs:
+    def timed(get: Callable[[], Any]) -> Any:
         nonlocal waited
         w0 = time.perf_counter()
-        inputs = later()
-        waited = time.perf_counter() - w0
-        return inputs
+        value = get()
+        waited += time.perf_counter() - w0
+        return value
 
-    path = draw_report(out_dir, title, rec, timed_later)
+    t0 = time.perf_counter()
+    load_drawing_stack()
+    rec = timed(receive)
+    path = draw_report(out_dir, title, rec, lambda: timed(receive))
     return path, time.perf_counter() - t0 - waited
 
 

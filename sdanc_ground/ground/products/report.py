@@ -176,6 +176,12 @@ def write_report(
     return draw_report(out_dir, title, rec, lambda: inputs)
 
 
+def load_drawing_stack() -> None:
+    """Import what drawing the figures needs (matplotlib, a third of the report's time on a
+    1 h pass), so that a worker started early has it before its table arrives."""
+    from . import figures  # noqa: F401  (imported for its cost, not its names)
+
+
 def draw_report(out_dir: Path, title: str, rec: pd.DataFrame,
                 later: Callable[[], ReportInputs]) -> Path:
     """``write_report`` in two steps: the reconstruction's figures first, then, once ``later()``
