@@ -13,6 +13,7 @@ that state from the housekeeping and command frames of one cycle.
 from __future__ import annotations
 
 from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -87,7 +88,7 @@ def rerun(cycles: PassCycles, params: ControllerParams,
     that row and every later one equal the onboard's bit for bit (until the next discontinuity).
     A snapshot this controller cannot take (another tunables layout) raises ValueError."""
     table, _ = rerun_segment(cycles, params, tunables, resync_at, restore_at, 0, cycles.n)
-    return track(table, cycles)
+    return track([table], cycles)
 
 
 def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
@@ -134,8 +135,15 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
     return table, () if controller.t0_ms is None else controller.snapshot()
 
 
-def track(table: np.ndarray, cycles: PassCycles) -> RerunTrack:
-    """The RerunTrack of ``rerun_segment`` tables joined over the whole pass."""
-    arrays = {name: table[:, j].astype(_DTYPE.get(name, np.float64))
-              for j, name in enumerate(RERUN_COLUMNS)}
+def track(tables: Sequence[np.ndarray], cycles: PassCycles) -> RerunTrack:
+    """The RerunTrack of ``rerun_segment`` tables, in pass order, joined over the whole pass:
+    each column made once in its own type and filled part by part (a joined copy of the tables
+    first, then the columns, held three times the track at once: 540 MB at 24 h)."""
+    n = sum(len(t) for t in tables)
+    arrays = {name: np.empty(n, dtype=_DTYPE.get(name, np.float64)) for name in RERUN_COLUMNS}
+    at = 0
+    for table in tables:
+        for j, name in enumerate(RERUN_COLUMNS):
+            arrays[name][at:at + len(table)] = table[:, j]  # as astype: truncating, nonzero
+        at += len(table)
     return RerunTrack(**arrays, filled=np.asarray(cycles.filled))

@@ -100,7 +100,7 @@ def start(cycles: PassCycles, params: ControllerParams, tunables: SdancTunables,
             for job in jobs:
                 if job is not None:
                     job.cancel()
-        return track(np.concatenate(tables), cycles), time.perf_counter() - t0
+        return track(tables, cycles), time.perf_counter() - t0
 
     return result
 

@@ -134,3 +134,26 @@ def test_segments_after_a_failed_join_are_not_left_running(source):
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(body)], capture_output=True,
                           text=True, timeout=300, cwd=Path(__file__).resolve().parents[2])
     assert done.returncode == 0, done.stderr
+
+
+def test_the_track_joins_its_parts_as_the_joined_table_converts():
+    """``rerun.track`` fills each column part by part: equal (values and types) to converting the
+    concatenated table, fractions, NaN, infinities and -0.0 included."""
+    import warnings
+    from types import SimpleNamespace
+
+    from sdanc_ground.ground.rerun import _DTYPE, RERUN_COLUMNS, track
+
+    rng = np.random.default_rng(3)
+    table = rng.normal(size=(60, len(RERUN_COLUMNS))) * 1e3
+    table[::7], table[3::11], table[5::13], table[6::13] = np.nan, np.inf, 0.0, -0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # NaN and inf cast to integers
+        want = {name: table[:, j].astype(_DTYPE.get(name, np.float64))
+                for j, name in enumerate(RERUN_COLUMNS)}
+        got = track([table[:25], table[25:25], table[25:]],
+                    SimpleNamespace(filled=np.zeros(60, dtype=bool)))
+    for name in RERUN_COLUMNS:
+        x, y = want[name], getattr(got, name)
+        assert x.dtype == y.dtype, name
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), name
