@@ -6,8 +6,9 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo test bench fixtures lint clean
 
-# the compiled SDANC modules (setup.py) are rebuilt when their source changes
-$(STAMP): pyproject.toml setup.py $(wildcard sdanc_ground/sdanc/*.py) sdanc_ground/plant/kernel.py
+# the compiled modules (setup.py) are rebuilt when their source changes
+$(STAMP): pyproject.toml setup.py $(wildcard sdanc_ground/sdanc/*.py) sdanc_ground/plant/kernel.py \
+		sdanc_ground/ground/smoother_kernel.py
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -e '.[test]'
@@ -30,4 +31,4 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 clean:
-	rm -rf $(VENV) build *.egg-info out sdanc_ground/sdanc/*.so sdanc_ground/plant/*.so sdanc_ground/*__mypyc*.so
+	rm -rf $(VENV) build *.egg-info out sdanc_ground/sdanc/*.so sdanc_ground/plant/*.so sdanc_ground/ground/*.so sdanc_ground/*__mypyc*.so

@@ -1,4 +1,5 @@
-"""Build hook: the SDANC's per-cycle modules and the plant's kernel compiled by mypyc.
+"""Build hook: the SDANC's per-cycle modules, the plant's kernel and the smoother's passes
+compiled by mypyc.
 
 The same Python files are the source of the compiled build and of the pure one: mypyc turns each
 into a C extension module that sits beside its ``.py`` (an editable install builds them in place)
@@ -13,10 +14,12 @@ from setuptools import setup
 
 COMPILED = tuple(f"sdanc_ground/sdanc/{name}.py" for name in (
     "acc_read", "controller", "event_chain", "gain_comp", "interfaces", "ncl", "sre", "tl", "tre",
-    "zcd", "spin_down")) + ("sdanc_ground/plant/kernel.py",)
+    "zcd", "spin_down")) + ("sdanc_ground/plant/kernel.py",
+                            "sdanc_ground/ground/smoother_kernel.py")
 """The modules of ``sdanc_ground/sdanc`` stepped every control cycle (snapshot and tunables are
-not: they run at a restore and at construction), and the plant's RK4 kernel (which numba also
-compiles, from the same file, for long runs: ``plant/kernel_jit``)."""
+not: they run at a restore and at construction), the plant's RK4 kernel and the ground
+smoother's passes (both of which numba also compiles, from the same file, for long runs:
+``plant/kernel_jit``, ``ground/smoother_kernel_jit``)."""
 
 ext_modules = []
 if os.environ.get("SDANC_PURE_PYTHON") != "1":

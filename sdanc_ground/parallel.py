@@ -144,7 +144,7 @@ class Beside:
                     return False
                 try:
                     view = view[os.write(self._outbox, view[:READ_BLOCK]):]
-                except BlockingIOError:  # another writer's bytes filled the pipe first
+                except BlockingIOError:  # less room than select promised: wait again
                     continue
         return True
 

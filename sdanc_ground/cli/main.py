@@ -116,10 +116,10 @@ def run() -> None:
     teardown of its modules where nothing else runs in the process (no other thread, no child).
 
     The teardown is only finalizers and frees (pandas', scipy's and their two OpenBLAS
-    libraries'): 0.25-0.45 s after a 1 h replay on the 2-core reference machine, a tenth of the
-    whole command. By then every product is closed and every worker reaped; the streams are
-    flushed and the ``atexit`` handlers run here, as a normal exit runs them. Tests call ``cli``
-    (through click's runner), which exits normally."""
+    libraries'): 0.37-0.43 s after a 1 h replay on a slow moment of the 2-core reference
+    machine, 7 % of the command. By then every product is closed and every worker reaped; the
+    streams are flushed and the ``atexit`` handlers run here, as a normal exit runs them. Tests
+    call ``cli`` (through click's runner), which exits normally."""
     import atexit
     import multiprocessing
     import threading

@@ -10,7 +10,7 @@ grid from ``scipy.linalg.solve_discrete_are``, the nearest point taken), so the 
 move four states per cycle. Omega changes slowly against the filter's time constants (less than
 1 deg/s^2 against seconds), which is what makes the steady-state gains the right ones. The
 per-cycle passes are hand-written scalar loops (``smoother_kernel``: a numpy call per cycle would
-cost more than the arithmetic), compiled by numba on long passes.
+cost more than the arithmetic), built by mypyc, and compiled by numba on long passes.
 """
 
 from __future__ import annotations
@@ -23,14 +23,17 @@ import numpy as np
 from ..params import Inertia
 from . import smoother_kernel
 
-COMPILE_FROM_CYCLES = 50_000
-"""Cycles (42 min at 20 Hz) from which ``smooth`` runs the compiled passes. Measured on the
-2-core machine (2026-12-20, a 10-million-step loop at 0.34 s), three passes as a replay runs
-them: 0.17 s in Python against 0.39 s compiled at 20k cycles, 0.64 s against 0.40 s at 72k (a
-1 h pass). The compiled cost is nearly all fixed (numba's load and the first call's dispatch
-from the cache, 0.38 s a process), the Python one 8.9 us a cycle for the three passes: they
-meet near 43k cycles (on the loaded machine of an earlier session numba's load took 2-2.5 s,
-and this was 120k)."""
+KERNEL_BUILT = not smoother_kernel.__file__.endswith(".py")
+"""The passes' module is the mypyc extension module built from ``smoother_kernel.py`` (the
+default install, setup.py), not the plain source (a ``SDANC_PURE_PYTHON=1`` install)."""
+COMPILE_FROM_CYCLES = 160_000 if KERNEL_BUILT else 50_000
+"""Cycles from which ``smooth`` runs the passes compiled by numba (160k: 2.2 h at 20 Hz), below
+it on lists, built by mypyc (or as plain Python: then from 50k cycles, 42 min). numba's cost is
+nearly all fixed: its load and the first call's dispatch from the cache, 0.64 s a process
+(2026-12-25, a 10-million-step loop at 0.59 s), then 14 ns a cycle; on lists a pass costs 1.36 us
+a cycle built by mypyc, 3.2 us as plain Python (the lists made and read back included). A replay
+smooths three times: the built passes and numba meet near 160k cycles, the plain ones near 43k
+(measured 2026-12-20). Below that numba is never loaded, and its 95 MB with it."""
 
 
 @dataclass(frozen=True)
@@ -182,7 +185,8 @@ def smooth(
     each sample (rad/s, i.e. the change of omega_y the axial firing makes); omega: spin rate per
     cycle (rad/s); h: cycle (s); table: the steady-state gains (``GainTable.build``) over the
     range of omega; x0: prior state at the first sample; compile_from_cycles: from this many
-    cycles the passes run compiled (``smoother_kernel_jit``), below it as plain Python.
+    cycles the passes run compiled by numba (``smoother_kernel_jit``), below it on lists
+    (``smoother_kernel``: built by mypyc, or plain Python).
     """
     n = len(y)
     a, b = inertia.a, inertia.b

@@ -1,18 +1,22 @@
-"""The smoother's two per-cycle passes, one source run as plain Python or compiled by numba.
+"""The smoother's two per-cycle passes: one source, run three ways.
 
-``passes`` is written for both: it only indexes flat sequences and assigns into flat outputs, so
-it runs on Python lists (the fastest plain-Python form: a numpy scalar access costs more than the
-arithmetic) and, jitted, on numpy arrays.
-
-``smoother_kernel_jit`` holds the compiled form; it is imported only where it pays: loading
-numba and the cached code costs a few tenths of a second a process, more than the Python loop
-spends on a short pass. ``smoother.COMPILE_FROM_CYCLES`` makes the choice.
+``passes`` only indexes flat sequences and assigns into flat outputs, so it runs on Python lists
+(the fastest form outside numba: a numpy scalar access costs more than the arithmetic), and the
+same file is compiled twice over: by mypyc at install time (setup.py; this module is then an
+extension module built from this file, 2-3x the plain Python's speed on the lists), and by numba
+from the source file (``smoother_kernel_jit``, on numpy arrays: 14 ns a cycle, but loading numba
+and its cached code costs 0.6 s a process and 95 MB). Every form performs the same IEEE
+operations in the same order: their results are equal bit for bit (tests/ground/test_smoother.py,
+tests/sdanc/test_compiled.py). ``smoother.COMPILE_FROM_CYCLES`` makes the choice.
 """
 
 from __future__ import annotations
 
 
-def passes(ys, us, p11, p12, p21, p34, idx, ks, cs, x0, prior, post, out, innov) -> None:
+def passes(ys: list[float], us: list[float], p11: list[float], p12: list[float],
+           p21: list[float], p34: list[float], idx: list[int], ks: list[float],
+           cs: list[float], x0: list[float], prior: list[float], post: list[float],
+           out: list[float], innov: list[float]) -> None:
     """Forward steady-state Kalman filter, then backward RTS pass, over n cycles.
 
     Inputs (flat, length n unless stated): ys measurements (rad/s); us alpha_y impulse over the

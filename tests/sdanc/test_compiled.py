@@ -1,5 +1,5 @@
-"""The compiled SDANC and plant kernel (setup.py: mypyc) against the same source run as plain
-Python, bit for bit.
+"""The compiled SDANC, plant kernel and smoother passes (setup.py: mypyc) against the same source
+run as plain Python, bit for bit.
 
 Two fresh interpreters run the same closed loops and the same ground rerun: one imports the
 package as installed (the extension modules beside the sources), the other a copy of the package
@@ -7,7 +7,7 @@ without them. Their digests of every output and debug value (``repr`` of floats 
 by their bytes) must be equal. The closed loops take in a sensor fault, the sun, a gap in the
 clock, the Riccati gains and a what-if tunable; the rerun is the golden pass with resyncs; the
 simulations (plant and onboard together) have the sun sensor, the energy sink and an
-accelerometer failure.
+accelerometer failure; the smoother's passes run on random lists.
 """
 
 from __future__ import annotations
@@ -78,20 +78,32 @@ for name, sets in (("nominal", ["duration_s=300"]), ("paper-fig8-9", ["duration_
                    ("acc-failure", ["duration_s=320"])):
     run = simulate(load_scenario(name, sets))
     digest.update(repr((run.truth_rows, run.onboard_rows)).encode())
+import numpy as np
+from sdanc_ground.ground import smoother_kernel
+
+rng = np.random.default_rng(5)  # the smoother's passes on lists, 5000 cycles, 12 gain rows
+n, rows = 5000, 12
+ins = [rng.normal(size=n), rng.normal(size=n) * 1e-3, np.cos(rng.normal(size=n)),
+       rng.normal(size=n) * 0.1, rng.normal(size=n) * 0.1, rng.normal(size=n) * 1e-3,
+       rng.integers(0, rows, n), rng.normal(size=4 * rows) * 0.1,
+       rng.normal(size=16 * rows) * 0.1, rng.normal(size=4)]
+outs = [[0.0] * (4 * n), [0.0] * (4 * n), [0.0] * (4 * n), [0.0] * n]
+smoother_kernel.passes(*(v.tolist() for v in ins), *outs)
+digest.update(repr(outs).encode())
 from sdanc_ground.plant import kernel
-print(controller.__file__, kernel.__file__)
+print(controller.__file__, kernel.__file__, smoother_kernel.__file__)
 print(digest.hexdigest())
 """
 
 
 def _child(cwd: Path) -> tuple[tuple[str, ...], str]:
-    """(the controller's and the plant kernel's module files, the digest) from a fresh
-    interpreter started in ``cwd``."""
+    """(the controller's, the plant kernel's and the smoother kernel's module files, the
+    digest) from a fresh interpreter started in ``cwd``."""
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     done = subprocess.run([sys.executable, "-c", CHILD, str(ROOT)], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    *modules, digest = done.stdout.split()[-3:]
+    *modules, digest = done.stdout.split()[-4:]
     return tuple(modules), digest
 
 
@@ -118,7 +130,8 @@ def test_the_compiled_modules_are_built_from_the_sources():
     if not COMPILED:
         pytest.skip("the SDANC is not compiled here (SDANC_PURE_PYTHON=1 install)")
     stale = []
-    for source in sorted([*(PACKAGE / "sdanc").glob("*.py"), PACKAGE / "plant" / "kernel.py"]):
+    for source in sorted([*(PACKAGE / "sdanc").glob("*.py"), PACKAGE / "plant" / "kernel.py",
+                          PACKAGE / "ground" / "smoother_kernel.py"]):
         built = list(source.parent.glob(source.stem + ".*.so"))
         if built and built[0].stat().st_mtime < source.stat().st_mtime:
             stale.append(source.name)

@@ -38,8 +38,8 @@ class Slopes:
 BATCH_ROWS = 1 << 16
 """Padded rows of the windows solved at once: a batch holds about 25 arrays of 8 bytes a row
 (the design and its SVD factors, 6 columns each; the indices, masks and columns), 13 MB. Four
-times that (50 MB) was the detection stage's peak on a 6 h pass and no faster: the solve is the
-same per row."""
+times that (50 MB) raised the detection stage's peak at 6 h by 31 MB and ran no faster: the
+solve is the same per row."""
 WATCH_ROWS = 1 << 16
 """Cycles of the frozen-counter watch computed at a time (``running_span``): about 12 arrays of
 8 bytes a cycle, 6 MB."""
@@ -159,7 +159,7 @@ def running_span(x: np.ndarray, reset: np.ndarray, rows: int) -> np.ndarray:
     """Per sample: max - min of ``x`` since the last ``reset`` sample (inclusive; from the first
     sample before any). Computed ``rows`` samples at a time, a stretch that runs on from one
     block into the next carrying its running max and min: the whole pass at once held a dozen
-    pass-long temporaries (pandas' groupby), 40 MB at 6 h."""
+    pass-long temporaries (pandas' groupby), 42 MB at 6 h."""
     out = np.empty(len(x))
     hi = lo = None  # the open stretch's running max and min at the end of the last block
     for a in range(0, len(x), rows):

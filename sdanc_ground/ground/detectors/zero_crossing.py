@@ -18,7 +18,7 @@ def _late(t: np.ndarray, crossed: np.ndarray, gated: np.ndarray, half_period: np
 
     The wait restarts at every crossing and every cycle not gated; before the first restart
     nothing is late. Vectorised: the last restart at or before each cycle is a running maximum
-    of restart indices (a loop over Python lists of the whole pass cost 60 MB at 6 h)."""
+    of restart indices (a loop over Python lists of the whole pass held 23 MB more at 6 h)."""
     restart = crossed | ~gated
     last = np.maximum.accumulate(np.where(restart, np.arange(len(t)), -1))
     since = t - t[np.maximum(last, 0)]
