@@ -28,4 +28,8 @@ if os.environ.get("SDANC_PURE_PYTHON") != "1":
     # mypy checks the compiled files; what they import is analysed for types only (silent)
     ext_modules = mypycify([*COMPILED, "--ignore-missing-imports", "--follow-imports=silent"],
                            opt_level="3", group_name="sdanc_ground.compiled")
+    for ext in ext_modules:
+        # no fused multiply-add where the C compiler would contract a * b + c (the default on
+        # aarch64): the built code must round as the Python source does
+        ext.extra_compile_args = [*(ext.extra_compile_args or []), "-ffp-contract=off"]
 setup(ext_modules=ext_modules)

@@ -296,7 +296,9 @@ def beside_fed(fn: Callable[..., Any], *args: Any, timeout_s: float) -> Beside |
     """Start ``fn(*args, receive)`` in a forked worker, as ``beside`` does: each ``receive()``
     waits for the next value the caller gives ``send`` later (the job starts on what is known
     now and takes the rest as it comes). None where forking is unsafe or pointless: the caller
-    then runs ``fn`` itself once it has the values, with a ``receive`` that returns them."""
+    then runs ``fn`` itself once it has the values, with a ``receive`` that returns them. Send
+    only the values ``fn`` reads: one it never takes waits in the pipe, and a large one (past
+    the pipe's 64 kB) waits ``timeout_s`` and then has the job rerun here."""
     if not _can_fork(1):
         return None
     return Beside(fn, args, timeout_s, fed=True)

@@ -5,6 +5,7 @@ normally."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -53,3 +54,26 @@ def test_a_process_with_another_thread_exits_normally() -> None:
     got = _script("scenarios", code=code)
     assert got.returncode == 0
     assert got.stdout.rstrip().endswith("the thread finished")
+
+
+def test_closed_or_full_streams_exit_as_a_normal_exit_does(tmp_path) -> None:
+    """stdout or stderr closed at the start (a daemon's), or stdout on a full disk: the codes of
+    the plain ``cli`` (0 done, 2 usage; 120 where Python cannot flush stdout at exit), never a
+    crash of the exit itself (which read as 1, the anomalies code)."""
+    plain = "from sdanc_ground.cli.main import cli; cli()"
+    cases = [(["detectors"], "stdout"), (["replay", "--bogus"], "stderr"),
+             (["scenarios"], "stderr")]
+    for args, closed in cases:
+        fd = 1 if closed == "stdout" else 2
+        codes = []
+        for code in (RUN, plain):
+            got = subprocess.run([sys.executable, "-c", code, *args], cwd=ROOT, timeout=120,
+                                 stdout=subprocess.DEVNULL if fd == 2 else None,
+                                 stderr=subprocess.DEVNULL if fd == 1 else None,
+                                 preexec_fn=lambda fd=fd: os.close(fd))
+            codes.append(got.returncode)
+        assert codes[0] == codes[1] and codes[0] in (0, 2), (args, closed, codes)
+    full = subprocess.run(f"{sys.executable} -c '{RUN}' campaigns > /dev/full", shell=True,
+                          cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONUNBUFFERED": ""})
+    assert full.returncode == 120 and "Traceback" not in full.stderr

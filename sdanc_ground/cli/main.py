@@ -135,10 +135,14 @@ def run() -> None:
         if code is not None:
             print(code, file=sys.stderr)
         code = 0 if code is None else 1
-    try:
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except BrokenPipeError:  # the reader left: nothing more to say
-        pass
+    for stream in (sys.stdout, sys.stderr):
+        if stream is None:  # started with the stream closed
+            continue
+        try:
+            stream.flush()
+        except BrokenPipeError:  # the reader left: nothing more to say (as ``_Group.invoke``)
+            continue
+        except OSError:  # a full disk: the normal exit reports it as Python does
+            sys.exit(code)
     atexit._run_exitfuncs()  # the handlers a normal exit would run (none of the teardown)
     os._exit(code)

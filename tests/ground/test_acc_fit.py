@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from sdanc_ground.ground.detectors.acc_fit import (
@@ -122,3 +123,25 @@ def test_frozen_state_equals_the_cycle_by_cycle_watch(seed, rows):
     want = _frozen_loop(d, thrust, gap, 16)
     assert want[0].any()  # the case happens
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("rows", [1, 2, 7, 64, 1 << 16])
+def test_running_span_in_blocks_equals_the_groupby_over_the_pass(rows):
+    """``running_span`` block by block against pandas' groupby of the whole pass (the code it
+    replaced), NaN included: alone at a block's end, in runs, at the start, all of a stretch."""
+    from sdanc_ground.ground.detectors.acc_fit import running_span
+
+    rng = np.random.default_rng(rows)
+    n = 2000
+    x = np.cumsum(rng.normal(size=n))
+    x[rng.random(n) < 0.05] = np.nan
+    x[:3] = np.nan
+    x[500:540] = np.nan
+    for k in range(rows - 1, n, rows):  # alone at the end of some blocks
+        if rng.random() < 0.3:
+            x[k] = np.nan
+    reset = rng.random(n) < 0.02
+    reset[520] = True  # a stretch that starts inside a run of NaN
+    by = pd.Series(x).groupby(np.cumsum(reset))
+    want = (by.cummax() - by.cummin()).to_numpy()
+    np.testing.assert_array_equal(running_span(x, reset, rows), want)

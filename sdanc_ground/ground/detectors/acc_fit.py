@@ -157,20 +157,26 @@ def frozen_state(d: np.ndarray, thrust_counts: np.ndarray, gap: np.ndarray, need
 
 def running_span(x: np.ndarray, reset: np.ndarray, rows: int) -> np.ndarray:
     """Per sample: max - min of ``x`` since the last ``reset`` sample (inclusive; from the first
-    sample before any). Computed ``rows`` samples at a time, a stretch that runs on from one
-    block into the next carrying its running max and min: the whole pass at once held a dozen
-    pass-long temporaries (pandas' groupby), 42 MB at 6 h."""
+    sample before any), NaN skipped as pandas' cumulative max and min skip it (NaN where x is).
+    Computed ``rows`` samples at a time, a stretch that runs on from one block into the next
+    carrying its running max and min: the whole pass at once held a dozen pass-long temporaries
+    (pandas' groupby), 42 MB at 6 h."""
     out = np.empty(len(x))
-    hi = lo = None  # the open stretch's running max and min at the end of the last block
+    hi = lo = None  # the open stretch's running max and min so far (NaN: no number yet)
     for a in range(0, len(x), rows):
+        xs = x[a: a + rows]
         group = np.cumsum(reset[a: a + rows])  # 0: the stretch open at the block's start
-        by = pd.Series(x[a: a + rows]).groupby(group)
+        by = pd.Series(xs).groupby(group)
         top, bottom = by.cummax().to_numpy(), by.cummin().to_numpy()
         if hi is not None:
-            head = group == 0
-            top = np.where(head, np.maximum(top, hi), top)
-            bottom = np.where(head, np.minimum(bottom, lo), bottom)
-        hi, lo = top[-1], bottom[-1]
+            head = (group == 0) & ~np.isnan(xs)
+            top = np.where(head, np.fmax(top, hi), top)
+            bottom = np.where(head, np.fmin(bottom, lo), bottom)
+        tail = xs[group == group[-1]]  # the stretch still open at the block's end
+        tail_hi, tail_lo = np.fmax.reduce(tail), np.fmin.reduce(tail)
+        if hi is not None and group[-1] == 0:  # it is the one carried in
+            tail_hi, tail_lo = np.fmax(hi, tail_hi), np.fmin(lo, tail_lo)
+        hi, lo = tail_hi, tail_lo
         out[a: a + rows] = top - bottom
     return out
 
