@@ -138,8 +138,8 @@ def rerun_segment(cycles: PassCycles, params: ControllerParams, tunables: SdancT
 def track(tables: Sequence[np.ndarray], cycles: PassCycles) -> RerunTrack:
     """The RerunTrack of ``rerun_segment`` tables, in pass order, joined over the whole pass:
     each column made once in its own type and filled part by part (a joined copy of the tables
-    first, then the columns from it, held the track three times at once: about 540 MB at 24 h,
-    as computed from its 13 columns)."""
+    first, then the columns from it, held the track three times at once: about 580 MB at 24 h,
+    as computed from its 14 columns of doubles)."""
     n = sum(len(t) for t in tables)
     arrays = {name: np.empty(n, dtype=_DTYPE.get(name, np.float64)) for name in RERUN_COLUMNS}
     at = 0
