@@ -56,7 +56,7 @@ def test_a_process_with_another_thread_exits_normally() -> None:
     assert got.stdout.rstrip().endswith("the thread finished")
 
 
-def test_closed_or_full_streams_exit_as_a_normal_exit_does(tmp_path) -> None:
+def test_closed_or_full_streams_exit_as_a_normal_exit_does() -> None:
     """stdout or stderr closed at the start (a daemon's), or stdout on a full disk: the codes of
     the plain ``cli`` (0 done, 2 usage; 120 where Python cannot flush stdout at exit), never a
     crash of the exit itself (which read as 1, the anomalies code)."""
