@@ -13,20 +13,15 @@ first call (numba's registries, which import scipy.linalg): more than the Python
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 from numba import njit
 from numba.extending import register_jitable
 
-# numba compiles Python functions: the kernel's source file itself, loaded as a module of its own
-# (the installed ``kernel`` is a mypyc extension module built from the same file: setup.py). It
-# is registered under its name: numba's cache finds the functions' globals by importing it.
-_spec = importlib.util.spec_from_file_location(f"{__package__}.kernel_source",
-                                               Path(__file__).with_name("kernel.py"))
-kernel = sys.modules[_spec.name] = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(kernel)
+from ..python_source import load_python_source
+
+# the kernel's source file itself (the installed ``kernel`` is built by mypyc from it)
+kernel = load_python_source(__package__, Path(__file__).with_name("kernel.py"))
 
 for _helper in (kernel.theta_over_ht, kernel.sink_gain, kernel.rhs, kernel.body_sun_xy,
                 kernel.azimuth_rate, kernel.wrap, kernel.hermite_root):

@@ -121,7 +121,7 @@ class ReportJob:
 
     def __init__(self, out_dir: Path, title: str, timeout_s: float) -> None:
         self._args = (out_dir, title)
-        self._values: list[Any] = []
+        self._values: list[Any] = []  # what ``_timed_draw`` receives where no worker runs it
         self._job = beside_fed(_timed_draw, *self._args, timeout_s=timeout_s)
 
     def draw(self, rec: pd.DataFrame) -> None:
@@ -133,9 +133,10 @@ class ReportJob:
         self._give(inputs)
 
     def _give(self, value: Any) -> None:
-        self._values.append(value)
         if self._job is not None:
-            self._job.send(value)
+            self._job.send(value)  # which keeps it, for a rerun here
+        else:
+            self._values.append(value)
 
     def result(self) -> tuple[Path, float]:
         """Wait for the report (after ``draw`` and ``send``): (HTML path, seconds the drawing
